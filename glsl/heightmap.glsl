@@ -1,0 +1,23 @@
+// The terrain's displacement and the spec's finite-difference normals, in the vertex shader.
+uniform sampler2D u_height_map;
+uniform float u_y_offset;     // the spec's Y_OFFSET
+uniform float u_texel_size;   // 1 / dim of the (square) height map
+uniform mat4 u_model;
+
+// Object-space position of the plane's vertex at uv, displaced by the height map.
+vec3 terrain_position(vec2 uv, float h) {
+    return vec3(uv.x - 0.5, u_y_offset * h, uv.y - 0.5);
+}
+
+// N = normalize(cross(B_ws, T_ws)) from the neighbours 2 texels along u and along v.
+vec3 terrain_normal(vec2 uv, float h) {
+    float h_right = texture(u_height_map, uv + 2.0 * vec2(u_texel_size, 0.0)).r;
+    float h_up = texture(u_height_map, uv + 2.0 * vec2(0.0, u_texel_size)).r;
+    float dx = (h_right - h) * u_y_offset;
+    float dz = (h_up - h) * u_y_offset;
+    vec3 T_os = vec3(u_texel_size, dx, 0.0);
+    vec3 B_os = vec3(0.0, dz, u_texel_size);
+    vec3 T_ws = (u_model * vec4(T_os, 0.0)).xyz;
+    vec3 B_ws = (u_model * vec4(B_os, 0.0)).xyz;
+    return normalize(cross(B_ws, T_ws));
+}

@@ -1,0 +1,65 @@
+// Phong reflection (ambient + diffuse + specular) for the sun and the balloons' point lights.
+// Point lights are culled per screen tile on the CPU: a fragment loops over its tile's list only.
+
+struct PointLight {
+    vec4 position_range;   // xyz world position, w: range (no light beyond it)
+    vec4 color_falloff;    // rgb linear colour times intensity, w: falloff distance
+};
+
+layout(std430, binding = 1) readonly buffer Lights { PointLight u_lights[]; };
+layout(std430, binding = 2) readonly buffer Tiles { uint u_tiles[]; };  // (offset, count)…, ids
+uniform int u_tile_size;
+uniform int u_tiles_x;
+
+struct Material {
+    vec3 albedo;      // linear
+    float specular;   // k_s
+    float shininess;
+};
+
+// One light's Phong contribution: diffuse + specular, in the light's colour.
+vec3 phong(vec3 N, vec3 V, vec3 L_incident, vec3 light, Material m) {
+    vec3 to_light = -L_incident;
+    float n_dot_l = dot(N, to_light);
+    if (n_dot_l <= 0.0) return vec3(0.0);
+    vec3 R = reflect(L_incident, N);
+    float spec = pow(max(dot(R, V), 0.0), m.shininess);
+    return light * (m.albedo * n_dot_l + m.specular * spec);
+}
+
+// Smooth inverse-square falloff that reaches exactly 0 at the light's range.
+float attenuation(float dist, float range, float falloff) {
+    float ratio = dist / range;
+    float window = clamp(1.0 - ratio * ratio * ratio * ratio, 0.0, 1.0);
+    return window * window / (1.0 + (dist * dist) / (falloff * falloff));
+}
+
+vec3 point_light(uint id, vec3 P, vec3 N, vec3 V, Material m) {
+    PointLight light = u_lights[id];
+    vec3 ray = P - light.position_range.xyz;
+    float dist = length(ray);
+    float a = attenuation(dist, light.position_range.w, light.color_falloff.w);
+    if (a <= 0.0) return vec3(0.0);
+    return phong(N, V, ray / max(dist, 1e-4), light.color_falloff.rgb * a, m);
+}
+
+vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {
+    ivec2 tile = ivec2(gl_FragCoord.xy) / u_tile_size;
+    uint header = uint(tile.y * u_tiles_x + tile.x) * 2u;
+    uint first = u_tiles[header];
+    uint count = u_tiles[header + 1u];
+    vec3 sum = vec3(0.0);
+    for (uint i = 0u; i < count; ++i) sum += point_light(u_tiles[first + i], P, N, V, m);
+    return sum;
+}
+
+// The whole lighting of a surface point, as the current pass wants it (linear HDR).
+vec3 shade(vec3 P, vec3 N, Material m) {
+    vec3 V = normalize(u_camera_position - P);
+    vec3 color = vec3(0.0);
+    if (u_pass == PASS_BEAUTY) color += u_ambient * m.albedo;
+    if (u_pass == PASS_BEAUTY || u_pass == PASS_SUN_ONLY)
+        color += phong(N, V, u_sun_direction, u_sun_color, m);
+    if (u_pass == PASS_BEAUTY || u_pass == PASS_POINTS_ONLY) color += point_lights(P, N, V, m);
+    return color;
+}

@@ -1,0 +1,3 @@
+"""cappa's renderer: scene files, motion, GPU passes and output sinks."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,31 @@
+"""One error hierarchy; every message names where the problem is."""
+
+
+class CappaError(Exception):
+    """Base of every error cappa reports to a user (printed without a traceback)."""
+
+    exit_code = 1
+
+
+class SceneError(CappaError):
+    """A scene file, an override or a command-line value is wrong."""
+
+    exit_code = 2
+
+
+class ShaderError(CappaError):
+    """A shader failed to compile or link; the message points at glsl/<file>:<line>."""
+
+
+class GpuError(CappaError):
+    """No usable OpenGL context, or the GPU reported an error."""
+
+
+class EncoderError(CappaError):
+    """An output could not be written (ffmpeg failed, disk full, …)."""
+
+
+class Interrupted(CappaError):
+    """The render was stopped by SIGINT or SIGTERM."""
+
+    exit_code = 130

@@ -1,0 +1,1 @@
+"""Everything that talks to OpenGL. Only gl.context creates a context."""

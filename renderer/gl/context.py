@@ -1,0 +1,78 @@
+"""The one place a GL context is made: standalone EGL (llvmpipe on CPUs, the GPU's driver else)."""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+
+import moderngl
+
+from ..errors import GpuError
+
+REQUIRED_GL = 430  # storage buffers hold the balloons' lights
+_EGL_FIX = ("install Mesa's EGL: sudo apt-get install -y libegl1 libegl-mesa0 libgl1-mesa-dri"
+            " (or run `make setup`)")
+
+
+def create_context(device: int | None = None) -> moderngl.Context:
+    """A headless OpenGL ≥ 4.3 core context; `device` picks an EGL device by index."""
+    kwargs = {"standalone": True, "backend": "egl", "require": REQUIRED_GL}
+    if device is not None:
+        kwargs["device_index"] = device
+    try:
+        ctx = moderngl.create_context(**kwargs)
+    except Exception as exc:  # glcontext raises bare Exceptions with EGL's words
+        hint = _EGL_FIX if not ctypes.util.find_library("EGL") else "check `cappa info`"
+        raise GpuError(f"cannot create an EGL OpenGL {REQUIRED_GL // 100}.{REQUIRED_GL % 100 // 10}"
+                       f" context: {exc}; {hint}") from None
+    return ctx
+
+
+def context_info(ctx: moderngl.Context) -> dict:
+    return {
+        "vendor": ctx.info["GL_VENDOR"],
+        "renderer": ctx.info["GL_RENDERER"],
+        "version": ctx.info["GL_VERSION"],
+        "max_samples": ctx.max_samples,
+    }
+
+
+def egl_devices() -> list[dict]:
+    """The EGL devices the driver offers (EGL_EXT_device_enumeration), with DRM paths if known."""
+    name = os.environ.get("GLCONTEXT_LINUX_LIBEGL") or ctypes.util.find_library("EGL")
+    if not name:
+        return []
+    try:
+        egl = ctypes.CDLL(name)
+    except OSError:
+        return []
+    get = egl.eglGetProcAddress
+    get.restype = ctypes.c_void_p
+    get.argtypes = [ctypes.c_char_p]
+    query_ptr = get(b"eglQueryDevicesEXT")
+    string_ptr = get(b"eglQueryDeviceStringEXT")
+    if not query_ptr:
+        return []
+    query = ctypes.CFUNCTYPE(ctypes.c_uint, ctypes.c_int, ctypes.POINTER(ctypes.c_void_p),
+                             ctypes.POINTER(ctypes.c_int))(query_ptr)
+    count = ctypes.c_int(0)
+    if not query(0, None, ctypes.byref(count)):
+        return []
+    handles = (ctypes.c_void_p * count.value)()
+    query(count.value, handles, ctypes.byref(count))
+    describe = None
+    if string_ptr:
+        describe = ctypes.CFUNCTYPE(ctypes.c_char_p, ctypes.c_void_p, ctypes.c_int)(string_ptr)
+    devices = []
+    for index in range(count.value):
+        entry = {"index": index}
+        if describe:
+            extensions = describe(handles[index], 0x3055) or b""  # EGL_EXTENSIONS
+            entry["extensions"] = extensions.decode().split()
+            if "EGL_EXT_device_drm" in entry["extensions"]:
+                path = describe(handles[index], 0x3233)  # EGL_DRM_DEVICE_FILE_EXT
+                entry["drm"] = path.decode() if path else None
+            entry["software"] = "EGL_MESA_device_software" in entry["extensions"]
+        devices.append(entry)
+    return devices

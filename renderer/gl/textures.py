@@ -1,0 +1,51 @@
+"""Images from disk into GL textures (colour textures are sampled as display values)."""
+
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+from PIL import Image
+
+from ..errors import SceneError
+
+
+def read_rgba(path: str, size: tuple[int, int] | None = None) -> np.ndarray:
+    try:
+        image = Image.open(path)
+        image.load()
+    except (OSError, ValueError) as exc:
+        raise SceneError(f"cannot read texture '{path}': {exc}") from None
+    image = image.convert("RGBA")
+    if size is not None and image.size != size:
+        image = image.resize(size, Image.Resampling.LANCZOS)
+    return np.asarray(image)
+
+
+def _finish(texture, repeat: bool = True):
+    texture.build_mipmaps()
+    texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+    texture.repeat_x = texture.repeat_y = repeat
+    return texture
+
+
+def color_texture(ctx: moderngl.Context, path: str) -> moderngl.Texture:
+    rgba = read_rgba(path)
+    return _finish(ctx.texture((rgba.shape[1], rgba.shape[0]), 4, rgba.tobytes()))
+
+
+def color_texture_array(ctx: moderngl.Context, paths: tuple[str, ...]) -> moderngl.TextureArray:
+    """Layers of one size (the first image's); others are resized to it."""
+    first = read_rgba(paths[0])
+    size = (first.shape[1], first.shape[0])
+    layers = [first] + [read_rgba(p, size) for p in paths[1:]]
+    data = np.stack(layers).tobytes()
+    return _finish(ctx.texture_array((size[0], size[1], len(layers)), 4, data))
+
+
+def height_texture(ctx: moderngl.Context, heights: np.ndarray) -> moderngl.Texture:
+    """Float heights, linearly filtered and clamped at the edges (as the CPU sampler assumes)."""
+    texture = ctx.texture((heights.shape[1], heights.shape[0]), 1,
+                          np.ascontiguousarray(heights, dtype="f4").tobytes(), dtype="f4")
+    texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
+    texture.repeat_x = texture.repeat_y = False
+    return texture

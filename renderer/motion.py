@@ -1,0 +1,330 @@
+"""frame_state(scene, t): where everything is at time t. Pure numpy; no GL, no clock.
+
+Randomness is seeded per object (numpy.random.default_rng([seed, stream, index])), so adding a
+balloon never reshuffles the others. The physics balloons are integrated with a fixed step from
+t = 0, so a frame is the same whether rendered alone, in a shard or in a full run.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import CameraState, fit_camera, make_camera
+from .geometry import mouth_y
+from .scene import Scene
+from .terrain_data import HeightField, height_field
+
+CIRCLE, WAYPOINTS, PHYSICS = "circle", "waypoints", "physics"
+STREAM_BALLOON, STREAM_WAYPOINTS, STREAM_PHYSICS, STREAM_FLEET = 1, 2, 3, 4
+PHYSICS_DT = 1.0 / 120.0
+_GOLDEN = (np.sqrt(5.0) - 1) / 2  # low-discrepancy spreads: every radius and height distinct
+_SILVER = np.sqrt(2.0) - 1
+
+
+def srgb_to_linear(c) -> np.ndarray:
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def direction_from_angles(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
+    az, el = np.radians(azimuth_deg), np.radians(elevation_deg)
+    return np.array([np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)])
+
+
+# --- the static part of the fleet ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class WaypointPath:
+    points: np.ndarray  # (k, 3) world positions the balloon passes through
+    times: np.ndarray  # (k + 1,) time at each waypoint within one lap (last = lap time)
+
+    def position(self, t: float) -> np.ndarray:
+        """Closed uniform Catmull–Rom through the points; segment time ∝ chord length."""
+        lap = self.times[-1]
+        s = t % lap
+        k = int(np.searchsorted(self.times, s, side="right") - 1)
+        k = min(k, len(self.points) - 1)
+        u = (s - self.times[k]) / (self.times[k + 1] - self.times[k])
+        n = len(self.points)
+        p0, p1, p2, p3 = (self.points[(k + j) % n] for j in (-1, 0, 1, 2))
+        u2, u3 = u * u, u * u * u
+        return 0.5 * (
+            2 * p1 + (-p0 + p2) * u + (2 * p0 - 5 * p1 + 4 * p2 - p3) * u2
+            + (-p0 + 3 * p1 - 3 * p2 + p3) * u3
+        )
+
+
+class PhysicsTrack:
+    """A balloon flown by gravity, buoyancy, wind and burner events, stepped from t = 0.
+
+    Steps are memoised, and the k-th step is computed from the (k-1)-th the same way whatever
+    asked for it, so a state is identical whether reached in one go or frame by frame.
+    """
+
+    def __init__(self, scene: Scene, index: int, field: HeightField, size: float):
+        b, p = scene.balloons, scene.balloons.physics
+        rng = np.random.default_rng([scene.seed, STREAM_PHYSICS, index])
+        self.params = p
+        self.center = np.array([b.center[0], b.center[1]])
+        self.max_radius = b.radius[1]
+        self.floor_clearance = size * (1 - mouth_y(b.stretch)) + 1.0
+        self.ceiling = b.height[1] + 6.0
+        self.field = field
+        # Wind: a few slow sinusoids per axis with seeded frequencies and phases: smooth, random.
+        self.wind_freq = p.wind_change * rng.uniform(0.4, 1.6, (2, 3))
+        self.wind_phase = rng.uniform(0, 2 * np.pi, (2, 3))
+        self.wind_weight = rng.uniform(0.5, 1.0, (2, 3))
+        self.wind_weight /= self.wind_weight.sum(axis=1, keepdims=True)
+        if p.start is not None:
+            start = np.array(p.start, dtype=np.float64)
+        else:
+            angle = rng.uniform(0, 2 * np.pi)
+            r = rng.uniform(0.3, 0.6) * self.max_radius
+            start = np.array([self.center[0] + r * np.cos(angle), np.mean(b.height),
+                              self.center[1] + r * np.sin(angle)])
+        self.states = [np.concatenate([start, np.zeros(3)])]
+
+    def wind(self, t: float) -> np.ndarray:
+        waves = self.wind_weight * np.sin(2 * np.pi * self.wind_freq * t + self.wind_phase)
+        w = self.params.wind * waves.sum(axis=1)
+        return np.array([w[0], 0.0, w[1]])
+
+    def burner(self, t: float) -> float:
+        return sum(e.strength for e in self.params.burner if e.at <= t < e.at + e.duration)
+
+    def floor(self, x: float, z: float) -> float:
+        return float(self.field.world_height(x, z)) + self.floor_clearance
+
+    def _step(self, state: np.ndarray, t: float) -> np.ndarray:
+        p = self.params
+        pos, vel = state[:3], state[3:]
+        acc = p.drag * (self.wind(t) - vel)
+        acc[1] = p.buoyancy - p.gravity + self.burner(t) - 0.5 * vel[1]
+        floor = self.floor(pos[0], pos[2])
+        if pos[1] < floor + 3.0:  # the pilot's instinct: a short burn rather than a landing
+            acc[1] += 1.2 * (floor + 3.0 - pos[1])
+        if pos[1] > self.ceiling:
+            acc[1] -= 1.0 * (pos[1] - self.ceiling)
+        offset = pos[[0, 2]] - self.center
+        distance = np.hypot(*offset)
+        if distance > self.max_radius:  # stay over the valley, inside the frame
+            pull = -0.3 * (distance - self.max_radius) * offset / distance
+            acc[[0, 2]] += pull
+        vel = vel + acc * PHYSICS_DT
+        pos = pos + vel * PHYSICS_DT
+        floor = self.floor(pos[0], pos[2])
+        if pos[1] < floor:
+            pos[1], vel[1] = floor, max(vel[1], 0.0)
+        return np.concatenate([pos, vel])
+
+    def state(self, t: float) -> np.ndarray:
+        """Position and velocity at time t (linear between the two fixed steps around it)."""
+        step = max(0.0, t) / PHYSICS_DT
+        k = int(np.floor(step))
+        while len(self.states) <= k + 1:
+            n = len(self.states)
+            self.states.append(self._step(self.states[-1], (n - 1) * PHYSICS_DT))
+        a, b = self.states[k], self.states[k + 1]
+        return a + (b - a) * (step - k)
+
+
+@dataclass(frozen=True)
+class Fleet:
+    kinds: tuple[str, ...]
+    size: np.ndarray  # (n,) envelope radius
+    texture: np.ndarray  # (n,) index into balloons.envelope_textures
+    spin: np.ndarray  # (n, 2) yaw phase and rate (radians, radians/s)
+    light_color: np.ndarray  # (n, 3) display colour
+    light_intensity: np.ndarray  # (n,)
+    radius: np.ndarray  # (n,) circle R (circles only; NaN otherwise)
+    height: np.ndarray  # (n,) circle H
+    omega: np.ndarray  # (n,) circle ω
+    phase: np.ndarray  # (n,) circle starting angle
+    bob_amplitude: np.ndarray  # (n,) A
+    bob_omega: np.ndarray  # (n,) ω_b
+    paths: dict  # index → WaypointPath
+    tracks: dict  # index → PhysicsTrack
+
+
+def motion_kind(scene: Scene, index: int) -> str:
+    b = scene.balloons
+    if index < b.physics.count:
+        return PHYSICS
+    every = b.waypoints.every
+    if every and (index - b.physics.count) % every == every - 1:
+        return WAYPOINTS
+    return CIRCLE
+
+
+def _lerp(bounds: tuple[float, float], u) -> np.ndarray:
+    return bounds[0] + (bounds[1] - bounds[0]) * np.asarray(u)
+
+
+@functools.lru_cache(maxsize=16)
+def fleet(scene: Scene) -> Fleet:
+    b = scene.balloons
+    n = b.count
+    field = height_field(scene.terrain, scene.seed)
+    offsets = np.random.default_rng([scene.seed, STREAM_FLEET]).uniform(0, 1, 2)
+    idx = np.arange(n)
+    per = [np.random.default_rng([scene.seed, STREAM_BALLOON, i]) for i in range(n)]
+    draws = np.array([g.uniform(0, 1, 10) for g in per]).reshape(n, 10)
+    palette = np.asarray(b.light.colors, dtype=np.float64)
+    kinds = tuple(motion_kind(scene, i) for i in range(n))
+    size = _lerp(b.size, draws[:, 0])
+    paths, tracks = {}, {}
+    for i, kind in enumerate(kinds):
+        if kind == WAYPOINTS:
+            paths[i] = _waypoint_path(scene, i)
+        elif kind == PHYSICS:
+            tracks[i] = PhysicsTrack(scene, i, field, size[i])
+    circle = np.array([k == CIRCLE for k in kinds])
+    nan = np.full(n, np.nan)
+    return Fleet(
+        kinds=kinds,
+        size=size,
+        texture=np.minimum((draws[:, 1] * len(b.envelope_textures)).astype(int),
+                           len(b.envelope_textures) - 1),
+        spin=np.stack([draws[:, 2] * 2 * np.pi, (draws[:, 3] - 0.5) * 0.1], axis=1),
+        light_color=palette[np.minimum((draws[:, 4] * len(palette)).astype(int), len(palette) - 1)],
+        light_intensity=_lerp(b.light.intensity, draws[:, 5]),
+        radius=np.where(circle, _lerp(b.radius, (offsets[0] + idx * _GOLDEN) % 1.0), nan),
+        height=np.where(circle, _lerp(b.height, (offsets[1] + idx * _SILVER) % 1.0), nan),
+        omega=np.where(circle, _lerp(b.omega, draws[:, 6]), nan),
+        phase=draws[:, 7] * 2 * np.pi,
+        bob_amplitude=_lerp(b.bob_amplitude, draws[:, 8]),
+        bob_omega=_lerp(b.bob_omega, draws[:, 9]),
+        paths=paths,
+        tracks=tracks,
+    )
+
+
+def _waypoint_path(scene: Scene, index: int) -> WaypointPath:
+    b, w = scene.balloons, scene.balloons.waypoints
+    rng = np.random.default_rng([scene.seed, STREAM_WAYPOINTS, index])
+    # Random points around the centre, sorted by angle so the loop does not cross itself.
+    angles = np.sort(rng.uniform(0, 2 * np.pi, w.points))
+    radii = _lerp(b.radius, rng.uniform(0.15, 1.0, w.points))
+    heights = _lerp(b.height, rng.uniform(0, 1, w.points))
+    points = np.stack([b.center[0] + radii * np.cos(angles), heights,
+                       b.center[1] + radii * np.sin(angles)], axis=1)
+    chords = np.linalg.norm(np.roll(points, -1, axis=0) - points, axis=1)
+    speed = _lerp(w.speed, rng.uniform())
+    return WaypointPath(points, np.concatenate([[0.0], np.cumsum(chords) / speed]))
+
+
+# --- per-frame state -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SunState:
+    direction: np.ndarray  # the light's incident vector L: from the drawn sun towards the scene
+    position: np.ndarray
+    radius: float
+    color: np.ndarray  # display colour
+    intensity: float
+
+
+@dataclass(frozen=True)
+class FrameState:
+    time: float
+    frame: int | None
+    camera: CameraState
+    sun: SunState
+    kinds: tuple[str, ...]
+    positions: np.ndarray  # (n, 3) envelope centres, world space
+    yaw: np.ndarray  # (n,)
+    size: np.ndarray  # (n,) envelope radii
+    texture: np.ndarray  # (n,) envelope texture index
+    light_position: np.ndarray  # (n, 3)
+    light_color: np.ndarray  # (n, 3) display colour
+    light_intensity: np.ndarray  # (n,)
+    light_range: float
+
+
+def balloon_positions(scene: Scene, t: float) -> np.ndarray:
+    f = fleet(scene)
+    cx, cz = scene.balloons.center
+    angle = f.phase + f.omega * t
+    bob = f.bob_amplitude * np.sin(f.bob_omega * t)
+    pos = np.stack([cx + f.radius * np.cos(angle), f.height + bob, cz + f.radius * np.sin(angle)], 1)
+    for i, path in f.paths.items():
+        pos[i] = path.position(t)
+        pos[i, 1] += bob[i]
+    for i, track in f.tracks.items():
+        pos[i] = track.state(t)[:3]
+    return pos
+
+
+def sun_state(scene: Scene) -> SunState:
+    s = scene.sun
+    towards_sun = direction_from_angles(s.azimuth, s.elevation)
+    centre = np.array([scene.balloons.center[0], 0.0, scene.balloons.center[1]])
+    position = centre + towards_sun * s.distance
+    return SunState(-towards_sun, position, s.radius, np.asarray(s.color, float), s.intensity)
+
+
+def scene_camera(scene: Scene, aspect: float) -> CameraState:
+    c = scene.camera
+    far = 2.5 * (scene.sun.distance + float(np.linalg.norm(np.subtract(c.position, c.target))))
+    return make_camera(c.position, c.target, c.fov, aspect, far)
+
+
+def points_of_interest(scene: Scene) -> np.ndarray:
+    """What the automatic camera keeps in frame: the terrain, every balloon's whole path (not its
+    position now, so the camera does not depend on time), and the sun's disc."""
+    f, b = fleet(scene), scene.balloons
+    field = height_field(scene.terrain, scene.seed)
+    angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    # The ground under the flight area (the terrain runs on beyond it, out to the horizon).
+    reach = min(b.radius[1] * 1.1, scene.terrain.size / 2)
+    gx, gz = b.center[0] + reach * np.cos(angles), b.center[1] + reach * np.sin(angles)
+    pts = [np.stack([gx, field.world_height(gx, gz), gz], 1)]
+    for i, kind in enumerate(f.kinds):
+        top = f.size[i] * 1.05
+        bottom = f.size[i] * (1.8 - mouth_y(b.stretch))
+        if kind == CIRCLE:
+            ring = np.stack([b.center[0] + f.radius[i] * np.cos(angles), np.full(24, f.height[i]),
+                             b.center[1] + f.radius[i] * np.sin(angles)], 1)
+            lift = f.bob_amplitude[i]
+        elif kind == WAYPOINTS:
+            lap = f.paths[i].times[-1]
+            ring = np.array([f.paths[i].position(t) for t in np.linspace(0, lap, 48)])
+            lift = f.bob_amplitude[i]
+        else:
+            track = f.tracks[i]
+            r = track.max_radius
+            ring = np.stack([track.center[0] + r * np.cos(angles), np.full(24, b.height[1]),
+                             track.center[1] + r * np.sin(angles)], 1)
+            lift = 0.0
+        pts += [ring + [0, top + lift, 0], ring - [0, bottom + lift, 0]]
+    sun = sun_state(scene)
+    pts.append(sun.position + np.array([[0, sun.radius, 0], [0, -sun.radius, 0]]))
+    return np.concatenate(pts)
+
+
+@functools.lru_cache(maxsize=16)
+def auto_camera(scene: Scene, aspect: float) -> CameraState:
+    fr = scene.framing
+    forward = direction_from_angles(scene.sun.azimuth, fr.pitch)  # look towards the sunset
+    return fit_camera(points_of_interest(scene), forward, fr.fov, aspect, fr.margin)
+
+
+def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
+    f = fleet(scene)
+    positions = balloon_positions(scene, t)
+    yaw = f.spin[:, 0] + f.spin[:, 1] * t
+    offset = scene.balloons.light.offset * f.size
+    light_position = positions + np.stack([np.zeros_like(offset), offset, np.zeros_like(offset)], 1)
+    aspect = scene.output.width / scene.output.height
+    camera = scene_camera(scene, aspect) if scene.camera else auto_camera(scene, aspect)
+    return FrameState(
+        time=t, frame=frame, camera=camera, sun=sun_state(scene), kinds=f.kinds,
+        positions=positions, yaw=yaw, size=f.size, texture=f.texture,
+        light_position=light_position, light_color=f.light_color,
+        light_intensity=f.light_intensity, light_range=scene.balloons.light.range,
+    )

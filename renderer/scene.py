@@ -1,0 +1,211 @@
+"""The scene: frozen dataclasses with defaults for everything, validated by pydantic.
+
+Colours are display (sRGB) values in [0, 1]; angles are degrees unless a name says otherwise;
+lengths are world units (the terrain is `terrain.size` units wide). Ranges `[lo, hi]` are the
+bounds that seeded random values are drawn from.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import field
+from typing import Annotated, Literal
+
+from pydantic import AfterValidator, ConfigDict, Field
+
+MAX_PIXELS = 7680 * 4320  # 8K: a bigger frame is a typo, not a wish
+MAX_FRAMES = 1_000_000
+MAX_BALLOONS = 10_000
+
+
+def _ordered(value: tuple[float, float]) -> tuple[float, float]:
+    if value[0] > value[1]:
+        raise ValueError(f"range [{value[0]}, {value[1]}] must be [low, high] with low <= high")
+    return value
+
+
+Unit = Annotated[float, Field(ge=0.0, le=1.0)]
+Color = tuple[Unit, Unit, Unit]
+Vec3 = tuple[float, float, float]
+Range = Annotated[tuple[float, float], AfterValidator(_ordered)]
+PositiveRange = Annotated[
+    tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]], AfterValidator(_ordered)
+]
+Preset = Literal[
+    "ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow"
+]
+
+
+def scene_type(cls):
+    """A frozen dataclass whose unknown keys are errors."""
+    cls = dataclasses.dataclass(frozen=True)(cls)
+    cls.__pydantic_config__ = ConfigDict(extra="forbid")
+    return cls
+
+
+@scene_type
+class Output:
+    width: Annotated[int, Field(ge=16, le=7680)] = 1280
+    height: Annotated[int, Field(ge=16, le=4320)] = 720
+    fps: Annotated[float, Field(gt=0, le=240)] = 30.0
+    frames: Annotated[int, Field(ge=1, le=MAX_FRAMES)] = 300
+    start: Annotated[float, Field(ge=0)] = 0.0  # scene time of frame 0, seconds
+    samples: Literal[1, 2, 4, 8] = 4  # MSAA samples per pixel
+    crf: Annotated[int, Field(ge=0, le=51)] = 20
+    preset: Preset = "veryfast"
+
+    def __post_init__(self) -> None:
+        if self.width * self.height > MAX_PIXELS:
+            raise ValueError(f"{self.width}x{self.height} is more than 8K ({MAX_PIXELS} pixels)")
+
+
+@scene_type
+class Camera:
+    position: Vec3
+    target: Vec3 = (0.0, 0.0, 0.0)
+    fov: Annotated[float, Field(gt=5, lt=150)] = 45.0  # vertical, degrees
+
+
+@scene_type
+class Framing:
+    """How the automatic camera is placed when the scene sets none."""
+
+    fov: Annotated[float, Field(gt=5, lt=150)] = 40.0
+    pitch: Annotated[float, Field(ge=-80, le=10)] = -12.0  # degrees; negative looks down
+    margin: Annotated[float, Field(ge=0, le=0.5)] = 0.06  # fraction of the frame kept free
+
+
+@scene_type
+class Limits:
+    low: Unit = 0.16  # height-map units; below: the first (valley) texture
+    high: Unit = 0.30  # above: the second (rock) texture
+
+    def __post_init__(self) -> None:
+        if not self.low < self.high:
+            raise ValueError(f"limits.low ({self.low}) must be below limits.high ({self.high})")
+
+
+@scene_type
+class Noise:
+    """The seeded fBm height map added to the base one (amplitude 0: the base map exactly)."""
+
+    amplitude: Annotated[float, Field(ge=0, le=1)] = 0.06
+    frequency: Annotated[float, Field(gt=0, le=64)] = 5.0  # features across the terrain
+    octaves: Annotated[int, Field(ge=1, le=8)] = 5
+
+
+@scene_type
+class Terrain:
+    heightmap: str = "heightmap.png"  # any grayscale PNG, 8 or 16 bit, square
+    textures: tuple[str, str] = ("terrain_low.png", "terrain_high.png")
+    texture_repeat: Annotated[float, Field(gt=0, le=256)] = 6.0
+    size: Annotated[float, Field(gt=0, le=1e5)] = 80.0  # world width and depth
+    y_offset: Annotated[float, Field(ge=0, le=10)] = 0.5  # the spec's Y_OFFSET, object space
+    quads: Annotated[int, Field(ge=1, le=2048)] = 256  # per side
+    limits: Limits = field(default_factory=Limits)
+    noise: Noise = field(default_factory=Noise)
+
+
+@scene_type
+class Sun:
+    color: Color = (1.0, 0.62, 0.32)
+    intensity: Annotated[float, Field(ge=0, le=100)] = 2.2
+    azimuth: float = 0.0  # degrees around +Y from +Z towards +X; the sun is at -Z when 180
+    elevation: Annotated[float, Field(ge=-10, le=90)] = 7.0
+    distance: Annotated[float, Field(gt=0)] = 260.0
+    radius: Annotated[float, Field(gt=0)] = 9.0
+    disc_brightness: Annotated[float, Field(ge=0, le=100)] = 2.0  # the disc against the sky
+
+
+@scene_type
+class Sky:
+    zenith: Color = (0.16, 0.20, 0.38)
+    horizon: Color = (0.95, 0.56, 0.36)
+    glow: Color = (1.0, 0.55, 0.25)  # around the sun
+    ambient: Color = (0.36, 0.42, 0.62)
+    ambient_intensity: Annotated[float, Field(ge=0, le=10)] = 0.3
+    haze: Annotated[float, Field(ge=0, le=1)] = 0.006  # extinction per world unit
+    exposure: Annotated[float, Field(gt=0, le=100)] = 1.0
+
+
+@scene_type
+class Light:
+    """The point light each balloon carries at its burner."""
+
+    colors: Annotated[tuple[Color, ...], Field(min_length=1)] = (
+        (1.0, 0.55, 0.18),
+        (1.0, 0.70, 0.30),
+        (1.0, 0.42, 0.12),
+        (1.0, 0.82, 0.50),
+        (0.95, 0.35, 0.20),
+    )
+    intensity: PositiveRange = (3.0, 8.0)
+    range: Annotated[float, Field(gt=0, le=1e4)] = 28.0  # no light reaches further
+    falloff: Annotated[float, Field(gt=0, le=1e4)] = 8.0  # distance where it has fallen to 1/2
+    glow: Annotated[float, Field(ge=0, le=10)] = 0.12  # burner light seen through the fabric
+    offset: float = -1.55  # burner height relative to the envelope centre, in envelope radii
+
+
+@scene_type
+class Burn:
+    at: Annotated[float, Field(ge=0)]  # seconds
+    duration: Annotated[float, Field(gt=0)] = 2.0
+    strength: Annotated[float, Field(ge=0, le=50)] = 1.5  # extra upward acceleration, m/s²
+
+
+@scene_type
+class Physics:
+    """Balloons that fly by gravity, buoyancy, wind and scripted burner events."""
+
+    count: Annotated[int, Field(ge=0, le=MAX_BALLOONS)] = 1
+    gravity: Annotated[float, Field(ge=0, le=100)] = 9.81
+    buoyancy: Annotated[float, Field(ge=0, le=100)] = 9.55  # lift of the warm air, m/s²
+    drag: Annotated[float, Field(ge=0, le=10)] = 0.35  # relaxation towards the wind, 1/s
+    wind: Annotated[float, Field(ge=0, le=50)] = 2.0  # typical wind speed, units/s
+    wind_change: Annotated[float, Field(gt=0, le=10)] = 0.08  # how fast the wind turns, Hz
+    burner: tuple[Burn, ...] = (Burn(at=1.0), Burn(at=6.0, duration=2.5), Burn(at=12.0, duration=3))
+    start: Vec3 | None = None  # default: a seeded point inside the flight volume
+
+
+@scene_type
+class Waypoints:
+    every: Annotated[int, Field(ge=0, le=MAX_BALLOONS)] = 4  # each n-th balloon; 0: none
+    points: Annotated[int, Field(ge=3, le=64)] = 6
+    speed: PositiveRange = (1.5, 3.0)  # units per second
+
+
+@scene_type
+class Balloons:
+    count: Annotated[int, Field(ge=1, le=MAX_BALLOONS)] = 9
+    center: tuple[float, float] = (0.0, 0.0)  # the common centre C in the XOZ plane
+    height: Range = (22.0, 38.0)  # H, world y of each circle's centre
+    radius: PositiveRange = (6.0, 32.0)  # R, each balloon a different one
+    omega: Range = (0.04, 0.12)  # ω, radians per second
+    bob_amplitude: Annotated[tuple[float, float], AfterValidator(_ordered)] = (0.25, 0.7)
+    bob_omega: Range = (0.35, 0.8)  # ω_b of Δy = A·sin(ω_b·t), radians per second
+    size: PositiveRange = (1.7, 2.2)  # envelope radius
+    stretch: Annotated[float, Field(ge=0, le=2)] = 0.55  # envelope elongation below the equator
+    envelope_textures: Annotated[tuple[str, ...], Field(min_length=5)] = tuple(
+        f"envelope_{i}.png" for i in range(6)
+    )
+    basket_texture: str = "basket.png"
+    light: Light = field(default_factory=Light)
+    waypoints: Waypoints = field(default_factory=Waypoints)
+    physics: Physics = field(default_factory=Physics)
+
+
+@scene_type
+class Scene:
+    name: str = "cappadocia"
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 1
+    output: Output = field(default_factory=Output)
+    camera: Camera | None = None  # None: framed automatically
+    framing: Framing = field(default_factory=Framing)
+    terrain: Terrain = field(default_factory=Terrain)
+    sun: Sun = field(default_factory=Sun)
+    sky: Sky = field(default_factory=Sky)
+    balloons: Balloons = field(default_factory=Balloons)
+
+    def frame_time(self, frame: int) -> float:
+        """Scene time of a frame: time is an input, never a clock."""
+        return self.output.start + frame / self.output.fps

@@ -1,0 +1,86 @@
+"""The terrain's height map on the CPU: the base map plus the seeded noise, and sampling it."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+from PIL import Image
+
+from .errors import SceneError
+from .noise import fbm
+from .scene import Noise, Terrain
+
+NOISE_STREAM = 101
+
+
+def read_heightmap(path: str) -> np.ndarray:
+    """A square grayscale PNG (8 or 16 bit) as float32 in [0, 1]; colour images use red."""
+    try:
+        image = Image.open(path)
+        image.load()
+    except (OSError, ValueError) as exc:
+        raise SceneError(f"terrain.heightmap: cannot read '{path}': {exc}") from None
+    if image.mode in ("I;16", "I;16B", "I;16L", "I"):
+        array = np.asarray(image, dtype=np.float64)
+        scale = 65535.0 if array.max() > 255 or image.mode.startswith("I;16") else 255.0
+        heights = array / scale
+    else:
+        heights = np.asarray(image.convert("RGB"), dtype=np.float64)[..., 0] / 255.0
+    if heights.shape[0] != heights.shape[1]:
+        raise SceneError(f"terrain.heightmap: '{path}' is {heights.shape[1]}x{heights.shape[0]};"
+                         " a height map must be square")
+    return np.clip(heights, 0.0, 1.0).astype(np.float32)
+
+
+@functools.lru_cache(maxsize=8)
+def _combined(path: str, seed: int, noise: Noise) -> np.ndarray:
+    base = read_heightmap(path)
+    if noise.amplitude == 0:
+        return base
+    rng = np.random.default_rng([seed, NOISE_STREAM])
+    extra = fbm(base.shape[0], noise.frequency, noise.octaves, rng)
+    combined = np.clip(base + noise.amplitude * extra, 0.0, 1.0).astype(np.float32)
+    combined.setflags(write=False)
+    return combined
+
+
+@dataclass(frozen=True)
+class HeightField:
+    """Heights in height-map units (row = v, column = u), and the world placement of the plane."""
+
+    heights: np.ndarray
+    size: float
+    y_offset: float
+
+    @property
+    def dim(self) -> int:
+        return self.heights.shape[0]
+
+    def sample_uv(self, u, v) -> np.ndarray:
+        """Bilinear, clamp-to-edge: what GL's linear filter returns for texture(height_map, uv)."""
+        h, dim = self.heights, self.dim
+        x = np.clip(np.asarray(u, dtype=np.float64) * dim - 0.5, 0, dim - 1)
+        y = np.clip(np.asarray(v, dtype=np.float64) * dim - 0.5, 0, dim - 1)
+        x0 = np.minimum(np.floor(x).astype(int), dim - 2)
+        y0 = np.minimum(np.floor(y).astype(int), dim - 2)
+        fx, fy = x - x0, y - y0
+        top = h[y0, x0] * (1 - fx) + h[y0, x0 + 1] * fx
+        bottom = h[y0 + 1, x0] * (1 - fx) + h[y0 + 1, x0 + 1] * fx
+        return top * (1 - fy) + bottom * fy
+
+    def world_height(self, x, z) -> np.ndarray:
+        """World y of the terrain surface above world (x, z)."""
+        u = np.asarray(x) / self.size + 0.5
+        v = np.asarray(z) / self.size + 0.5
+        return self.size * self.y_offset * self.sample_uv(u, v)
+
+    @property
+    def top(self) -> float:
+        return float(self.size * self.y_offset * self.heights.max())
+
+
+def height_field(terrain: Terrain, seed: int) -> HeightField:
+    return HeightField(_combined(terrain.heightmap, seed, terrain.noise), terrain.size,
+                       terrain.y_offset)

@@ -1,0 +1,48 @@
+# Cappadocia at sunset: hot-air balloons drifting over a valley of tuff ridges and fairy chimneys.
+# Every key is optional: `cappa schema` lists them all with their defaults.
+name: cappadocia
+seed: 7
+
+output:
+  width: 1280
+  height: 720
+  fps: 30
+  frames: 300
+  samples: 4
+
+framing:
+  fov: 42
+  pitch: -9
+
+terrain:
+  heightmap: heightmap.png
+  textures: [terrain_low.png, terrain_high.png]
+  size: 220
+  texture_repeat: 20
+  y_offset: 0.16
+  limits: {low: 0.16, high: 0.30}
+  noise: {amplitude: 0.06, frequency: 5}
+
+sun:
+  color: [1.0, 0.58, 0.28]
+  intensity: 2.4
+  azimuth: 0
+  elevation: 4.5
+  distance: 420
+  radius: 13
+  disc_brightness: 1.4
+
+sky:
+  haze: 0.0028
+
+balloons:
+  count: 9
+  height: [20, 36]
+  radius: [6, 34]
+  waypoints: {every: 4, points: 6, speed: [1.5, 3.0]}
+  physics:
+    count: 1
+    burner:
+      - {at: 1.0, duration: 2.0, strength: 1.5}
+      - {at: 5.0, duration: 2.5, strength: 1.5}
+      - {at: 9.0, duration: 3.0, strength: 1.2}
