@@ -78,6 +78,8 @@ def parse_yaml(text: str, source: str) -> tuple[dict, dict[KeyPath, str]]:
 
 def _construct(loader, node, path: KeyPath, where: dict, source: str) -> Any:
     where[path] = f"{source}:{node.start_mark.line + 1}"
+    if not node.tag.startswith("tag:yaml.org,2002:") or "python" in node.tag:
+        raise SceneError(f"{where[path]}: tag {node.tag} is not allowed in a scene file")
     if isinstance(node, yaml.MappingNode):
         loader.flatten_mapping(node)
         out: dict = {}
@@ -92,8 +94,6 @@ def _construct(loader, node, path: KeyPath, where: dict, source: str) -> Any:
         return out
     if isinstance(node, yaml.SequenceNode):
         return [_construct(loader, n, path + (i,), where, source) for i, n in enumerate(node.value)]
-    if not node.tag.startswith("tag:yaml.org,2002:") or "python" in node.tag:
-        raise SceneError(f"{where[path]}: tag {node.tag} is not allowed in a scene file")
     return loader.construct_object(node)
 
 
@@ -138,10 +138,11 @@ def _dotted(path: KeyPath) -> str:
 
 
 def _origin(path: KeyPath, where: dict[KeyPath, str]) -> str:
-    for cut in range(len(path), -1, -1):
+    for cut in range(len(path), 0, -1):
         if path[:cut] in where:
             return where[path[:cut]]
-    return "<scene>"
+    deeper = [origin for key, origin in where.items() if key[: len(path)] == path and key]
+    return deeper[0] if deeper else where.get((), "<scene>")
 
 
 def _clean_loc(loc: tuple) -> KeyPath:

@@ -45,8 +45,8 @@ def scene_type(cls):
 
 @scene_type
 class Output:
-    width: Annotated[int, Field(ge=16, le=7680)] = 1280
-    height: Annotated[int, Field(ge=16, le=4320)] = 720
+    width: Annotated[int, Field(ge=16, le=16384)] = 1280
+    height: Annotated[int, Field(ge=16, le=16384)] = 720
     fps: Annotated[float, Field(gt=0, le=240)] = 30.0
     frames: Annotated[int, Field(ge=1, le=MAX_FRAMES)] = 300
     start: Annotated[float, Field(ge=0)] = 0.0  # scene time of frame 0, seconds

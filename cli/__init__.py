@@ -1,0 +1,1 @@
+"""cappa's command line."""

@@ -1,0 +1,141 @@
+"""The render loop: frames stream from the GPU to the sink through a bounded queue.
+
+The main thread renders frame i+1 while writer threads encode frame i; buffers are recycled
+from a fixed pool, so memory stays flat whatever the frame count. An exception in a writer is
+re-raised in the main thread at once; an interrupt or failure aborts the sink (no partial file).
+"""
+
+from __future__ import annotations
+
+import queue
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import Interrupted
+from .motion import frame_state
+from .scene import Scene
+from .sinks import FrameSink
+
+_STOP = None
+
+
+@dataclass
+class RenderStats:
+    frames: int
+    wall_s: float
+    first_frame_s: float
+
+    @property
+    def fps(self) -> float:
+        return self.frames / self.wall_s if self.wall_s > 0 else 0.0
+
+
+class _Writers:
+    def __init__(self, sink: FrameSink, pool: queue.Queue, depth: int):
+        self.sink, self.pool = sink, pool
+        self.work: queue.Queue = queue.Queue(maxsize=depth)
+        self.error: BaseException | None = None
+        self.threads = [threading.Thread(target=self._run, daemon=True, name=f"cappa-writer-{i}")
+                        for i in range(sink.workers)]
+        for thread in self.threads:
+            thread.start()
+
+    def _run(self) -> None:
+        while True:
+            item = self.work.get()
+            if item is _STOP:
+                return
+            index, buffer = item
+            try:
+                if self.error is None:
+                    self.sink.write(index, buffer)
+            except BaseException as exc:  # handed to the main thread, never swallowed
+                self.error = self.error or exc
+            finally:
+                self.pool.put(buffer)
+
+    def check(self) -> None:
+        if self.error is not None:
+            raise self.error
+
+    def put(self, index: int, buffer: np.ndarray) -> None:
+        while True:
+            self.check()
+            try:
+                self.work.put((index, buffer), timeout=0.1)
+                return
+            except queue.Full:
+                continue
+
+    def join(self) -> None:
+        for _ in self.threads:
+            self.work.put(_STOP)
+        for thread in self.threads:
+            thread.join()
+        self.check()
+
+
+def _raise_interrupted(signum, _frame):
+    raise Interrupted(f"interrupted by {signal.Signals(signum).name}")
+
+
+def render_to_sink(
+    scene: Scene,
+    renderer,
+    frames: Iterable[int],
+    sink: FrameSink,
+    on_frame: Callable[[int], None] | None = None,
+    started: float | None = None,
+) -> RenderStats:
+    """Render `frames` (indices into the full run) into `sink`; commit it only if all succeed."""
+    started = time.perf_counter() if started is None else started
+    frames = list(frames)
+    depth = 2 * sink.workers + 1
+    pool: queue.Queue = queue.Queue()
+    for _ in range(depth + sink.workers + 1):
+        pool.put(np.empty((renderer.height, renderer.width, 4), dtype=np.uint8))
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        previous = {sig: signal.signal(sig, _raise_interrupted) for sig in (signal.SIGTERM,)}
+    writers = _Writers(sink, pool, depth)
+    first_frame_s = 0.0
+    try:
+        for done, index in enumerate(frames, start=1):
+            buffer = pool.get()
+            renderer.render(frame_state(scene, scene.frame_time(index), index), buffer)
+            writers.put(index, buffer)
+            if done == 1:
+                first_frame_s = time.perf_counter() - started
+            if on_frame:
+                on_frame(done)
+        writers.join()
+        sink.close()
+    except KeyboardInterrupt:
+        _abort(writers, sink)
+        raise Interrupted("interrupted by SIGINT") from None
+    except BaseException:
+        _abort(writers, sink)
+        raise
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return RenderStats(len(frames), time.perf_counter() - started, first_frame_s)
+
+
+def _abort(writers: _Writers, sink: FrameSink) -> None:
+    writers.error = writers.error or Interrupted("stopped")
+    try:
+        while True:
+            writers.work.get_nowait()
+    except queue.Empty:
+        pass
+    for _ in writers.threads:
+        writers.work.put(_STOP)
+    sink.abort()  # first: a writer blocked on ffmpeg's pipe is released when ffmpeg goes
+    for thread in writers.threads:
+        thread.join(timeout=10)

@@ -1,0 +1,160 @@
+"""Motion: circles, bobbing, waypoints, the physics balloon, and seeding per object."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from renderer.motion import (CIRCLE, PHYSICS, WAYPOINTS, balloon_positions, fleet, frame_state,
+                             motion_kind)
+from renderer.load import load_scene_text
+from tests.conftest import tiny
+
+TIMES = np.linspace(0, 60, 97)
+
+
+def test_default_scene_has_every_kind_of_motion_also_with_12_balloons():
+    for count in (9, 12, 5):
+        kinds = set(fleet(tiny(f"balloons.count={count}")).kinds)
+        assert kinds == {CIRCLE, WAYPOINTS, PHYSICS}, count
+
+
+def test_circling_balloons_keep_their_radius_and_have_distinct_r_and_h():
+    scene = tiny("balloons.count=40")
+    f = fleet(scene)
+    circles = [i for i, k in enumerate(f.kinds) if k == CIRCLE]
+    assert len(circles) >= 25
+    cx, cz = scene.balloons.center
+    for t in TIMES:
+        pos = balloon_positions(scene, t)[circles]
+        assert np.allclose(np.hypot(pos[:, 0] - cx, pos[:, 2] - cz), f.radius[circles])
+    assert len(np.unique(np.round(f.radius[circles], 6))) == len(circles)
+    assert len(np.unique(np.round(f.height[circles], 6))) == len(circles)
+    lo, hi = scene.balloons.radius
+    assert np.all((f.radius[circles] >= lo) & (f.radius[circles] <= hi))
+
+
+def test_bob_is_a_sine_of_its_own_omega():
+    scene = tiny()
+    f = fleet(scene)
+    i = f.kinds.index(CIRCLE)
+    ys = np.array([balloon_positions(scene, t)[i, 1] for t in TIMES])
+    expected = f.height[i] + f.bob_amplitude[i] * np.sin(f.bob_omega[i] * TIMES)
+    assert np.allclose(ys, expected)
+    assert 0 < f.bob_amplitude[i] < 2 and 0 < f.bob_omega[i] < 2  # gentle, like a real balloon
+
+
+def test_circles_turn_at_their_omega():
+    scene = tiny()
+    f = fleet(scene)
+    i = f.kinds.index(CIRCLE)
+    a, b = balloon_positions(scene, 0.0)[i], balloon_positions(scene, 1.0)[i]
+    cx, cz = scene.balloons.center
+    turned = np.arctan2(b[2] - cz, b[0] - cx) - np.arctan2(a[2] - cz, a[0] - cx)
+    assert np.isclose((turned + np.pi) % (2 * np.pi) - np.pi, f.omega[i])
+
+
+def test_waypoint_balloons_pass_through_their_waypoints():
+    scene = tiny("balloons.bob_amplitude=[0,0]")
+    f = fleet(scene)
+    for i, path in f.paths.items():
+        for k, point in enumerate(path.points):
+            assert np.allclose(balloon_positions(scene, path.times[k])[i], point)
+        lap = path.times[-1]
+        speeds = [np.linalg.norm(path.position(t + 0.01) - path.position(t)) / 0.01
+                  for t in np.linspace(0, lap, 50)]
+        assert 0.3 < np.median(speeds) < 6  # units per second: drifting, not racing
+
+
+def test_physics_balloon_rises_after_a_burn_and_sinks_without():
+    scene = tiny("balloons.physics.burner=[{at: 20, duration: 4, strength: 2}]")
+    i = fleet(scene).kinds.index(PHYSICS)
+    y = {t: balloon_positions(scene, t)[i, 1] for t in (8.0, 18.0, 20.0, 26.0)}
+    assert y[18.0] < y[8.0]  # no burner: the balloon sinks
+    assert y[26.0] > y[20.0] + 1  # after the burn it has climbed
+
+
+def test_physics_frame_alone_equals_frame_after_stepping_from_zero():
+    def make():
+        return load_scene_text("seed: 7", ["balloons.physics.count=2"])
+
+    fleet.cache_clear()
+    alone = balloon_positions(make(), 11.9)
+    fleet.cache_clear()
+    scene = make()
+    for t in np.arange(0, 11.9, 1 / 30):
+        balloon_positions(scene, t)
+    assert np.array_equal(alone, balloon_positions(scene, 11.9))
+
+
+def test_physics_balloon_stays_in_a_sensible_volume():
+    scene = tiny("balloons.physics.burner=[{at: 0, duration: 40, strength: 4}]")
+    f = fleet(scene)
+    i = f.kinds.index(PHYSICS)
+    track = f.tracks[i]
+    for t in np.linspace(0, 240, 120):
+        x, y, z = balloon_positions(scene, t)[i]
+        assert y >= track.floor(x, z) - 1e-6
+        assert y < scene.balloons.height[1] + 25
+        assert np.hypot(x, z) < scene.balloons.radius[1] * 1.6
+
+
+def test_adding_a_balloon_reshuffles_no_other():
+    a, b = fleet(tiny("balloons.count=9")), fleet(tiny("balloons.count=10"))
+    pa, pb = balloon_positions(tiny("balloons.count=9"), 5.0), balloon_positions(
+        tiny("balloons.count=10"), 5.0)
+    assert np.array_equal(pa, pb[:9])
+    assert np.array_equal(a.texture, b.texture[:9])
+
+
+def test_seeds_give_different_fleets_and_are_reproducible():
+    assert np.array_equal(balloon_positions(tiny("seed=3"), 2.0), balloon_positions(tiny("seed=3"), 2.0))
+    assert not np.allclose(balloon_positions(tiny("seed=3"), 2.0), balloon_positions(tiny("seed=4"), 2.0))
+
+
+def test_envelope_textures_vary_and_every_one_is_reachable():
+    n = len(tiny().balloons.envelope_textures)
+    assert n >= 5
+    seen = set()
+    for seed in range(6):
+        textures = fleet(tiny(f"seed={seed}", "balloons.count=8")).texture
+        assert len(set(textures)) > 1
+        seen |= set(textures.tolist())
+    assert seen == set(range(n))
+
+
+def test_lights_ride_with_their_balloons():
+    scene = tiny()
+    for t in (0.0, 7.0):
+        s = frame_state(scene, t)
+        offset = s.light_position - s.positions
+        assert np.allclose(offset[:, [0, 2]], 0)
+        assert np.allclose(offset[:, 1], scene.balloons.light.offset * s.size)
+    f = fleet(scene)
+    lo, hi = scene.balloons.light.intensity
+    assert np.all((f.light_intensity >= lo) & (f.light_intensity <= hi))
+    assert len({tuple(c) for c in f.light_color}) > 1
+
+
+def test_motion_kinds_are_stable_per_index():
+    scene = tiny("balloons.count=20")
+    assert [motion_kind(scene, i) for i in range(20)] == list(fleet(scene).kinds)
+
+
+def test_auto_camera_frames_balloons_and_sun():
+    scene = tiny("balloons.count=12")
+    w, h = scene.output.width, scene.output.height
+    for t in (0.0, 10.0, 30.0):
+        s = frame_state(scene, t)
+        px = s.camera.project(s.positions, w, h)
+        assert np.all((px[:, 0] > 0) & (px[:, 0] < w) & (px[:, 1] > 0) & (px[:, 1] < h))
+        sun = s.camera.project(s.sun.position[None], w, h)[0]
+        assert 0 < sun[0] < w and 0 < sun[1] < h and sun[2] > 0
+
+
+def test_sun_direction_points_from_the_drawn_sun_to_the_scene():
+    scene = tiny()
+    s = frame_state(scene, 0.0)
+    centre = np.array([scene.balloons.center[0], 0, scene.balloons.center[1]])
+    towards = centre - s.sun.position
+    assert np.allclose(s.sun.direction, towards / np.linalg.norm(towards))
+    assert s.sun.position[1] > 0  # above the horizon, low: a sunset
