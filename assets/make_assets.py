@@ -73,10 +73,17 @@ def fields(size: int = 512) -> np.ndarray:
     g = rng(10)
     y, x = (np.mgrid[0:size, 0:size] + 0.5) / size
     sites = g.uniform(0, 1, (34, 2))
-    palette = np.array([
-        (0.42, 0.47, 0.20), (0.55, 0.52, 0.25), (0.66, 0.55, 0.30), (0.35, 0.42, 0.18),
-        (0.60, 0.46, 0.28), (0.48, 0.50, 0.26), (0.72, 0.62, 0.38),
-    ])
+    palette = np.array(
+        [
+            (0.42, 0.47, 0.20),
+            (0.55, 0.52, 0.25),
+            (0.66, 0.55, 0.30),
+            (0.35, 0.42, 0.18),
+            (0.60, 0.46, 0.28),
+            (0.48, 0.50, 0.26),
+            (0.72, 0.62, 0.38),
+        ]
+    )
     best = np.full((size, size), np.inf)
     second = np.full((size, size), np.inf)
     owner = np.zeros((size, size), int)

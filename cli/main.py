@@ -78,13 +78,23 @@ def pick_frame(scene, time_s: float | None, frame: int | None) -> tuple[float, i
 def pass_option(func):
     from renderer.gl.renderer import PASSES
 
-    return click.option("--pass", "pass_name", type=click.Choice(PASSES), default="beauty",
-                        show_default=True, help="What to draw: the picture or a debug view.")(func)
+    return click.option(
+        "--pass",
+        "pass_name",
+        type=click.Choice(PASSES),
+        default="beauty",
+        show_default=True,
+        help="What to draw: the picture or a debug view.",
+    )(func)
 
 
 def device_option(func):
-    return click.option("--device", type=int, default=None,
-                        help="EGL device index (see `cappa info`); default: the driver's first.")(func)
+    return click.option(
+        "--device",
+        type=int,
+        default=None,
+        help="EGL device index (see `cappa info`); default: the driver's first.",
+    )(func)
 
 
 class CappaGroup(click.Group):
@@ -117,8 +127,12 @@ def main():
 
 @main.command()
 @scene_arguments
-@click.option("-o", "--output", type=click.Path(), help="out.mp4, out.gif, frames/f_####.png or "
-              "a folder; default out/<scene name>.mp4")
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(),
+    help="out.mp4, out.gif, frames/f_####.png or a folder; default out/<scene name>.mp4",
+)
 @click.option("--frame-range", metavar="A-B", help="Render only frames A..B (inclusive).")
 @pass_option
 @click.option("--crf", type=click.IntRange(0, 51), help="H.264 quality (lower is better).")
@@ -126,8 +140,22 @@ def main():
 @device_option
 @click.option("--quiet", is_flag=True, help="No progress output.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
-def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, pass_name, crf,
-           preset, device, quiet, as_json):
+def render(
+    scene_path,
+    overrides,
+    seed,
+    size,
+    fps,
+    frames,
+    output,
+    frame_range,
+    pass_name,
+    crf,
+    preset,
+    device,
+    quiet,
+    as_json,
+):
     """Render a scene to a video or a PNG sequence."""
     started = time.perf_counter()
     if crf is not None:
@@ -153,14 +181,22 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
 
     progress = Progress(len(selected), quiet=quiet or as_json)
     stats = render_to_sink(scene, renderer, selected, sink, progress, started)
-    summary = {"frames": stats.frames, "wall_s": round(stats.wall_s, 3), "fps": round(stats.fps, 3),
-               "first_frame_s": round(stats.first_frame_s, 3), "output": str(sink.path),
-               "size": f"{o.width}x{o.height}", "pass": pass_name}
+    summary = {
+        "frames": stats.frames,
+        "wall_s": round(stats.wall_s, 3),
+        "fps": round(stats.fps, 3),
+        "first_frame_s": round(stats.first_frame_s, 3),
+        "output": str(sink.path),
+        "size": f"{o.width}x{o.height}",
+        "pass": pass_name,
+    }
     if as_json:
         click.echo(json.dumps(summary))
     elif not quiet:
-        click.echo(f"rendered {stats.frames} frames in {stats.wall_s:.1f}s "
-                   f"({stats.fps:.2f} fps) → {sink.path}")
+        click.echo(
+            f"rendered {stats.frames} frames in {stats.wall_s:.1f}s "
+            f"({stats.fps:.2f} fps) → {sink.path}"
+        )
 
 
 @main.command()
@@ -195,8 +231,10 @@ def validate(scene_path, overrides, seed, size, fps, frames):
     """Check a scene file (and overrides) without rendering."""
     scene = load(scene_path, overrides, seed, size, fps, frames)
     o = scene.output
-    click.echo(f"ok: {scene_path}: '{scene.name}', seed {scene.seed}, {o.width}x{o.height}, "
-               f"{o.frames} frames at {o.fps:g} fps, {scene.balloons.count} balloons")
+    click.echo(
+        f"ok: {scene_path}: '{scene.name}', seed {scene.seed}, {o.width}x{o.height}, "
+        f"{o.frames} frames at {o.fps:g} fps, {scene.balloons.count} balloons"
+    )
 
 
 @main.command()
@@ -240,10 +278,16 @@ def info(as_json, device):
     report["egl_devices"] = egl_devices()
     exe = imageio_ffmpeg.get_ffmpeg_exe()
     listing = subprocess.run([exe, "-hide_banner", "-encoders"], capture_output=True, text=True)
-    encoders = [line.split()[1] for line in listing.stdout.splitlines()
-                if line.startswith(" V") and len(line.split()) > 1]
-    report["ffmpeg"] = {"path": exe, "version": imageio_ffmpeg.get_ffmpeg_version(),
-                        "video_encoders": encoders}
+    encoders = [
+        line.split()[1]
+        for line in listing.stdout.splitlines()
+        if line.startswith(" V") and len(line.split()) > 1
+    ]
+    report["ffmpeg"] = {
+        "path": exe,
+        "version": imageio_ffmpeg.get_ffmpeg_version(),
+        "video_encoders": encoders,
+    }
     if as_json:
         click.echo(json.dumps(report, indent=2))
         return
@@ -251,8 +295,10 @@ def info(as_json, device):
     if "error" in gl:
         click.echo(f"GL:       {gl['error']}")
     else:
-        click.echo(f"GL:       {gl['renderer']} ({gl['vendor']}), {gl['version']}, "
-                   f"MSAA up to {gl['max_samples']}x")
+        click.echo(
+            f"GL:       {gl['renderer']} ({gl['vendor']}), {gl['version']}, "
+            f"MSAA up to {gl['max_samples']}x"
+        )
     for d in report["egl_devices"]:
         kind = "software" if d.get("software") else (d.get("drm") or "device")
         click.echo(f"EGL:      device {d['index']}: {kind}")

@@ -31,8 +31,10 @@ class Progress:
         if self.bar:
             width = 30
             filled = int(width * done / self.total)
-            line = (f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{self.total} "
-                    f"{fps:5.1f} fps  ETA {eta:5.0f}s")
+            line = (
+                f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{self.total} "
+                f"{fps:5.1f} fps  ETA {eta:5.0f}s"
+            )
             self.stream.write(line + ("\n" if done == self.total else ""))
         else:
             self.stream.write(f"frame {done}/{self.total}  {fps:.2f} fps  ETA {eta:.0f}s\n")

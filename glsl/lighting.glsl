@@ -1,4 +1,4 @@
-// Phong reflection (ambient + diffuse + specular) for the sun and the balloons' point lights.
+// Phong shading of a surface point: ambient, the sun, and the balloons' point lights.
 // Point lights are culled per screen tile on the CPU: a fragment loops over its tile's list only.
 
 struct PointLight {
@@ -11,28 +11,7 @@ layout(std430, binding = 2) readonly buffer Tiles { uint u_tiles[]; };  // (offs
 uniform int u_tile_size;
 uniform int u_tiles_x;
 
-struct Material {
-    vec3 albedo;      // linear
-    float specular;   // k_s
-    float shininess;
-};
-
-// One light's Phong contribution: diffuse + specular, in the light's colour.
-vec3 phong(vec3 N, vec3 V, vec3 L_incident, vec3 light, Material m) {
-    vec3 to_light = -L_incident;
-    float n_dot_l = dot(N, to_light);
-    if (n_dot_l <= 0.0) return vec3(0.0);
-    vec3 R = reflect(L_incident, N);
-    float spec = pow(max(dot(R, V), 0.0), m.shininess);
-    return light * (m.albedo * n_dot_l + m.specular * spec);
-}
-
-// Smooth inverse-square falloff that reaches exactly 0 at the light's range.
-float attenuation(float dist, float range, float falloff) {
-    float ratio = dist / range;
-    float window = clamp(1.0 - ratio * ratio * ratio * ratio, 0.0, 1.0);
-    return window * window / (1.0 + (dist * dist) / (falloff * falloff));
-}
+#include "phong.glsl"
 
 vec3 point_light(uint id, vec3 P, vec3 N, vec3 V, Material m) {
     PointLight light = u_lights[id];

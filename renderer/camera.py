@@ -52,12 +52,20 @@ def perspective(fov_deg: float, aspect: float, near: float, far: float) -> np.nd
 def make_camera(position, target, fov: float, aspect: float, far: float) -> CameraState:
     position, target = np.asarray(position, float), np.asarray(target, float)
     near = max(0.05, 0.002 * far)
-    return CameraState(position, target, fov, near, far, look_at(position, target),
-                       perspective(fov, aspect, near, far))
+    return CameraState(
+        position,
+        target,
+        fov,
+        near,
+        far,
+        look_at(position, target),
+        perspective(fov, aspect, near, far),
+    )
 
 
-def fit_camera(points: np.ndarray, forward: np.ndarray, fov: float, aspect: float,
-               margin: float) -> CameraState:
+def fit_camera(
+    points: np.ndarray, forward: np.ndarray, fov: float, aspect: float, margin: float
+) -> CameraState:
     """The nearest camera looking along `forward` that sees every point inside the margin.
 
     In the camera basis a point (x, y, z) is in frame when |x - a| ≤ tx·(z + d) (and likewise

@@ -34,7 +34,7 @@ def grid(quads: int) -> Mesh:
 
 
 def sphere(longitudes: int = 48, latitudes: int = 32) -> Mesh:
-    """Unit sphere at the origin; u runs around from +X, v from the top pole (0) to the bottom (1)."""
+    """Unit sphere at the origin; u runs around from +X, v from the top pole (0) to the bottom."""
     v, u = np.mgrid[0 : latitudes + 1, 0 : longitudes + 1]
     v, u = v / latitudes, u / longitudes
     theta, phi = v * np.pi, u * 2 * np.pi
@@ -127,5 +127,8 @@ def basket_and_rigging(stretch: float) -> Mesh:
         attach = np.array([sx * ring_r * 0.7, ring_y, sz * ring_r * 0.7])
         parts.append(box(corner, attach, 0.025))
     vertices = np.concatenate(parts)
-    return Mesh(vertices, np.arange(len(vertices), dtype=np.uint32),
-                ("in_position:3", "in_normal:3", "in_uv:2"))
+    return Mesh(
+        vertices,
+        np.arange(len(vertices), dtype=np.uint32),
+        ("in_position:3", "in_normal:3", "in_uv:2"),
+    )

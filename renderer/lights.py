@@ -13,8 +13,9 @@ from .camera import CameraState
 TILE = 16
 
 
-def light_footprints(positions: np.ndarray, reach: float, camera: CameraState, width: int,
-                     height: int) -> np.ndarray:
+def light_footprints(
+    positions: np.ndarray, reach: float, camera: CameraState, width: int, height: int
+) -> np.ndarray:
     """Per light, the pixel rectangle (x0, y0, x1, y1) its range sphere can cover (y from the
     top; empty rectangles for lights wholly behind the camera)."""
     view = np.c_[positions, np.ones(len(positions))] @ camera.view.T
@@ -26,16 +27,24 @@ def light_footprints(positions: np.ndarray, reach: float, camera: CameraState, w
     clear = depth - reach > camera.near
     safe = np.where(clear, depth - reach, 1.0)
     rx, ry = fx * reach / safe, fy * reach / safe
-    rect = np.stack([projected[:, 0] - rx, projected[:, 1] - ry,
-                     projected[:, 0] + rx, projected[:, 1] + ry], axis=1)
+    rect = np.stack(
+        [projected[:, 0] - rx, projected[:, 1] - ry, projected[:, 0] + rx, projected[:, 1] + ry],
+        axis=1,
+    )
     straddles = ~clear & (depth + reach > camera.near)  # crosses the near plane: the whole frame
     rect[straddles] = (0, 0, width, height)
     rect[depth + reach <= camera.near] = (1, 1, 0, 0)
     return rect
 
 
-def bin_lights(positions: np.ndarray, reach: float, camera: CameraState, width: int, height: int,
-               tile: int = TILE) -> tuple[np.ndarray, int]:
+def bin_lights(
+    positions: np.ndarray,
+    reach: float,
+    camera: CameraState,
+    width: int,
+    height: int,
+    tile: int = TILE,
+) -> tuple[np.ndarray, int]:
     """The Tiles buffer: (offset, count) per tile, row-major from the top-left, then light ids."""
     tiles_x, tiles_y = -(-width // tile), -(-height // tile)
     n_tiles = tiles_x * tiles_y

@@ -53,7 +53,9 @@ class WaypointPath:
         p0, p1, p2, p3 = (self.points[(k + j) % n] for j in (-1, 0, 1, 2))
         u2, u3 = u * u, u * u * u
         return 0.5 * (
-            2 * p1 + (-p0 + p2) * u + (2 * p0 - 5 * p1 + 4 * p2 - p3) * u2
+            2 * p1
+            + (-p0 + p2) * u
+            + (2 * p0 - 5 * p1 + 4 * p2 - p3) * u2
             + (-p0 + 3 * p1 - 3 * p2 + p3) * u3
         )
 
@@ -84,8 +86,13 @@ class PhysicsTrack:
         else:
             angle = rng.uniform(0, 2 * np.pi)
             r = rng.uniform(0.3, 0.6) * self.max_radius
-            start = np.array([self.center[0] + r * np.cos(angle), np.mean(b.height),
-                              self.center[1] + r * np.sin(angle)])
+            start = np.array(
+                [
+                    self.center[0] + r * np.cos(angle),
+                    np.mean(b.height),
+                    self.center[1] + r * np.sin(angle),
+                ]
+            )
         self.states = [np.concatenate([start, np.zeros(3)])]
 
     def wind(self, t: float) -> np.ndarray:
@@ -187,8 +194,9 @@ def fleet(scene: Scene) -> Fleet:
     return Fleet(
         kinds=kinds,
         size=size,
-        texture=np.minimum((draws[:, 1] * len(b.envelope_textures)).astype(int),
-                           len(b.envelope_textures) - 1),
+        texture=np.minimum(
+            (draws[:, 1] * len(b.envelope_textures)).astype(int), len(b.envelope_textures) - 1
+        ),
         spin=np.stack([draws[:, 2] * 2 * np.pi, (draws[:, 3] - 0.5) * 0.1], axis=1),
         light_color=palette[np.minimum((draws[:, 4] * len(palette)).astype(int), len(palette) - 1)],
         light_intensity=_lerp(b.light.intensity, draws[:, 5]),
@@ -210,8 +218,10 @@ def _waypoint_path(scene: Scene, index: int) -> WaypointPath:
     angles = np.sort(rng.uniform(0, 2 * np.pi, w.points))
     radii = _lerp(b.radius, rng.uniform(0.15, 1.0, w.points))
     heights = _lerp(b.height, rng.uniform(0, 1, w.points))
-    points = np.stack([b.center[0] + radii * np.cos(angles), heights,
-                       b.center[1] + radii * np.sin(angles)], axis=1)
+    points = np.stack(
+        [b.center[0] + radii * np.cos(angles), heights, b.center[1] + radii * np.sin(angles)],
+        axis=1,
+    )
     chords = np.linalg.norm(np.roll(points, -1, axis=0) - points, axis=1)
     speed = _lerp(w.speed, rng.uniform())
     return WaypointPath(points, np.concatenate([[0.0], np.cumsum(chords) / speed]))
@@ -251,7 +261,9 @@ def balloon_positions(scene: Scene, t: float) -> np.ndarray:
     cx, cz = scene.balloons.center
     angle = f.phase + f.omega * t
     bob = f.bob_amplitude * np.sin(f.bob_omega * t)
-    pos = np.stack([cx + f.radius * np.cos(angle), f.height + bob, cz + f.radius * np.sin(angle)], 1)
+    pos = np.stack(
+        [cx + f.radius * np.cos(angle), f.height + bob, cz + f.radius * np.sin(angle)], 1
+    )
     for i, path in f.paths.items():
         pos[i] = path.position(t)
         pos[i, 1] += bob[i]
@@ -288,8 +300,14 @@ def points_of_interest(scene: Scene) -> np.ndarray:
         top = f.size[i] * 1.05
         bottom = f.size[i] * (1.8 - mouth_y(b.stretch))
         if kind == CIRCLE:
-            ring = np.stack([b.center[0] + f.radius[i] * np.cos(angles), np.full(24, f.height[i]),
-                             b.center[1] + f.radius[i] * np.sin(angles)], 1)
+            ring = np.stack(
+                [
+                    b.center[0] + f.radius[i] * np.cos(angles),
+                    np.full(24, f.height[i]),
+                    b.center[1] + f.radius[i] * np.sin(angles),
+                ],
+                1,
+            )
             lift = f.bob_amplitude[i]
         elif kind == WAYPOINTS:
             lap = f.paths[i].times[-1]
@@ -298,8 +316,14 @@ def points_of_interest(scene: Scene) -> np.ndarray:
         else:
             track = f.tracks[i]
             r = track.max_radius
-            ring = np.stack([track.center[0] + r * np.cos(angles), np.full(24, b.height[1]),
-                             track.center[1] + r * np.sin(angles)], 1)
+            ring = np.stack(
+                [
+                    track.center[0] + r * np.cos(angles),
+                    np.full(24, b.height[1]),
+                    track.center[1] + r * np.sin(angles),
+                ],
+                1,
+            )
             lift = 0.0
         pts += [ring + [0, top + lift, 0], ring - [0, bottom + lift, 0]]
     sun = sun_state(scene)
@@ -323,8 +347,17 @@ def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
     aspect = scene.output.width / scene.output.height
     camera = scene_camera(scene, aspect) if scene.camera else auto_camera(scene, aspect)
     return FrameState(
-        time=t, frame=frame, camera=camera, sun=sun_state(scene), kinds=f.kinds,
-        positions=positions, yaw=yaw, size=f.size, texture=f.texture,
-        light_position=light_position, light_color=f.light_color,
-        light_intensity=f.light_intensity, light_range=scene.balloons.light.range,
+        time=t,
+        frame=frame,
+        camera=camera,
+        sun=sun_state(scene),
+        kinds=f.kinds,
+        positions=positions,
+        yaw=yaw,
+        size=f.size,
+        texture=f.texture,
+        light_position=light_position,
+        light_color=f.light_color,
+        light_intensity=f.light_intensity,
+        light_range=scene.balloons.light.range,
     )

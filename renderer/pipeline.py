@@ -40,8 +40,10 @@ class _Writers:
         self.sink, self.pool = sink, pool
         self.work: queue.Queue = queue.Queue(maxsize=depth)
         self.error: BaseException | None = None
-        self.threads = [threading.Thread(target=self._run, daemon=True, name=f"cappa-writer-{i}")
-                        for i in range(sink.workers)]
+        self.threads = [
+            threading.Thread(target=self._run, daemon=True, name=f"cappa-writer-{i}")
+            for i in range(sink.workers)
+        ]
         for thread in self.threads:
             thread.start()
 

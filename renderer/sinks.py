@@ -27,8 +27,9 @@ os.umask(_UMASK)
 def temporary_beside(target: Path) -> Path:
     """A fresh hidden name in the target's folder (same file system, so the rename is atomic)."""
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=f".partial{target.suffix}",
-                                dir=target.parent)
+    fd, name = tempfile.mkstemp(
+        prefix=f".{target.stem}.", suffix=f".partial{target.suffix}", dir=target.parent
+    )
     os.close(fd)
     os.chmod(name, 0o666 & ~_UMASK)  # what a plain open() would have made, not mkstemp's 0600
     return Path(name)
@@ -39,7 +40,8 @@ def write_png(path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESSI
     temp = temporary_beside(path)
     try:
         Image.fromarray(np.ascontiguousarray(frame[..., :3])).save(
-            temp, format="PNG", compress_level=compress_level)
+            temp, format="PNG", compress_level=compress_level
+        )
         os.replace(temp, path)
     except BaseException:
         temp.unlink(missing_ok=True)
@@ -63,14 +65,16 @@ class FrameSink:
 
 
 class PngSequence(FrameSink):
-    """frame_####.png: each '#' run is the zero-padded frame number. Parallel: zlib drops the GIL."""
+    """frame_####.png: a run of # is the zero-padded frame number. Parallel: zlib drops the GIL."""
 
     workers = 2
 
     def __init__(self, pattern: Path, compress_level: int = PNG_COMPRESSION):
         if not _PADDING.search(pattern.name):
-            raise SceneError(f"-o {pattern}: a PNG sequence needs '#' for the frame number "
-                             "(e.g. frames/frame_####.png)")
+            raise SceneError(
+                f"-o {pattern}: a PNG sequence needs '#' for the frame number "
+                "(e.g. frames/frame_####.png)"
+            )
         self.path = pattern
         self.compress_level = compress_level
         pattern.parent.mkdir(parents=True, exist_ok=True)
@@ -93,15 +97,37 @@ class FfmpegSink(FrameSink):
         self.temp = temporary_beside(path)
         self.log = tempfile.TemporaryFile()
         command = [
-            imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-loglevel", "error", "-y",
-            "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-r", f"{fps}",
-            "-i", "pipe:0", "-an", *codec_args, "-f", self.container, str(self.temp),
+            imageio_ffmpeg.get_ffmpeg_exe(),
+            "-hide_banner",
+            "-loglevel",
+            "error",
+            "-y",
+            "-f",
+            "rawvideo",
+            "-pix_fmt",
+            "rgba",
+            "-s",
+            f"{width}x{height}",
+            "-r",
+            f"{fps}",
+            "-i",
+            "pipe:0",
+            "-an",
+            *codec_args,
+            "-f",
+            self.container,
+            str(self.temp),
         ]
         try:
             # Its own session: a Ctrl-C in the terminal reaches cappa, which stops ffmpeg itself
             # after removing the partial file, instead of ffmpeg dying half-way on its own.
-            self.process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                                            stderr=self.log, start_new_session=True)
+            self.process = subprocess.Popen(
+                command,
+                stdin=subprocess.PIPE,
+                stdout=subprocess.DEVNULL,
+                stderr=self.log,
+                start_new_session=True,
+            )
         except OSError as exc:
             self.temp.unlink(missing_ok=True)
             raise EncoderError(f"cannot start ffmpeg: {exc}") from None
@@ -118,7 +144,9 @@ class FfmpegSink(FrameSink):
             self.process.stdin.write(memoryview(frame).cast("B"))
         except (BrokenPipeError, OSError):
             self.process.wait()
-            raise EncoderError(f"ffmpeg failed writing {self.path}: {self._ffmpeg_said()}") from None
+            raise EncoderError(
+                f"ffmpeg failed writing {self.path}: {self._ffmpeg_said()}"
+            ) from None
 
     def close(self) -> None:
         try:
@@ -149,11 +177,28 @@ class Mp4Sink(FfmpegSink):
 
     def __init__(self, path: Path, width: int, height: int, fps: float, crf: int, preset: str):
         if width % 2 or height % 2:
-            raise SceneError(f"-o {path}: H.264 (yuv420p) needs even dimensions, got "
-                             f"{width}x{height}; set output.width/height (or --size) to even values")
-        super().__init__(path, width, height, fps, [
-            "-c:v", "libx264", "-preset", preset, "-crf", str(crf), "-pix_fmt", "yuv420p",
-            "-movflags", "+faststart"])
+            raise SceneError(
+                f"-o {path}: H.264 (yuv420p) needs even dimensions, got "
+                f"{width}x{height}; set output.width/height (or --size) to even values"
+            )
+        super().__init__(
+            path,
+            width,
+            height,
+            fps,
+            [
+                "-c:v",
+                "libx264",
+                "-preset",
+                preset,
+                "-crf",
+                str(crf),
+                "-pix_fmt",
+                "yuv420p",
+                "-movflags",
+                "+faststart",
+            ],
+        )
 
 
 class GifSink(FfmpegSink):
@@ -162,13 +207,29 @@ class GifSink(FfmpegSink):
     container = "gif"
 
     def __init__(self, path: Path, width: int, height: int, fps: float):
-        super().__init__(path, width, height, fps, [
-            "-vf", "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer",
-            "-loop", "0"])
+        super().__init__(
+            path,
+            width,
+            height,
+            fps,
+            [
+                "-vf",
+                "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer",
+                "-loop",
+                "0",
+            ],
+        )
 
 
-def open_sink(path: Path, width: int, height: int, fps: float, crf: int = 20,
-              preset: str = "veryfast", png_compression: int = PNG_COMPRESSION) -> FrameSink:
+def open_sink(
+    path: Path,
+    width: int,
+    height: int,
+    fps: float,
+    crf: int = 20,
+    preset: str = "veryfast",
+    png_compression: int = PNG_COMPRESSION,
+) -> FrameSink:
     """The sink a path asks for: *.mp4, *.gif, a '#' pattern *.png, or a folder of PNGs."""
     suffix = path.suffix.lower()
     if suffix == ".mp4":
@@ -179,5 +240,7 @@ def open_sink(path: Path, width: int, height: int, fps: float, crf: int = 20,
         return PngSequence(path, png_compression)
     if path.is_dir() or not suffix:
         return PngSequence(path / "frame_####.png", png_compression)
-    raise SceneError(f"-o {path}: unknown output type '{suffix}' (use .mp4, .gif, "
-                     "frames/frame_####.png or a folder)")
+    raise SceneError(
+        f"-o {path}: unknown output type '{suffix}' (use .mp4, .gif, "
+        "frames/frame_####.png or a folder)"
+    )

@@ -21,22 +21,32 @@ def state_to_dict(scene: Scene, state: FrameState) -> dict:
             "position": _v(state.positions[i]),
             "size": round(float(state.size[i]), 6),
             "envelope_texture": int(state.texture[i]),
-            "light": {"position": _v(state.light_position[i]), "color": _v(state.light_color[i]),
-                      "intensity": round(float(state.light_intensity[i]), 6),
-                      "range": state.light_range},
+            "light": {
+                "position": _v(state.light_position[i]),
+                "color": _v(state.light_color[i]),
+                "intensity": round(float(state.light_intensity[i]), 6),
+                "range": state.light_range,
+            },
         }
         if kind == CIRCLE:
-            entry["circle"] = {"center": _v([cx, f.height[i], cz]), "radius": float(f.radius[i]),
-                               "omega": float(f.omega[i]),
-                               "bob": {"amplitude": float(f.bob_amplitude[i]),
-                                       "omega": float(f.bob_omega[i])}}
+            entry["circle"] = {
+                "center": _v([cx, f.height[i], cz]),
+                "radius": float(f.radius[i]),
+                "omega": float(f.omega[i]),
+                "bob": {"amplitude": float(f.bob_amplitude[i]), "omega": float(f.bob_omega[i])},
+            }
         balloons.append(entry)
     cam, sun = state.camera, state.sun
     return {
         "time": state.time,
         "frame": state.frame,
         "camera": {"position": _v(cam.position), "target": _v(cam.target), "fov": cam.fov},
-        "sun": {"direction": _v(sun.direction), "color": _v(sun.color),
-                "position": _v(sun.position), "radius": sun.radius, "intensity": sun.intensity},
+        "sun": {
+            "direction": _v(sun.direction),
+            "color": _v(sun.color),
+            "position": _v(sun.position),
+            "radius": sun.radius,
+            "intensity": sun.intensity,
+        },
         "balloons": balloons,
     }

@@ -29,8 +29,10 @@ def read_heightmap(path: str) -> np.ndarray:
     else:
         heights = np.asarray(image.convert("RGB"), dtype=np.float64)[..., 0] / 255.0
     if heights.shape[0] != heights.shape[1]:
-        raise SceneError(f"terrain.heightmap: '{path}' is {heights.shape[1]}x{heights.shape[0]};"
-                         " a height map must be square")
+        raise SceneError(
+            f"terrain.heightmap: '{path}' is {heights.shape[1]}x{heights.shape[0]};"
+            " a height map must be square"
+        )
     return np.clip(heights, 0.0, 1.0).astype(np.float32)
 
 
@@ -82,5 +84,6 @@ class HeightField:
 
 
 def height_field(terrain: Terrain, seed: int) -> HeightField:
-    return HeightField(_combined(terrain.heightmap, seed, terrain.noise), terrain.size,
-                       terrain.y_offset)
+    return HeightField(
+        _combined(terrain.heightmap, seed, terrain.noise), terrain.size, terrain.y_offset
+    )

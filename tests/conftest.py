@@ -13,6 +13,9 @@ def ctx():
     from renderer.gl.context import create_context
 
     context = create_context()
+    # A standalone context has no default framebuffer; transform-feedback tests need one bound.
+    scratch = context.simple_framebuffer((4, 4))
+    scratch.use()
     yield context
     context.release()
 

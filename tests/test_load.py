@@ -25,9 +25,18 @@ def test_empty_scene_gets_every_default():
 def test_default_scene_file_loads_with_its_fixed_keys():
     scene = load_scene(DEFAULT_SCENE)
     assert scene.name == "cappadocia"
-    for value in (scene.seed, scene.output.width, scene.output.height, scene.output.fps,
-                  scene.output.frames, scene.balloons.count, scene.terrain.heightmap,
-                  scene.terrain.limits.low, scene.terrain.limits.high, scene.sun.color):
+    for value in (
+        scene.seed,
+        scene.output.width,
+        scene.output.height,
+        scene.output.fps,
+        scene.output.frames,
+        scene.balloons.count,
+        scene.terrain.heightmap,
+        scene.terrain.limits.low,
+        scene.terrain.limits.high,
+        scene.sun.color,
+    ):
         assert value is not None
 
 
@@ -50,7 +59,9 @@ def test_bad_value_names_file_line_key_and_value():
 
 def test_unknown_key_suggests_the_right_one():
     message = error_of("balloons:\n  cont: 5\n")
-    assert "s.yaml:2" in message and "balloons.cont" in message and "did you mean 'count'" in message
+    assert (
+        "s.yaml:2" in message and "balloons.cont" in message and "did you mean 'count'" in message
+    )
 
 
 def test_yaml_syntax_error_gives_line_and_column():
@@ -63,11 +74,14 @@ def test_object_constructing_tags_are_refused():
     assert "not allowed" in error_of("x: !!python/name:os.system\n")
 
 
-@pytest.mark.parametrize("override, key", [
-    ("output.width=100000", "output.width"),
-    ("output.frames=100000000", "output.frames"),
-    ("balloons.count=5000000", "balloons.count"),
-])
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("output.width=100000", "output.width"),
+        ("output.frames=100000000", "output.frames"),
+        ("balloons.count=5000000", "balloons.count"),
+    ],
+)
 def test_absurd_sizes_are_refused(override, key):
     message = error_of("", [override])
     assert key in message and override in message

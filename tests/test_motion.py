@@ -4,9 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from renderer.motion import (CIRCLE, PHYSICS, WAYPOINTS, balloon_positions, fleet, frame_state,
-                             motion_kind)
 from renderer.load import load_scene_text
+from renderer.motion import (
+    CIRCLE,
+    PHYSICS,
+    WAYPOINTS,
+    balloon_positions,
+    fleet,
+    frame_state,
+    motion_kind,
+)
 from tests.conftest import tiny
 
 TIMES = np.linspace(0, 60, 97)
@@ -60,8 +67,10 @@ def test_waypoint_balloons_pass_through_their_waypoints():
         for k, point in enumerate(path.points):
             assert np.allclose(balloon_positions(scene, path.times[k])[i], point)
         lap = path.times[-1]
-        speeds = [np.linalg.norm(path.position(t + 0.01) - path.position(t)) / 0.01
-                  for t in np.linspace(0, lap, 50)]
+        speeds = [
+            np.linalg.norm(path.position(t + 0.01) - path.position(t)) / 0.01
+            for t in np.linspace(0, lap, 50)
+        ]
         assert 0.3 < np.median(speeds) < 6  # units per second: drifting, not racing
 
 
@@ -100,15 +109,21 @@ def test_physics_balloon_stays_in_a_sensible_volume():
 
 def test_adding_a_balloon_reshuffles_no_other():
     a, b = fleet(tiny("balloons.count=9")), fleet(tiny("balloons.count=10"))
-    pa, pb = balloon_positions(tiny("balloons.count=9"), 5.0), balloon_positions(
-        tiny("balloons.count=10"), 5.0)
+    pa, pb = (
+        balloon_positions(tiny("balloons.count=9"), 5.0),
+        balloon_positions(tiny("balloons.count=10"), 5.0),
+    )
     assert np.array_equal(pa, pb[:9])
     assert np.array_equal(a.texture, b.texture[:9])
 
 
 def test_seeds_give_different_fleets_and_are_reproducible():
-    assert np.array_equal(balloon_positions(tiny("seed=3"), 2.0), balloon_positions(tiny("seed=3"), 2.0))
-    assert not np.allclose(balloon_positions(tiny("seed=3"), 2.0), balloon_positions(tiny("seed=4"), 2.0))
+    assert np.array_equal(
+        balloon_positions(tiny("seed=3"), 2.0), balloon_positions(tiny("seed=3"), 2.0)
+    )
+    assert not np.allclose(
+        balloon_positions(tiny("seed=3"), 2.0), balloon_positions(tiny("seed=4"), 2.0)
+    )
 
 
 def test_envelope_textures_vary_and_every_one_is_reachable():

@@ -11,8 +11,10 @@ import moderngl
 from ..errors import GpuError
 
 REQUIRED_GL = 430  # storage buffers hold the balloons' lights
-_EGL_FIX = ("install Mesa's EGL: sudo apt-get install -y libegl1 libegl-mesa0 libgl1-mesa-dri"
-            " (or run `make setup`)")
+_EGL_FIX = (
+    "install Mesa's EGL: sudo apt-get install -y libegl1 libegl-mesa0 libgl1-mesa-dri"
+    " (or run `make setup`)"
+)
 
 
 def create_context(device: int | None = None) -> moderngl.Context:
@@ -24,8 +26,10 @@ def create_context(device: int | None = None) -> moderngl.Context:
         ctx = moderngl.create_context(**kwargs)
     except Exception as exc:  # glcontext raises bare Exceptions with EGL's words
         hint = _EGL_FIX if not ctypes.util.find_library("EGL") else "check `cappa info`"
-        raise GpuError(f"cannot create an EGL OpenGL {REQUIRED_GL // 100}.{REQUIRED_GL % 100 // 10}"
-                       f" context: {exc}; {hint}") from None
+        raise GpuError(
+            f"cannot create an EGL OpenGL {REQUIRED_GL // 100}.{REQUIRED_GL % 100 // 10}"
+            f" context: {exc}; {hint}"
+        ) from None
     return ctx
 
 
@@ -54,8 +58,9 @@ def egl_devices() -> list[dict]:
     string_ptr = get(b"eglQueryDeviceStringEXT")
     if not query_ptr:
         return []
-    query = ctypes.CFUNCTYPE(ctypes.c_uint, ctypes.c_int, ctypes.POINTER(ctypes.c_void_p),
-                             ctypes.POINTER(ctypes.c_int))(query_ptr)
+    query = ctypes.CFUNCTYPE(
+        ctypes.c_uint, ctypes.c_int, ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_int)
+    )(query_ptr)
     count = ctypes.c_int(0)
     if not query(0, None, ctypes.byref(count)):
         return []

@@ -73,24 +73,41 @@ class Renderer:
         plane = geometry.grid(self.scene.terrain.quads)
         self.terrain_vbo = ctx.buffer(plane.vertices.tobytes())
         self.terrain_vao = ctx.vertex_array(
-            self.terrain, [(self.terrain_vbo, "2f", "in_uv")], ctx.buffer(plane.indices.tobytes()),
-            index_element_size=4)
+            self.terrain,
+            [(self.terrain_vbo, "2f", "in_uv")],
+            ctx.buffer(plane.indices.tobytes()),
+            index_element_size=4,
+        )
         ball = geometry.sphere()
         sphere_vbo = ctx.buffer(ball.vertices.tobytes())
         sphere_ibo = ctx.buffer(ball.indices.tobytes())
         self.instances = ctx.buffer(reserve=n * 6 * 4)
         self.envelope_vao = ctx.vertex_array(
             self.envelope,
-            [(sphere_vbo, "3f 2f", "in_position", "in_uv"),
-             (self.instances, "4f 2f/i", "in_placement", "in_look")],
-            sphere_ibo, index_element_size=4)
+            [
+                (sphere_vbo, "3f 2f", "in_position", "in_uv"),
+                (self.instances, "4f 2f/i", "in_placement", "in_look"),
+            ],
+            sphere_ibo,
+            index_element_size=4,
+        )
         rig = geometry.basket_and_rigging(self.scene.balloons.stretch)
         self.rigging_vao = ctx.vertex_array(
             self.rigging,
-            [(ctx.buffer(rig.vertices.tobytes()), "3f 3f 2f", "in_position", "in_normal", "in_uv"),
-             (self.instances, "4f 2f/i", "in_placement", "in_look")])
+            [
+                (
+                    ctx.buffer(rig.vertices.tobytes()),
+                    "3f 3f 2f",
+                    "in_position",
+                    "in_normal",
+                    "in_uv",
+                ),
+                (self.instances, "4f 2f/i", "in_placement", "in_look"),
+            ],
+        )
         self.sun_vao = ctx.vertex_array(
-            self.sun, [(sphere_vbo, "3f 2x4", "in_position")], sphere_ibo, index_element_size=4)
+            self.sun, [(sphere_vbo, "3f 2x4", "in_position")], sphere_ibo, index_element_size=4
+        )
         self.sky_vao = ctx.vertex_array(self.sky, [])
         self.lights = ctx.buffer(reserve=max(n, 1) * 8 * 4)
         self.tiles = ctx.buffer(reserve=4096)
@@ -101,8 +118,10 @@ class Renderer:
         try:
             self.resolved = ctx.framebuffer(ctx.renderbuffer(size), ctx.depth_renderbuffer(size))
             if self.samples > 1:
-                self.target = ctx.framebuffer(ctx.renderbuffer(size, samples=self.samples),
-                                              ctx.depth_renderbuffer(size, samples=self.samples))
+                self.target = ctx.framebuffer(
+                    ctx.renderbuffer(size, samples=self.samples),
+                    ctx.depth_renderbuffer(size, samples=self.samples),
+                )
             else:
                 self.target = self.resolved
         except moderngl.Error as exc:
@@ -173,8 +192,9 @@ class Renderer:
         lights[:, 4:7] = srgb_to_linear(state.light_color) * state.light_intensity[:, None]
         lights[:, 7] = falloff
         self.lights.write(lights.tobytes())
-        tiles, _ = bin_lights(state.light_position, state.light_range, state.camera,
-                              self.width, self.height)
+        tiles, _ = bin_lights(
+            state.light_position, state.light_range, state.camera, self.width, self.height
+        )
         if tiles.nbytes > self.tiles.size:
             self.tiles.orphan(int(tiles.nbytes * 1.5))
         self.tiles.write(tiles.tobytes())

@@ -1,7 +1,7 @@
 """The shader library: GLSL files composed from chunks by `#include "file"`, with #defines.
 
-Each file gets its own source-string number in `#line` markers, so a compile error is reported
-as glsl/<file>:<line>.
+Composed text keeps a table from its lines back to (file, line), so a compile error is reported
+as glsl/<file>:<line> (Mesa ignores the source-string number of `#line`, so we map ourselves).
 """
 
 from __future__ import annotations
@@ -15,48 +15,50 @@ from ..resources import GLSL_DIR
 
 VERSION = "#version 430 core"
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
-_ERROR_AT = re.compile(r"\b(\d+):(\d+)(?:\((\d+)\))?")
+# Mesa writes "0:LINE(COL): error", NVIDIA "0(LINE) : error".
+_ERROR_AT = re.compile(r"\b0:(\d+)\(\d+\)|\b0\((\d+)\)")
 
 
 class Source:
-    """One shader stage's text, and the file that each source-string number stands for."""
+    """One shader stage's text, and where each of its lines came from."""
 
     def __init__(self, name: str, defines: dict[str, object] | None = None):
-        self.files: list[str] = []
-        header = [VERSION]
+        self.origin: list[tuple[str, int]] = [("(header)", 0)]
+        lines = [VERSION]
         for key, value in (defines or {}).items():
-            header.append(f"#define {key} {value}" if value is not None else f"#define {key}")
-        self.text = "\n".join(header) + "\n" + self._expand(name, stack=())
+            lines.append(f"#define {key} {value}" if value is not None else f"#define {key}")
+            self.origin.append(("(defines)", 0))
+        self.included: set[str] = set()
+        self._expand(name, (), lines)
+        self.text = "\n".join(lines) + "\n"
 
-    def _expand(self, name: str, stack: tuple[str, ...]) -> str:
+    def _expand(self, name: str, stack: tuple[str, ...], lines: list[str]) -> None:
         if name in stack:
             raise ShaderError(f"glsl/{name}: included from itself via {' → '.join(stack)}")
         path = GLSL_DIR / name
         if not path.is_file():
             where = f" (included from glsl/{stack[-1]})" if stack else ""
             raise ShaderError(f"glsl/{name}: no such shader file{where}")
-        if name in self.files and stack:
-            return ""  # each chunk once per stage
-        self.files.append(name)
-        number = len(self.files) - 1
-        out = [f"#line 1 {number}"]
+        if name in self.included:
+            return  # each chunk once per stage
+        self.included.add(name)
         for line_no, line in enumerate(path.read_text().splitlines(), start=1):
             match = _INCLUDE.match(line)
             if match:
-                out.append(self._expand(match.group(1), stack + (name,)))
-                out.append(f"#line {line_no + 1} {number}")
+                self._expand(match.group(1), stack + (name,), lines)
             else:
-                out.append(line)
-        return "\n".join(out)
+                lines.append(line)
+                self.origin.append((name, line_no))
 
     def locate(self, message: str) -> str:
-        """Rewrite the driver's 'N:LINE(COL)' locations as glsl/<file>:<line>."""
+        """Rewrite the driver's global line numbers as glsl/<file>:<line>."""
 
         def swap(match: re.Match) -> str:
-            number = int(match.group(1))
-            if number >= len(self.files):
+            line = int(match.group(1) or match.group(2))
+            if not 1 <= line <= len(self.origin):
                 return match.group(0)
-            return f"glsl/{self.files[number]}:{match.group(2)}"
+            name, local = self.origin[line - 1]
+            return f"glsl/{name}:{local}"
 
         return _ERROR_AT.sub(swap, message)
 
@@ -77,8 +79,9 @@ def build_program(
         message = str(exc)
         for source in stages.values():
             message = source.locate(message)
-        raise ShaderError(f"shader {vertex}{' + ' + fragment if fragment else ''}: "
-                          f"{message.strip()}") from None
+        raise ShaderError(
+            f"shader {vertex}{' + ' + fragment if fragment else ''}: {message.strip()}"
+        ) from None
 
 
 def set_uniforms(program: moderngl.Program, values: dict[str, object]) -> None:

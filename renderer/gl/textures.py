@@ -44,8 +44,12 @@ def color_texture_array(ctx: moderngl.Context, paths: tuple[str, ...]) -> modern
 
 def height_texture(ctx: moderngl.Context, heights: np.ndarray) -> moderngl.Texture:
     """Float heights, linearly filtered and clamped at the edges (as the CPU sampler assumes)."""
-    texture = ctx.texture((heights.shape[1], heights.shape[0]), 1,
-                          np.ascontiguousarray(heights, dtype="f4").tobytes(), dtype="f4")
+    texture = ctx.texture(
+        (heights.shape[1], heights.shape[0]),
+        1,
+        np.ascontiguousarray(heights, dtype="f4").tobytes(),
+        dtype="f4",
+    )
     texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
     texture.repeat_x = texture.repeat_y = False
     return texture
