@@ -3,9 +3,10 @@ uniform vec3 u_sky_zenith;    // linear
 uniform vec3 u_sky_horizon;   // linear
 uniform vec3 u_sky_glow;      // linear, times the sun's intensity
 uniform float u_haze;         // extinction per world unit
+uniform vec3 u_sun_position;  // the drawn sun: the glow is centred where the camera sees it
 
 vec3 sky_color(vec3 dir) {
-    vec3 to_sun = -u_sun_direction;
+    vec3 to_sun = normalize(u_sun_position - u_camera_position);
     float up = dir.y;
     // Warmer and brighter on the sun's side of the sky.
     float side = 0.5 + 0.5 * dot(normalize(vec3(dir.x, 0.0, dir.z) + 1e-6),

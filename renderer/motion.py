@@ -292,10 +292,9 @@ def points_of_interest(scene: Scene) -> np.ndarray:
     f, b = fleet(scene), scene.balloons
     field = height_field(scene.terrain, scene.seed)
     angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
-    # The ground under the flight area (the terrain runs on beyond it, out to the horizon).
-    reach = min(b.radius[1] * 1.1, scene.terrain.size / 2)
-    gx, gz = b.center[0] + reach * np.cos(angles), b.center[1] + reach * np.sin(angles)
-    pts = [np.stack([gx, field.world_height(gx, gz), gz], 1)]
+    # The ground at the centre of the flight area (the terrain runs on out to the horizon).
+    cx, cz = b.center
+    pts = [np.array([[cx, float(field.world_height(cx, cz)), cz]])]
     for i, kind in enumerate(f.kinds):
         top = f.size[i] * 1.05
         bottom = f.size[i] * (1.8 - mouth_y(b.stretch))
@@ -334,7 +333,7 @@ def points_of_interest(scene: Scene) -> np.ndarray:
 @functools.lru_cache(maxsize=16)
 def auto_camera(scene: Scene, aspect: float) -> CameraState:
     fr = scene.framing
-    forward = direction_from_angles(scene.sun.azimuth, fr.pitch)  # look towards the sunset
+    forward = direction_from_angles(scene.sun.azimuth + fr.azimuth, fr.pitch)  # towards the sunset
     return fit_camera(points_of_interest(scene), forward, fr.fov, aspect, fr.margin)
 
 

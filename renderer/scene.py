@@ -72,6 +72,7 @@ class Framing:
 
     fov: Annotated[float, Field(gt=5, lt=150)] = 40.0
     pitch: Annotated[float, Field(ge=-80, le=10)] = -12.0  # degrees; negative looks down
+    azimuth: Annotated[float, Field(ge=-90, le=90)] = 20.0  # view direction from the sun's, degrees
     margin: Annotated[float, Field(ge=0, le=0.5)] = 0.06  # fraction of the frame kept free
 
 
@@ -123,7 +124,7 @@ class Sky:
     horizon: Color = (0.95, 0.56, 0.36)
     glow: Color = (1.0, 0.55, 0.25)  # around the sun
     ambient: Color = (0.36, 0.42, 0.62)
-    ambient_intensity: Annotated[float, Field(ge=0, le=10)] = 0.3
+    ambient_intensity: Annotated[float, Field(ge=0, le=10)] = 0.24
     haze: Annotated[float, Field(ge=0, le=1)] = 0.006  # extinction per world unit
     exposure: Annotated[float, Field(gt=0, le=100)] = 1.0
 

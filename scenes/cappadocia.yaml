@@ -13,14 +13,15 @@ output:
 framing:
   fov: 42
   pitch: -9
+  azimuth: 22
 
 terrain:
   heightmap: heightmap.png
   textures: [terrain_low.png, terrain_high.png]
-  size: 220
-  texture_repeat: 20
-  y_offset: 0.16
-  limits: {low: 0.16, high: 0.30}
+  size: 170
+  texture_repeat: 14
+  y_offset: 0.2
+  limits: {low: 0.13, high: 0.24}
   noise: {amplitude: 0.06, frequency: 5}
 
 sun:
@@ -30,7 +31,7 @@ sun:
   elevation: 4.5
   distance: 420
   radius: 13
-  disc_brightness: 1.4
+  disc_brightness: 2.4
 
 sky:
   haze: 0.0028
