@@ -34,12 +34,14 @@ sun:
   disc_brightness: 2.4
 
 sky:
-  haze: 0.0028
+  haze: 0.0020
+  ambient_intensity: 0.55
 
 balloons:
   count: 9
   height: [20, 36]
   radius: [6, 34]
+  light: {intensity: [1.5, 4.0], range: 26, falloff: 6}
   waypoints: {every: 4, points: 6, speed: [1.5, 3.0]}
   physics:
     count: 1

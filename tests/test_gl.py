@@ -245,7 +245,7 @@ def test_sun_only_is_black_without_the_sun(ctx):
     dark = render(ctx, tiny("sun.intensity=0"), "sun-only")
     assert dark[..., :3].max() <= 3
     lit = render(ctx, tiny(), "sun-only")
-    assert lit[..., :3].mean() > 10
+    assert (lit[..., :3].max(-1) > 40).mean() > 0.05  # sunlit slopes, in the same view
 
 
 def test_terrain_facing_the_sun_is_brighter(ctx, tmp_path):
