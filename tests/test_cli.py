@@ -85,32 +85,24 @@ def test_missing_scene_and_bad_flags_exit_2():
     assert result.returncode == 2 and "even" in result.stderr
 
 
+def long_render(out: Path, started) -> subprocess.Popen:
+    """A render far longer than the test, returned once `started()` says frames are flowing."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "cli.main", "render", str(DEFAULT_SCENE), "--size", "320x180",
+         "--frames", "2000", "-o", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])},
+    )  # fmt: skip
+    deadline = time.time() + 60
+    while time.time() < deadline and not started():
+        time.sleep(0.1)
+    return process
+
+
 def test_interrupt_leaves_no_partial_file_and_keeps_the_old_one(tmp_path):
     out = tmp_path / "v.mp4"
     out.write_bytes(b"earlier good video")
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
-    process = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "cli.main",
-            "render",
-            str(DEFAULT_SCENE),
-            "--size",
-            "320x180",
-            "--frames",
-            "2000",
-            "-o",
-            str(out),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
-    deadline = time.time() + 60
-    while time.time() < deadline and not any("partial" in p.name for p in tmp_path.iterdir()):
-        time.sleep(0.1)
+    process = long_render(out, lambda: any("partial" in p.name for p in tmp_path.iterdir()))
     time.sleep(1.5)  # frames are flowing into ffmpeg now
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
@@ -122,29 +114,7 @@ def test_interrupt_leaves_no_partial_file_and_keeps_the_old_one(tmp_path):
 
 def test_sigterm_is_an_interrupt_too(tmp_path):
     out = tmp_path / "f" / "frame_####.png"
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}
-    process = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "cli.main",
-            "render",
-            str(DEFAULT_SCENE),
-            "--size",
-            "320x180",
-            "--frames",
-            "2000",
-            "-o",
-            str(out),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
-    deadline = time.time() + 60
-    while time.time() < deadline and not (out.parent.exists() and any(out.parent.iterdir())):
-        time.sleep(0.1)
+    process = long_render(out, lambda: out.parent.exists() and any(out.parent.iterdir()))
     process.send_signal(signal.SIGTERM)
     process.communicate(timeout=60)
     assert process.returncode == 130
