@@ -329,3 +329,29 @@ def test_normals_pass_shows_world_normals(ctx):
 
 def test_srgb_helpers_agree_with_glsl_intent():
     assert np.isclose(srgb_to_linear(1.0), 1.0) and np.isclose(srgb_to_linear(0.0), 0.0)
+
+
+def test_basket_and_connectors_share_one_texture_and_envelopes_their_own(ctx, tmp_path):
+    Image.new("RGB", (8, 8), (255, 0, 255)).save(tmp_path / "magenta.png")
+    text = """
+balloons:
+  count: 1
+  height: [30, 30]
+  radius: [0.001, 0.001]
+  size: [2, 2]
+  bob_amplitude: [0, 0]
+  physics: {count: 0}
+  waypoints: {every: 0}
+  basket_texture: magenta.png
+camera: {position: [0, 24, 9], target: [0, 26.5, 0], fov: 40}
+"""
+    scene = tiny("output.width=160", "output.height=160", text=text, base_dir=tmp_path)
+    state = frame_state(scene, 0.0)
+    pixels = render(ctx, scene, "albedo", t=0.0)[..., :3].astype(int)
+    magenta = np.all(np.abs(pixels - (255, 0, 255)) <= 3, axis=-1)
+    basket_y = state.positions[0, 1] + 2 * (geometry.mouth_y(0.55) - 0.57)
+    bx, by, _ = state.camera.project(np.array([[0, basket_y, 0]]), 160, 160)[0]
+    assert magenta[int(by), int(bx)]  # the basket is drawn with the shared texture
+    ex, ey, _ = state.camera.project(state.positions[:1], 160, 160)[0]
+    assert not magenta[int(ey), int(ex)]  # the envelope is not
+    assert magenta.sum() > 40  # basket and the connectors
