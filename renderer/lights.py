@@ -13,6 +13,10 @@ from .camera import CameraState
 TILE = 16
 
 
+def tile_columns(width: int, tile: int = TILE) -> int:
+    return -(-width // tile)
+
+
 def light_footprints(
     positions: np.ndarray, reach: float, camera: CameraState, width: int, height: int
 ) -> np.ndarray:
@@ -46,7 +50,7 @@ def bin_lights(
     tile: int = TILE,
 ) -> tuple[np.ndarray, int]:
     """The Tiles buffer: (offset, count) per tile, row-major from the top-left, then light ids."""
-    tiles_x, tiles_y = -(-width // tile), -(-height // tile)
+    tiles_x, tiles_y = tile_columns(width, tile), tile_columns(height, tile)
     n_tiles = tiles_x * tiles_y
     rect = light_footprints(positions, reach, camera, width, height) / tile
     x0 = np.clip(np.floor(rect[:, 0]), 0, tiles_x).astype(np.int64)
@@ -66,4 +70,4 @@ def bin_lights(
     data[0 : 2 * n_tiles : 2] = offsets
     data[1 : 2 * n_tiles : 2] = counts
     data[2 * n_tiles :] = light[order]
-    return data, tiles_x
+    return data

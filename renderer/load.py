@@ -218,10 +218,5 @@ def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | Non
     return dataclasses.replace(scene, terrain=terrain, balloons=balloons)
 
 
-def scene_to_dict(scene: Scene) -> dict:
-    """The resolved scene as plain data (for manifests and `cappa state`)."""
-    return _ADAPTER.dump_python(scene, mode="json")
-
-
 def json_schema() -> dict:
     return _ADAPTER.json_schema()

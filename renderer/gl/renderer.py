@@ -12,7 +12,7 @@ import numpy as np
 
 from .. import geometry
 from ..errors import GpuError, SceneError
-from ..lights import TILE, bin_lights
+from ..lights import TILE, bin_lights, tile_columns
 from ..motion import FrameState, srgb_to_linear
 from ..scene import Scene
 from ..terrain_data import height_field
@@ -151,7 +151,7 @@ class Renderer:
             "u_stretch": s.balloons.stretch,
             "u_glow": light.glow,
             "u_tile_size": TILE,
-            "u_tiles_x": -(-self.width // TILE),
+            "u_tiles_x": tile_columns(self.width),
             "u_height_map": _UNIT["height"],
             "u_texture_low": _UNIT["low"],
             "u_texture_high": _UNIT["high"],
@@ -192,7 +192,7 @@ class Renderer:
         lights[:, 4:7] = srgb_to_linear(state.light_color) * state.light_intensity[:, None]
         lights[:, 7] = falloff
         self.lights.write(lights.tobytes())
-        tiles, _ = bin_lights(
+        tiles = bin_lights(
             state.light_position, state.light_range, state.camera, self.width, self.height
         )
         if tiles.nbytes > self.tiles.size:
