@@ -6,7 +6,6 @@ Exit codes: 0 ok, 1 render or runtime failure, 2 bad usage or bad scene, 130 int
 from __future__ import annotations
 
 import json
-import re
 import subprocess
 import sys
 import time
@@ -14,87 +13,19 @@ from pathlib import Path
 
 import click
 
+from cli import batch
+from cli.options import (
+    OUT_DIR,
+    batch_options,
+    device_option,
+    load,
+    parse_frame_range,
+    pass_option,
+    pick_frame,
+    scene_arguments,
+)
 from renderer import __version__
 from renderer.errors import CappaError, SceneError
-
-OUT_DIR = Path("out")
-
-
-def scene_arguments(func):
-    """SCENE [KEY=VALUE…] plus the shorthand flags; flags win over overrides of the same key."""
-    options = [
-        click.argument("scene_path", metavar="SCENE", type=click.Path(dir_okay=False)),
-        click.argument("overrides", metavar="[KEY.PATH=VALUE]...", nargs=-1),
-        click.option("--seed", type=int, help="Shorthand for seed=N."),
-        click.option("--size", metavar="WxH", help="Shorthand for output.width/height."),
-        click.option("--fps", type=float, help="Shorthand for output.fps=F."),
-        click.option("--frames", type=int, help="Shorthand for output.frames=N."),
-    ]
-    for option in reversed(options):
-        func = option(func)
-    return func
-
-
-def load(scene_path, overrides, seed=None, size=None, fps=None, frames=None):
-    from renderer.load import load_scene
-
-    extra = list(overrides)
-    if seed is not None:
-        extra.append(f"seed={seed}")
-    if size is not None:
-        match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", size)
-        if not match:
-            raise SceneError(f"--size {size}: expected WIDTHxHEIGHT, e.g. 1280x720")
-        extra += [f"output.width={match.group(1)}", f"output.height={match.group(2)}"]
-    if fps is not None:
-        extra.append(f"output.fps={fps}")
-    if frames is not None:
-        extra.append(f"output.frames={frames}")
-    return load_scene(scene_path, extra)
-
-
-def parse_frame_range(text: str | None, total: int) -> range:
-    if text is None:
-        return range(total)
-    match = re.fullmatch(r"\s*(\d+)\s*-\s*(\d+)\s*", text)
-    if not match:
-        raise SceneError(f"--frame-range {text}: expected A-B, e.g. 0-99")
-    a, b = int(match.group(1)), int(match.group(2))
-    if not a <= b < total:
-        raise SceneError(f"--frame-range {text}: needs 0 <= A <= B < {total} (the frame count)")
-    return range(a, b + 1)
-
-
-def pick_frame(scene, time_s: float | None, frame: int | None) -> tuple[float, int | None]:
-    if (time_s is None) == (frame is None):
-        raise SceneError("give exactly one of --time T or --frame K")
-    if frame is not None:
-        if frame < 0:
-            raise SceneError(f"--frame {frame}: frames are numbered from 0")
-        return scene.frame_time(frame), frame
-    return time_s, None
-
-
-def pass_option(func):
-    from renderer.gl.renderer import PASSES
-
-    return click.option(
-        "--pass",
-        "pass_name",
-        type=click.Choice(PASSES),
-        default="beauty",
-        show_default=True,
-        help="What to draw: the picture or a debug view.",
-    )(func)
-
-
-def device_option(func):
-    return click.option(
-        "--device",
-        type=int,
-        default=None,
-        help="EGL device index (see `cappa info`); default: the driver's first.",
-    )(func)
 
 
 class CappaGroup(click.Group):
@@ -134,69 +65,53 @@ def main():
     help="out.mp4, out.gif, frames/f_####.png or a folder; default out/<scene name>.mp4",
 )
 @click.option("--frame-range", metavar="A-B", help="Render only frames A..B (inclusive).")
+@click.option("--shard", metavar="I/N", help="Only the I-th (1-based) of N contiguous chunks.")
+@click.option(
+    "--shard-index-env", metavar="VAR", help="Read the shard index (0-based) from $VAR instead."
+)
+@click.option("--shard-count", type=click.IntRange(1), help="N, with --shard-index-env.")
+@click.option(
+    "--chunks", type=click.IntRange(1), help="Split the frames into K jobs (default: one a worker)."
+)
+@batch_options
 @pass_option
 @click.option("--crf", type=click.IntRange(0, 51), help="H.264 quality (lower is better).")
 @click.option("--preset", help="x264 preset (ultrafast … veryslow).")
 @device_option
 @click.option("--quiet", is_flag=True, help="No progress output.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
-def render(
-    scene_path,
-    overrides,
-    seed,
-    size,
-    fps,
-    frames,
-    output,
-    frame_range,
-    pass_name,
-    crf,
-    preset,
-    device,
-    quiet,
-    as_json,
-):
+def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, shard,
+           shard_index_env, shard_count, chunks, jobs, executor, scheduler, resume, pass_name,
+           crf, preset, device, quiet, as_json):  # fmt: skip
     """Render a scene to a video or a PNG sequence."""
     started = time.perf_counter()
     if crf is not None:
         overrides += (f"output.crf={crf}",)
     if preset is not None:
         overrides += (f"output.preset={preset}",)
-    scene = load(scene_path, overrides, seed, size, fps, frames)
-    selected = parse_frame_range(frame_range, scene.output.frames)
+    source, scene = load(scene_path, overrides, seed, size, fps, frames)
+    span = parse_frame_range(frame_range, scene.output.frames)
+    part = batch.parse_shard(shard, shard_index_env, shard_count)
     path = Path(output) if output else OUT_DIR / f"{scene.name}.mp4"
-    from renderer.gl.context import create_context
-    from renderer.gl.renderer import Renderer
-    from renderer.pipeline import render_to_sink
-    from renderer.sinks import open_sink
+    if part is not None:
+        path = batch.shard_output(path, *part)
+    job = batch.Job(source, str(path), span, part, pass_name, device, resume)
+    if jobs > 1 or executor == "dask" or chunks:
+        summary = batch.render_chunked(scene, job, jobs, executor, scheduler, chunks, quiet)
+    else:
+        from cli.progress import Progress
+        from renderer.jobs import execute, select_frames
 
-    o = scene.output
-    sink = open_sink(path, o.width, o.height, o.fps, o.crf, o.preset)
-    try:
-        renderer = Renderer(create_context(device), scene, pass_name)
-    except BaseException:
-        sink.abort()
-        raise
-    from cli.progress import Progress
-
-    progress = Progress(len(selected), quiet=quiet or as_json)
-    stats = render_to_sink(scene, renderer, selected, sink, progress, started)
-    summary = {
-        "frames": stats.frames,
-        "wall_s": round(stats.wall_s, 3),
-        "fps": round(stats.fps, 3),
-        "first_frame_s": round(stats.first_frame_s, 3),
-        "output": str(sink.path),
-        "size": f"{o.width}x{o.height}",
-        "pass": pass_name,
-    }
+        progress = Progress(len(select_frames(scene.output.frames, span, part)), quiet or as_json)
+        summary = batch.summary(execute(job, progress, started))
+    summary.update(size=f"{scene.output.width}x{scene.output.height}", **{"pass": pass_name})
     if as_json:
         click.echo(json.dumps(summary))
     elif not quiet:
-        click.echo(
-            f"rendered {stats.frames} frames in {stats.wall_s:.1f}s "
-            f"({stats.fps:.2f} fps) → {sink.path}"
-        )
+        skipped = summary["status"] == "skipped"
+        did = "up to date" if skipped else f"rendered {summary['frames']} frames"
+        took = f"{summary['wall_s']:.1f}s ({summary['fps']:.2f} fps)"
+        click.echo(f"{did} in {took} → {summary['output']}")
 
 
 @main.command()
@@ -213,7 +128,7 @@ def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output,
     from renderer.motion import frame_state
     from renderer.sinks import write_png
 
-    scene = load(scene_path, overrides, seed, size, fps, frames)
+    _, scene = load(scene_path, overrides, seed, size, fps, frames)
     t, k = pick_frame(scene, time_s, frame)
     path = Path(output)
     if path.suffix.lower() != ".png":
@@ -229,7 +144,7 @@ def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output,
 @scene_arguments
 def validate(scene_path, overrides, seed, size, fps, frames):
     """Check a scene file (and overrides) without rendering."""
-    scene = load(scene_path, overrides, seed, size, fps, frames)
+    _, scene = load(scene_path, overrides, seed, size, fps, frames)
     o = scene.output
     click.echo(
         f"ok: {scene_path}: '{scene.name}', seed {scene.seed}, {o.width}x{o.height}, "
@@ -254,7 +169,7 @@ def state(scene_path, overrides, seed, size, fps, frames, time_s, frame):
     from renderer.motion import frame_state
     from renderer.state_json import state_to_dict
 
-    scene = load(scene_path, overrides, seed, size, fps, frames)
+    _, scene = load(scene_path, overrides, seed, size, fps, frames)
     t, k = pick_frame(scene, time_s, frame)
     click.echo(json.dumps(state_to_dict(scene, frame_state(scene, t, k)), indent=2))
 
@@ -306,6 +221,9 @@ def info(as_json, device):
     wanted = [e for e in ("libx264", "libx265", "h264_nvenc", "gif", "png") if e in encoders]
     click.echo(f"encoders: {', '.join(wanted)} (+{len(encoders) - len(wanted)} more)")
 
+
+main.add_command(batch.variants)
+main.add_command(batch.concat)
 
 if __name__ == "__main__":
     main()

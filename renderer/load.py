@@ -27,15 +27,19 @@ def load_scene(path: str | Path, overrides: typing.Sequence[str] = ()) -> Scene:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise SceneError(f"{path}: cannot read scene file: {exc.strerror or exc}") from None
-    data, where = parse_yaml(text, str(path))
-    data.setdefault("name", path.stem)
-    return build_scene(data, where, overrides, base_dir=path.resolve().parent)
+    return load_scene_text(text, overrides, str(path), path.resolve().parent, path.stem)
 
 
 def load_scene_text(
-    text: str, overrides: typing.Sequence[str] = (), source: str = "<scene>", base_dir=None
+    text: str,
+    overrides: typing.Sequence[str] = (),
+    source: str = "<scene>",
+    base_dir=None,
+    default_name: str | None = None,
 ) -> Scene:
     data, where = parse_yaml(text, source)
+    if default_name is not None:
+        data.setdefault("name", default_name)
     return build_scene(data, where, overrides, base_dir=Path(base_dir) if base_dir else None)
 
 

@@ -102,8 +102,10 @@ def render_to_sink(
     for _ in range(depth + sink.workers + 1):
         pool.put(np.empty((renderer.height, renderer.width, 4), dtype=np.uint8))
     previous = {}
+    # SIGTERM stops the render like Ctrl-C, unless the process already says what it means.
     if threading.current_thread() is threading.main_thread():
-        previous = {sig: signal.signal(sig, _raise_interrupted) for sig in (signal.SIGTERM,)}
+        if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+            previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, _raise_interrupted)}
     writers = _Writers(sink, pool, depth)
     first_frame_s = 0.0
     try:
@@ -130,6 +132,19 @@ def render_to_sink(
 
 
 def _abort(writers: _Writers, sink: FrameSink) -> None:
+    """Stop the writers and undo the sink; a second Ctrl-C or SIGTERM meanwhile is ignored, so
+    the partial file is always removed."""
+    shielded = {}
+    if threading.current_thread() is threading.main_thread():
+        shielded = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        _stop_and_undo(writers, sink)
+    finally:
+        for sig, handler in shielded.items():
+            signal.signal(sig, handler)
+
+
+def _stop_and_undo(writers: _Writers, sink: FrameSink) -> None:
     writers.error = writers.error or Interrupted("stopped")
     try:
         while True:

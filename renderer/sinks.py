@@ -221,6 +221,18 @@ class GifSink(FfmpegSink):
         )
 
 
+def resolve_output(path: Path) -> Path:
+    """A folder (an existing one, or a name without a suffix) means frame_####.png inside it."""
+    if path.suffix.lower() in (".mp4", ".gif", ".png"):
+        return path
+    if path.is_dir() or not path.suffix:
+        return path / "frame_####.png"
+    raise SceneError(
+        f"-o {path}: unknown output type '{path.suffix}' (use .mp4, .gif, "
+        "frames/frame_####.png or a folder)"
+    )
+
+
 def open_sink(
     path: Path,
     width: int,
@@ -231,16 +243,10 @@ def open_sink(
     png_compression: int = PNG_COMPRESSION,
 ) -> FrameSink:
     """The sink a path asks for: *.mp4, *.gif, a '#' pattern *.png, or a folder of PNGs."""
+    path = resolve_output(path)
     suffix = path.suffix.lower()
     if suffix == ".mp4":
         return Mp4Sink(path, width, height, fps, crf, preset)
     if suffix == ".gif":
         return GifSink(path, width, height, fps)
-    if suffix == ".png":
-        return PngSequence(path, png_compression)
-    if path.is_dir() or not suffix:
-        return PngSequence(path / "frame_####.png", png_compression)
-    raise SceneError(
-        f"-o {path}: unknown output type '{suffix}' (use .mp4, .gif, "
-        "frames/frame_####.png or a folder)"
-    )
+    return PngSequence(path, png_compression)

@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import pytest
 
 from renderer.load import load_scene_text
@@ -27,6 +33,38 @@ def _gl_stays_clean(request):
     if "ctx" in request.fixturenames:
         context = request.getfixturevalue("ctx")
         assert context.error == "GL_NO_ERROR"
+
+
+SMALL = ["--size", "96x54", "output.samples=1"]  # CLI arguments for a tiny, quick render
+
+
+def cappa(*args, cwd=None, timeout=120, env=None):
+    """The command line in a subprocess, as a user runs it."""
+    return subprocess.run(
+        [sys.executable, "-m", "cli.main", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=timeout,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1]), **(env or {})},
+    )
+
+
+def long_cappa(*args, started, new_session=False) -> subprocess.Popen:
+    """A command far longer than the test, returned once `started()` says work is flowing;
+    `new_session`: in a process group of its own, as a terminal's Ctrl-C would reach it."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "cli.main", *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])},
+        start_new_session=new_session,
+    )
+    deadline = time.time() + 60
+    while time.time() < deadline and not started():
+        time.sleep(0.1)
+    return process
 
 
 def tiny(*overrides: str, text: str | None = None, base_dir=None):

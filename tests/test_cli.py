@@ -3,29 +3,15 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import imageio.v3 as iio
 
 from renderer.resources import DEFAULT_SCENE
-
-SMALL = ["--size", "96x54", "output.samples=1"]
-
-
-def cappa(*args, cwd=None, timeout=120):
-    return subprocess.run(
-        [sys.executable, "-m", "cli.main", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=timeout,
-        env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])},
-    )
+from tests.conftest import SMALL, cappa, long_cappa
 
 
 def test_render_mp4_decodes_with_the_right_frames(tmp_path):
@@ -43,7 +29,8 @@ def test_render_png_sequence_and_frame_range_match_the_full_run(tmp_path):
     full = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 5, "-o", tmp_path / "a" / "f_###.png")
     assert full.returncode == 0, full.stderr
     assert sorted(p.name for p in (tmp_path / "a").iterdir()) == [
-        f"f_{i:03d}.png" for i in range(5)
+        "f_###.png.json",  # the manifest
+        *(f"f_{i:03d}.png" for i in range(5)),
     ]
     part = cappa(
         "render",
@@ -57,7 +44,11 @@ def test_render_png_sequence_and_frame_range_match_the_full_run(tmp_path):
         tmp_path / "b" / "f_###.png",
     )
     assert part.returncode == 0, part.stderr
-    assert sorted(p.name for p in (tmp_path / "b").iterdir()) == ["f_003.png", "f_004.png"]
+    assert sorted(p.name for p in (tmp_path / "b").iterdir()) == [
+        "f_###.png.3-4.json",  # a part's manifest, named by its frames
+        "f_003.png",
+        "f_004.png",
+    ]
     for name in ("f_003.png", "f_004.png"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
 
@@ -87,16 +78,8 @@ def test_missing_scene_and_bad_flags_exit_2():
 
 def long_render(out: Path, started) -> subprocess.Popen:
     """A render far longer than the test, returned once `started()` says frames are flowing."""
-    process = subprocess.Popen(
-        [sys.executable, "-m", "cli.main", "render", str(DEFAULT_SCENE), "--size", "320x180",
-         "--frames", "2000", "-o", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])},
-    )  # fmt: skip
-    deadline = time.time() + 60
-    while time.time() < deadline and not started():
-        time.sleep(0.1)
-    return process
+    args = ["render", DEFAULT_SCENE, "--size", "320x180", "--frames", 2000, "-o", out]
+    return long_cappa(*args, started=started)
 
 
 def test_interrupt_leaves_no_partial_file_and_keeps_the_old_one(tmp_path):

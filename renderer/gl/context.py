@@ -30,6 +30,7 @@ def create_context(device: int | None = None) -> moderngl.Context:
             f"cannot create an EGL OpenGL {REQUIRED_GL // 100}.{REQUIRED_GL % 100 // 10}"
             f" context: {exc}; {hint}"
         ) from None
+    ctx.gc_mode = "context_gc"  # objects dropped by Python are freed by ctx.gc(), in this thread
     return ctx
 
 

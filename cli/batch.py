@@ -1,0 +1,240 @@
+"""Batch work on the command line: shards, chunked renders, `cappa variants` and `cappa concat`."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from cli.options import batch_options, device_option, pass_option, scene_arguments
+from cli.options import load as load_scene_args
+from renderer.errors import CappaError, SceneError
+from renderer.jobs import Job, Result, select_frames
+
+SHEET_WIDTH = 320
+
+
+def parse_shard(shard: str | None, index_env: str | None, count: int | None):
+    """(i, n), 1-based, from `--shard I/N` or from `--shard-index-env VAR --shard-count N`."""
+    if shard and index_env:
+        raise SceneError("give --shard I/N or --shard-index-env VAR, not both")
+    if shard:
+        i, sep, n = shard.partition("/")
+        if not (sep and i.strip().isdigit() and n.strip().isdigit()):
+            raise SceneError(f"--shard {shard}: expected I/N, e.g. 2/4 (1-based)")
+        return int(i), int(n)
+    if index_env:
+        if not count:
+            raise SceneError(f"--shard-index-env {index_env}: needs --shard-count N")
+        raw = os.environ.get(index_env)
+        if raw is None or not raw.strip().isdigit():
+            raise SceneError(
+                f"--shard-index-env {index_env}: ${index_env} is {raw!r}, not a 0-based index"
+            )
+        return int(raw) + 1, count
+    if count:
+        raise SceneError("--shard-count needs --shard-index-env VAR")
+    return None
+
+
+def shard_output(path: Path, i: int, n: int) -> Path:
+    """A video shard gets its own file: `{shard}` in the name, else NAME.partIofN.mp4. PNG
+    shards write into the same numbered pattern as a full run."""
+    width = len(str(n))
+    name = path.name.replace("{shard}", f"{i:0{width}d}").replace("{shards}", str(n))
+    if name != path.name or path.suffix.lower() not in (".mp4", ".gif"):
+        return path.with_name(name)
+    return path.with_name(f"{path.stem}.part{i:0{width}d}of{n}{path.suffix}")
+
+
+def summary(result: Result) -> dict:
+    return {
+        "status": result.status,
+        "frames": result.frames,
+        "wall_s": round(result.wall_s, 3),
+        "fps": round(result.fps, 3),
+        "first_frame_s": round(result.first_frame_s, 3),
+        "output": result.output,
+    }
+
+
+def _raise_first_failure(results: list[Result]) -> None:
+    failed = [r for r in results if r.status == "failed"]
+    if failed:
+        worst = failed[0]
+        error = CappaError(f"{worst.label or worst.output}: {worst.error}")
+        error.exit_code = worst.exit_code or 1
+        raise error
+
+
+def render_chunked(scene, job: Job, jobs: int, executor: str, scheduler, chunks, quiet) -> dict:
+    """One render split into contiguous chunks run by workers; MP4 chunks are joined losslessly.
+    Finished chunks stay (with manifests) until the join succeeds, so `--resume` reuses them."""
+    from renderer.concat import concat
+    from renderer.executors import dask_client, run_dask, run_local
+
+    started = time.perf_counter()
+    output = Path(job.output)
+    if output.suffix.lower() == ".gif":
+        raise SceneError(f"-o {output}: a GIF cannot be split into chunks; use .mp4 or PNGs")
+    client = dask_client(scheduler) if executor == "dask" else None
+    try:
+        workers = sum(client.nthreads().values()) if client else jobs
+        frames = select_frames(scene.output.frames, job.frame_range, job.shard)
+        count = min(chunks or workers, len(frames))
+        span = (frames[0], frames[-1])
+        video = output.suffix.lower() == ".mp4"
+        parts_dir = output.with_name(f".{output.name}.parts")
+        parts = [
+            Job(job.scene, str(parts_dir / f"part-{i:04d}.mp4") if video else job.output, span,
+                (i, count), job.pass_name, job.device, job.resume, f"chunk {i}/{count}")
+            for i in range(1, count + 1)
+        ]  # fmt: skip
+
+        def report(_, result: Result) -> None:
+            if not quiet or result.status == "failed":
+                click.echo(f"{result.label}: {result.status} {_detail(result)}", err=True)
+
+        if client:
+            results = run_dask(parts, client, on_result=report)
+        else:
+            results = run_local(parts, jobs, on_result=report)
+    finally:
+        if client:
+            client.close()
+    _raise_first_failure(results)
+    if video:
+        concat([Path(p.output) for p in parts], output)
+        shutil.rmtree(parts_dir, ignore_errors=True)
+    done = sum(r.frames for r in results)
+    wall = time.perf_counter() - started
+    status = "ok" if done else "skipped"
+    return {
+        "status": status,
+        "frames": done,
+        "wall_s": round(wall, 3),
+        "fps": round(done / wall, 3) if wall > 0 else 0.0,
+        "first_frame_s": round(min((r.first_frame_s for r in results if r.frames), default=0), 3),
+        "output": str(output),
+        "chunks": count,
+    }
+
+
+def _detail(result: Result) -> str:
+    if result.status == "failed":
+        return f"— {result.error}"
+    if result.status == "ok":
+        where = f" on {result.host}" if result.host else ""
+        return f"({result.frames} frames, {result.wall_s:.1f}s{where}) → {result.output}"
+    return f"→ {result.output}"
+
+
+@click.command()
+@scene_arguments
+@click.option(
+    "--matrix",
+    "axes",
+    metavar="KEY=V1,V2,…",
+    multiple=True,
+    required=True,
+    help="One axis of the sweep; repeat for the cartesian product.",
+)
+@click.option(
+    "-o",
+    "--output",
+    "template",
+    required=True,
+    help="Output per variant, e.g. 'out/sweep/seed{seed}-n{balloons.count}.mp4'.",
+)
+@click.option("--list", "list_only", is_flag=True, help="Print the variants; render nothing.")
+@click.option("--json", "as_json", is_flag=True, help="JSON: the list, or the final table.")
+@click.option("--keep-going", is_flag=True, help="Render the rest after a failure.")
+@click.option("--contact-sheet", type=click.Path(dir_okay=False), help="A PNG grid of stills.")
+@click.option("--sheet-frame", type=int, help="Frame shown on the sheet (default: the middle).")
+@batch_options
+@pass_option
+@device_option
+@click.option("--quiet", is_flag=True, help="Only failures and the table.")
+def variants(scene_path, overrides, seed, size, fps, frames, axes, template, list_only, as_json,
+             keep_going, contact_sheet, sheet_frame, jobs, executor, scheduler, resume, pass_name,
+             device, quiet):  # fmt: skip
+    """Render the cartesian product of --matrix axes, one output per variant."""
+    from renderer.executors import run_jobs
+    from renderer.variants import parse_axis, plan
+
+    if contact_sheet and not contact_sheet.lower().endswith(".png"):
+        raise SceneError(f"--contact-sheet {contact_sheet}: the sheet is a .png file")
+    source, scene = load_scene_args(scene_path, overrides, seed, size, fps, frames)
+    planned = plan(source, [parse_axis(a) for a in axes], template)
+    if list_only:
+        if as_json:
+            listing = [
+                {"index": v.index, "label": v.label, "values": v.values,
+                 "overrides": list(v.overrides), "output": v.output}
+                for v in planned
+            ]  # fmt: skip
+            click.echo(json.dumps(listing))
+        else:
+            for v in planned:
+                click.echo(f"{v.index:>3}  {v.output}  {' '.join(v.overrides)}")
+        return
+    sheet_at = sheet_frame if sheet_frame is not None else scene.output.frames // 2
+    thumbnail = (sheet_at, SHEET_WIDTH) if contact_sheet else None
+    work = [
+        Job(v.source, v.output, None, None, pass_name, device, resume, v.label, thumbnail)
+        for v in planned
+    ]
+    count = len(work)
+
+    def report(i: int, result: Result) -> None:
+        if not quiet or result.status == "failed":
+            click.echo(f"[{i + 1}/{count}] {result.status}: {result.label} {_detail(result)}",
+                       err=True)  # fmt: skip
+
+    started = time.perf_counter()
+    results = run_jobs(work, executor, jobs, scheduler, keep_going, report)
+    wall = time.perf_counter() - started
+    if contact_sheet:
+        from renderer.contact_sheet import contact_sheet as make_sheet
+
+        cells = [(f"{r.label} ({r.status})" if r.status != "ok" else r.label, r.thumbnail)
+                 for r in results]  # fmt: skip
+        columns, rows = make_sheet(cells, Path(contact_sheet))
+        click.echo(f"contact sheet: {contact_sheet} ({columns}x{rows})", err=True)
+    _print_table(results, wall, as_json)
+    failed = [r for r in results if r.status in ("failed", "cancelled")]
+    if failed:
+        sys.exit(max((r.exit_code for r in failed), default=1) or 1)
+
+
+def _print_table(results: list[Result], wall: float, as_json: bool) -> None:
+    if as_json:
+        rows = [dict(summary(r), label=r.label, error=r.error) for r in results]
+        click.echo(json.dumps({"wall_s": round(wall, 3), "variants": rows}))
+        return
+    label_w = max(len("variant"), *(len(r.label) for r in results))
+    click.echo(f"{'variant':<{label_w}}  {'status':<9} {'time':>8}  output")
+    for r in results:
+        took = f"{r.wall_s:7.1f}s" if r.status != "cancelled" else "       -"
+        click.echo(f"{r.label:<{label_w}}  {r.status:<9} {took}  {r.output}")
+        if r.error:
+            click.echo(f"{'':<{label_w}}  {r.error}")
+    ok = sum(r.status in ("ok", "skipped") for r in results)
+    click.echo(f"{ok}/{len(results)} done in {wall:.1f}s")
+
+
+@click.command()
+@click.argument("parts", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="OUT.mp4")
+def concat(parts, output):
+    """Join MP4 parts (e.g. shards) losslessly, after checking they fit together."""
+    from renderer.concat import concat as join
+
+    record = join([Path(p) for p in parts], Path(output))
+    frames = record["frames"]["count"]
+    click.echo(f"joined {len(parts)} parts, {frames} frames → {output}")

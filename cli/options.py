@@ -1,0 +1,108 @@
+"""Arguments and options that several commands share, and the helpers that read them."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import click
+
+from renderer.errors import SceneError
+
+OUT_DIR = Path("out")
+
+
+def scene_arguments(func):
+    """SCENE [KEY=VALUE…] plus the shorthand flags; flags win over overrides of the same key."""
+    options = [
+        click.argument("scene_path", metavar="SCENE", type=click.Path(dir_okay=False)),
+        click.argument("overrides", metavar="[KEY.PATH=VALUE]...", nargs=-1),
+        click.option("--seed", type=int, help="Shorthand for seed=N."),
+        click.option("--size", metavar="WxH", help="Shorthand for output.width/height."),
+        click.option("--fps", type=float, help="Shorthand for output.fps=F."),
+        click.option("--frames", type=int, help="Shorthand for output.frames=N."),
+    ]
+    for option in reversed(options):
+        func = option(func)
+    return func
+
+
+def load(scene_path, overrides, seed=None, size=None, fps=None, frames=None):
+    """The scene's source (text + overrides, what jobs carry) and the scene it loads to."""
+    from renderer.jobs import SceneSource
+
+    extra = list(overrides)
+    if seed is not None:
+        extra.append(f"seed={seed}")
+    if size is not None:
+        match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", size)
+        if not match:
+            raise SceneError(f"--size {size}: expected WIDTHxHEIGHT, e.g. 1280x720")
+        extra += [f"output.width={match.group(1)}", f"output.height={match.group(2)}"]
+    if fps is not None:
+        extra.append(f"output.fps={fps}")
+    if frames is not None:
+        extra.append(f"output.frames={frames}")
+    source = SceneSource.from_path(scene_path, extra)
+    return source, source.load()
+
+
+def parse_frame_range(text: str | None, total: int) -> tuple[int, int] | None:
+    if text is None:
+        return None
+    match = re.fullmatch(r"\s*(\d+)\s*-\s*(\d+)\s*", text)
+    if not match:
+        raise SceneError(f"--frame-range {text}: expected A-B, e.g. 0-99")
+    a, b = int(match.group(1)), int(match.group(2))
+    if not a <= b < total:
+        raise SceneError(f"--frame-range {text}: needs 0 <= A <= B < {total} (the frame count)")
+    return a, b
+
+
+def pick_frame(scene, time_s: float | None, frame: int | None) -> tuple[float, int | None]:
+    if (time_s is None) == (frame is None):
+        raise SceneError("give exactly one of --time T or --frame K")
+    if frame is not None:
+        if frame < 0:
+            raise SceneError(f"--frame {frame}: frames are numbered from 0")
+        return scene.frame_time(frame), frame
+    return time_s, None
+
+
+def pass_option(func):
+    from renderer.gl.renderer import PASSES
+
+    return click.option(
+        "--pass",
+        "pass_name",
+        type=click.Choice(PASSES),
+        default="beauty",
+        show_default=True,
+        help="What to draw: the picture or a debug view.",
+    )(func)
+
+
+def device_option(func):
+    return click.option(
+        "--device",
+        type=int,
+        default=None,
+        help="EGL device index (see `cappa info`); default: the driver's first.",
+    )(func)
+
+
+def batch_options(func):
+    """How work is spread: local processes or a Dask cluster, and what a failure does."""
+    options = [
+        click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True,
+                     help="Local worker processes (each with its own EGL context)."),
+        click.option("--executor", type=click.Choice(["local", "dask"]), default="local",
+                     show_default=True, help="Where the work runs."),
+        click.option("--scheduler", metavar="ADDRESS",
+                     help="Dask scheduler (default: $DASK_SCHEDULER_ADDRESS)."),
+        click.option("--resume", is_flag=True,
+                     help="Skip outputs (or PNG frames) that a matching manifest says are done."),
+    ]  # fmt: skip
+    for option in reversed(options):
+        func = option(func)
+    return func

@@ -1,0 +1,151 @@
+"""Where jobs run: here, in local worker processes, or on a Dask distributed cluster.
+
+Every executor calls the same `jobs.run_job` and hands each Result to `on_result` as soon as it
+arrives, so a failure is reported while the rest still render. Without `keep_going` the first
+failure cancels the jobs not yet started (those running finish: their outputs are atomic anyway).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable, Sequence
+
+from .errors import Interrupted, SceneError
+from .jobs import Job, Result, run_job, worker_init
+
+OnResult = Callable[[int, Result], None]
+DASK_HINT = "the Dask executor needs the extra: pip install 'cappa[dask]'"
+
+
+def cancelled(job: Job) -> Result:
+    return Result(job.label, job.output, "cancelled")
+
+
+def run_local(
+    jobs: Sequence[Job],
+    workers: int = 1,
+    keep_going: bool = False,
+    on_result: OnResult | None = None,
+) -> list[Result]:
+    """`workers` 1: one after another in this process (one EGL context for all); more: that many
+    spawned processes (a forked process must not inherit a GL driver's threads), each with its own
+    context."""
+    results: list[Result | None] = [None] * len(jobs)
+
+    def settle(i: int, result: Result) -> bool:
+        results[i] = result
+        if on_result:
+            on_result(i, result)
+        return result.status == "failed" and not keep_going
+
+    if workers <= 1 or len(jobs) <= 1:
+        for i, job in enumerate(jobs):
+            if settle(i, run_job(job, in_worker=False)):
+                break
+        return [r or cancelled(j) for r, j in zip(results, jobs, strict=True)]
+
+    pool = cf.ProcessPoolExecutor(
+        max_workers=min(workers, len(jobs)),
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=worker_init,
+    )
+    previous = signal.signal(signal.SIGTERM, _raise_interrupted)
+    try:
+        futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
+        for future in cf.as_completed(futures):
+            i = futures[future]
+            if settle(i, _outcome(future, jobs[i])):
+                for other in futures:
+                    other.cancel()
+        pool.shutdown(wait=True)
+    except BaseException:
+        for pid in list(getattr(pool, "_processes", {}) or {}):  # they abort their own sinks
+            try:
+                os.kill(pid, signal.SIGTERM)
+            except OSError:
+                pass
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    return [r or cancelled(j) for r, j in zip(results, jobs, strict=True)]
+
+
+def _outcome(future, job: Job) -> Result:
+    if future.cancelled():
+        return cancelled(job)
+    try:
+        return future.result()
+    except Exception as exc:  # the worker process itself died (a crash in a driver, say)
+        return Result(job.label, job.output, "failed", error=f"worker lost: {exc}", exit_code=1)
+
+
+def _raise_interrupted(signum, _frame):
+    raise Interrupted(f"interrupted by {signal.Signals(signum).name}")
+
+
+def dask_client(address: str | None):
+    try:
+        from distributed import Client
+    except ImportError:
+        raise SceneError(DASK_HINT) from None
+    address = address or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    if not address:
+        raise SceneError("--executor dask needs --scheduler ADDRESS or DASK_SCHEDULER_ADDRESS")
+    try:
+        return Client(address, timeout="20s")
+    except OSError as exc:
+        raise SceneError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+
+
+def run_dask(
+    jobs: Sequence[Job],
+    client,
+    keep_going: bool = False,
+    on_result: OnResult | None = None,
+) -> list[Result]:
+    """Each job is one Dask task; workers render with their own EGL context and write the outputs
+    themselves (shared storage), sending back only the small Result."""
+    from distributed import as_completed
+
+    results: list[Result | None] = [None] * len(jobs)
+    futures = {client.submit(run_job, job, pure=False): i for i, job in enumerate(jobs)}
+    try:
+        for future in as_completed(list(futures)):
+            i = futures[future]
+            try:
+                result = future.result()
+            except Exception as exc:  # e.g. KilledWorker: the worker died under the task
+                job = jobs[i]
+                result = Result(job.label, job.output, "failed", error=str(exc), exit_code=1)
+            if future.cancelled():
+                result = cancelled(jobs[i])
+            results[i] = result
+            if on_result:
+                on_result(i, result)
+            if result.status == "failed" and not keep_going:
+                client.cancel([f for f, k in futures.items() if results[k] is None])
+                break
+    finally:
+        client.cancel([f for f, k in futures.items() if results[k] is None])
+    return [r or cancelled(j) for r, j in zip(results, jobs, strict=True)]
+
+
+def run_jobs(
+    jobs: Sequence[Job],
+    executor: str = "local",
+    workers: int = 1,
+    scheduler: str | None = None,
+    keep_going: bool = False,
+    on_result: OnResult | None = None,
+) -> list[Result]:
+    if executor == "dask":
+        client = dask_client(scheduler)
+        try:
+            return run_dask(jobs, client, keep_going, on_result)
+        finally:
+            client.close()
+    return run_local(jobs, workers, keep_going, on_result)

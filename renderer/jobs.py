@@ -1,0 +1,248 @@
+"""One unit of batch work: render (part of) one scene to one output, with its manifest.
+
+A Job is plain, picklable data (the scene's text, not a loaded Scene, so a Dask worker on another
+machine resolves bundled assets from its own install), and `run_job` is the one function every
+executor calls: in this process, in a local worker process, or on a Dask worker. Frame k is a pure
+function of (scene, k), so any split of the frames gives the same pixels as a full run.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import signal
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, manifest
+from .errors import CappaError, Interrupted, SceneError
+from .load import load_scene_text
+from .scene import Scene
+from .sinks import open_sink, resolve_output
+
+
+@dataclass(frozen=True)
+class SceneSource:
+    """A scene file's text and where it came from, plus the overrides to apply."""
+
+    text: str
+    source: str
+    base_dir: str | None = None
+    name: str | None = None
+    overrides: tuple[str, ...] = ()
+
+    @classmethod
+    def from_path(cls, path: str | Path, overrides=()) -> SceneSource:
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise SceneError(f"{path}: cannot read scene file: {exc.strerror or exc}") from None
+        return cls(text, str(path), str(path.resolve().parent), path.stem, tuple(overrides))
+
+    def with_overrides(self, extra) -> SceneSource:
+        more = self.overrides + tuple(extra)
+        return SceneSource(self.text, self.source, self.base_dir, self.name, more)
+
+    def load(self) -> Scene:
+        return load_scene_text(self.text, self.overrides, self.source, self.base_dir, self.name)
+
+
+def select_frames(
+    total: int, frame_range: tuple[int, int] | None = None, shard: tuple[int, int] | None = None
+) -> range:
+    """Frames A..B (inclusive) of the run, then the i-th (1-based) of n contiguous chunks."""
+    frames = range(total)
+    if frame_range is not None:
+        a, b = frame_range
+        if not 0 <= a <= b < total:
+            raise SceneError(f"--frame-range {a}-{b}: needs 0 <= A <= B < {total} (frame count)")
+        frames = range(a, b + 1)
+    if shard is not None:
+        i, n = shard
+        if not 1 <= i <= n:
+            raise SceneError(f"--shard {i}/{n}: needs 1 <= i <= n")
+        if n > len(frames):
+            raise SceneError(f"--shard {i}/{n}: only {len(frames)} frames to split into {n} shards")
+        size = len(frames)
+        frames = frames[size * (i - 1) // n : size * i // n]
+    return frames
+
+
+@dataclass(frozen=True)
+class Job:
+    scene: SceneSource
+    output: str
+    frame_range: tuple[int, int] | None = None  # inclusive; None: the whole run
+    shard: tuple[int, int] | None = None  # (i, n), 1-based
+    pass_name: str = "beauty"
+    device: int | None = None
+    resume: bool = False
+    label: str = ""
+    thumbnail: tuple[int, int] | None = None  # (frame, width): a small still for a contact sheet
+
+
+@dataclass
+class Result:
+    label: str
+    output: str
+    status: str  # "ok", "skipped" (resumed: already complete) or "failed"
+    frames: int = 0
+    wall_s: float = 0.0
+    first_frame_s: float = 0.0
+    error: str | None = None
+    exit_code: int = 0
+    host: str = ""  # machine:pid of the process that rendered it
+    thumbnail: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def fps(self) -> float:
+        return self.frames / self.wall_s if self.wall_s > 0 and self.frames else 0.0
+
+
+_local = threading.local()
+
+
+def context_for(device: int | None):
+    """One EGL context per thread and device, kept for the next job (contexts cost ~0.1 s)."""
+    from .gl.context import create_context
+
+    contexts = getattr(_local, "contexts", None)
+    if contexts is None:
+        contexts = _local.contexts = {}
+    if device not in contexts:
+        contexts[device] = create_context(device)
+    return contexts[device]
+
+
+def execute(job: Job, on_frame=None, started: float | None = None) -> Result:
+    """Render a job here and now; CappaErrors propagate (the CLI turns them into exit codes)."""
+    from .gl.context import context_info
+    from .gl.renderer import Renderer
+    from .pipeline import render_to_sink
+
+    started = time.perf_counter() if started is None else started
+    scene = job.scene.load()
+    o = scene.output
+    frames = select_frames(o.frames, job.frame_range, job.shard)
+    output = resolve_output(Path(job.output))
+    manifest_file = manifest.manifest_path(output, frames, o.frames)
+    expected = {
+        "cappa": __version__,
+        "scene_hash": manifest.scene_hash(scene),
+        "pass": job.pass_name,
+        "frames": manifest.frames_entry(frames),
+    }
+    is_video = output.suffix.lower() != ".png"
+    todo = frames
+    if (
+        job.resume
+        and is_video
+        and manifest.is_complete_output(manifest.read(manifest_file), expected, output)
+    ):
+        todo = range(0)
+    if job.resume and not is_video:
+        from .sinks import PngSequence
+
+        done = manifest.frames_done(output, expected, PngSequence(output).frame_path)
+        todo = [k for k in frames if k not in done]
+
+    result = Result(job.label, str(output), "skipped", host=f"{platform.node()}:{os.getpid()}")
+    if not todo and job.thumbnail is None:
+        result.wall_s = time.perf_counter() - started
+        return result
+    ctx = context_for(job.device)
+    renderer = None
+    try:
+        renderer = Renderer(ctx, scene, job.pass_name)
+        if todo:
+            record = manifest.new_manifest(
+                scene, job.scene.source, job.scene.overrides, output, frames, job.pass_name,
+                context_info(ctx),
+            )  # fmt: skip
+            sink = open_sink(output, o.width, o.height, o.fps, o.crf, o.preset)
+            if not is_video:  # PNGs land one by one: say what they belong to from the start
+                manifest.write(manifest_file, record)
+            stats = render_to_sink(scene, renderer, todo, sink, on_frame, started)
+            manifest.write(
+                manifest_file, manifest.finish(record, output, stats.wall_s, stats.first_frame_s)
+            )
+            result.status, result.frames = "ok", stats.frames
+            result.first_frame_s = stats.first_frame_s
+        if job.thumbnail is not None:
+            result.thumbnail = _thumbnail(scene, renderer, *job.thumbnail)
+        result.wall_s = time.perf_counter() - started
+        return result
+    finally:
+        del renderer
+        ctx.gc()
+
+
+def _thumbnail(scene: Scene, renderer, frame: int, width: int) -> np.ndarray:
+    from PIL import Image
+
+    from .motion import frame_state
+
+    frame = min(max(frame, 0), scene.output.frames - 1)
+    width = min(width, renderer.width)  # never blown up past the render
+    pixels = renderer.render(frame_state(scene, scene.frame_time(frame), frame))
+    image = Image.fromarray(np.ascontiguousarray(pixels[..., :3]))
+    height = max(1, round(width * renderer.height / renderer.width))
+    return np.asarray(image.resize((width, height), Image.Resampling.LANCZOS))
+
+
+_stopping = False  # set in a worker process once it has been told to stop
+
+
+def worker_init() -> None:
+    """For local worker processes: the first SIGINT or SIGTERM stops the job at hand cleanly (its
+    sink aborted) and every job after it; later signals are ignored, so clean-up runs to the end
+    (a Ctrl-C reaches the whole process group, and the parent may send a SIGTERM on top)."""
+    signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGTERM, _stop)
+
+
+def _stop(signum, _frame) -> None:
+    global _stopping
+    if not _stopping:
+        _stopping = True
+        raise Interrupted(f"interrupted by {signal.Signals(signum).name}")
+
+
+def run_job(job: Job, in_worker: bool = True) -> Result:
+    """`execute`, with every failure turned into a failed Result (what executors collect). Here in
+    the main process (`in_worker=False`) an interrupt stops the whole batch instead."""
+    global _stopping
+    started = time.perf_counter()
+    if _stopping:
+        return Result(job.label, job.output, "cancelled")
+    try:
+        return execute(job, started=started)
+    except (Interrupted, KeyboardInterrupt) as exc:
+        if not in_worker:
+            raise
+        _stopping = True
+        error = exc if isinstance(exc, Interrupted) else Interrupted("interrupted by SIGINT")
+        return _failed(job, str(error), error.exit_code, started)
+    except CappaError as exc:
+        return _failed(job, str(exc), exc.exit_code, started)
+    except Exception as exc:  # a bug: report it with its traceback, never lose the other jobs
+        detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        return _failed(job, f"{detail} (at {where.filename}:{where.lineno})", 1, started)
+
+
+def _failed(job: Job, error: str, code: int, started: float) -> Result:
+    return Result(
+        job.label,
+        job.output,
+        "failed",
+        wall_s=time.perf_counter() - started,
+        error=error,
+        exit_code=code,
+    )

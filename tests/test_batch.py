@@ -1,0 +1,287 @@
+"""Batch work: shards, lossless joins, manifests and resume, variants, contact sheets, Dask."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from renderer import manifest
+from renderer.errors import SceneError
+from renderer.jobs import SceneSource, select_frames
+from renderer.resources import DEFAULT_SCENE
+from renderer.variants import parse_axis, plan
+from tests.conftest import SMALL, cappa, long_cappa, tiny
+
+LOSSLESS = [*SMALL, "output.crf=0"]  # x264 lossless: decoded frames compare exactly
+
+
+def decoded(path) -> np.ndarray:
+    return np.stack(list(iio.imiter(path)))
+
+
+# --- pure planning -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("total,n", [(10, 3), (7, 7), (300, 4), (5, 1)])
+def test_shards_are_contiguous_cover_every_frame_once_and_are_balanced(total, n):
+    chunks = [select_frames(total, None, (i, n)) for i in range(1, n + 1)]
+    assert [k for c in chunks for k in c] == list(range(total))
+    assert max(map(len, chunks)) - min(map(len, chunks)) <= 1
+
+
+def test_a_shard_splits_the_frame_range_when_one_is_given():
+    assert list(select_frames(10, (2, 8), (2, 2))) == [5, 6, 7, 8]
+
+
+def test_bad_shards_are_refused():
+    for shard in [(0, 2), (3, 2), (1, 20)]:
+        with pytest.raises(SceneError, match="--shard"):
+            select_frames(10, None, shard)
+
+
+def test_matrix_axes_split_on_top_level_commas_only():
+    assert parse_axis("seed=1,2, 3").values == ("1", "2", "3")
+    assert parse_axis("sun.color=[1,0.5,0],[1,1,1]").values == ("[1,0.5,0]", "[1,1,1]")
+    for bad in ["seed", "seed=", "seed=1,,2", "seed=1,1"]:
+        with pytest.raises(SceneError, match="--matrix"):
+            parse_axis(bad)
+
+
+def test_plan_names_outputs_from_the_template_and_validates_every_variant():
+    source = SceneSource.from_path(DEFAULT_SCENE)
+    axes = [parse_axis("seed=1,2"), parse_axis("balloons.count=3,20")]
+    planned = plan(source, axes, "out/s{seed:03d}-n{balloons.count}-{output.width}-{index}.mp4")
+    assert [v.output for v in planned] == [
+        "out/s001-n3-1280-1.mp4",
+        "out/s001-n20-1280-2.mp4",
+        "out/s002-n3-1280-3.mp4",
+        "out/s002-n20-1280-4.mp4",
+    ]
+    assert planned[3].source.load().balloons.count == 20 and planned[3].source.load().seed == 2
+    with pytest.raises(SceneError, match=r"out/a.mp4; put \{seed\}, \{balloons.count\} in"):
+        plan(source, axes, "out/a.mp4")
+    with pytest.raises(SceneError, match="'{colour}' is neither"):
+        plan(source, axes, "out/{colour}.mp4")
+    with pytest.raises(SceneError, match=r"variant 2 \(seed=-5\).*seed"):
+        plan(source, [parse_axis("seed=1,-5")], "out/{seed}.mp4")
+
+
+def test_scene_hash_follows_what_is_drawn():
+    a, b = tiny(), tiny()
+    assert manifest.scene_hash(a) == manifest.scene_hash(b)
+    assert manifest.scene_hash(tiny("seed=2")) != manifest.scene_hash(a)
+    assert manifest.scene_hash(tiny("name=other")) == manifest.scene_hash(a)  # names draw nothing
+
+
+# --- shards and joins ----------------------------------------------------------------------------
+
+
+def test_frame_range_shard_and_full_run_give_byte_identical_pngs(tmp_path):
+    common = [DEFAULT_SCENE, *SMALL, "--frames", 8]
+    runs = {
+        "full": [],
+        "range": ["--frame-range", "4-7"],
+        "shard": ["--shard", "2/2"],
+        "env": ["--shard-index-env", "JOB_COMPLETION_INDEX", "--shard-count", 2],
+    }
+    for name, extra in runs.items():
+        result = cappa(
+            "render", *common, *extra, "-o", tmp_path / name / "f_##.png",
+            env={"JOB_COMPLETION_INDEX": "1"},
+        )  # fmt: skip
+        assert result.returncode == 0, result.stderr
+    for name in ("range", "shard", "env"):
+        pngs = sorted(p.name for p in (tmp_path / name).glob("*.png"))
+        assert pngs == ["f_04.png", "f_05.png", "f_06.png", "f_07.png"]
+        for png in pngs:
+            assert (tmp_path / name / png).read_bytes() == (tmp_path / "full" / png).read_bytes()
+
+
+def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
+    common = [DEFAULT_SCENE, *LOSSLESS, "--frames", 7]
+    assert cappa("render", *common, "-o", tmp_path / "full.mp4").returncode == 0
+    for i in (1, 2):
+        result = cappa("render", *common, "--shard", f"{i}/2", "-o", tmp_path / "v.mp4")
+        assert result.returncode == 0, result.stderr
+    parts = [tmp_path / "v.part1of2.mp4", tmp_path / "v.part2of2.mp4"]
+    assert [len(decoded(p)) for p in parts] == [3, 4]
+    joined = cappa("concat", *parts, "-o", tmp_path / "joined.mp4")
+    assert joined.returncode == 0, joined.stderr
+    full, join = decoded(tmp_path / "full.mp4"), decoded(tmp_path / "joined.mp4")
+    assert join.shape == full.shape == (7, 54, 96, 3)
+    assert np.array_equal(join, full)
+    record = json.loads((tmp_path / "joined.mp4.json").read_text())
+    assert record["frames"] == {"first": 0, "last": 6, "count": 7} and record["complete"]
+
+    wrong_order = cappa("concat", parts[1], parts[0], "-o", tmp_path / "x.mp4")
+    assert wrong_order.returncode == 2 and "frame order" in wrong_order.stderr
+    other = tmp_path / "other.mp4"
+    assert (
+        cappa("render", DEFAULT_SCENE, "--size", "64x36", "--frames", 2, "-o", other).returncode
+        == 0
+    )
+    mismatch = cappa("concat", parts[0], other, "-o", tmp_path / "y.mp4")
+    assert mismatch.returncode == 2 and "size" in mismatch.stderr
+    assert not (tmp_path / "x.mp4").exists() and not (tmp_path / "y.mp4").exists()
+
+
+def test_chunked_render_in_two_processes_equals_the_single_process_run(tmp_path):
+    common = [DEFAULT_SCENE, *LOSSLESS, "--frames", 6]
+    assert cappa("render", *common, "-o", tmp_path / "one.mp4").returncode == 0
+    result = cappa("render", *common, "--jobs", 2, "-o", tmp_path / "two.mp4", "--json")
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["chunks"] == 2
+    assert np.array_equal(decoded(tmp_path / "two.mp4"), decoded(tmp_path / "one.mp4"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "one.mp4", "one.mp4.json", "two.mp4", "two.mp4.json",  # the parts are gone
+    ]  # fmt: skip
+
+
+# --- manifests and resume ------------------------------------------------------------------------
+
+
+def test_manifest_says_what_was_rendered_and_resume_trusts_only_a_matching_whole_output(tmp_path):
+    out = tmp_path / "v.mp4"
+    args = ["render", DEFAULT_SCENE, *SMALL, "--frames", 4, "-o", out, "--json"]
+    assert cappa(*args).returncode == 0
+    record = json.loads((tmp_path / "v.mp4.json").read_text())
+    assert record["complete"] and record["seed"] == 7 and record["pass"] == "beauty"
+    assert record["frames"] == {"first": 0, "last": 3, "count": 4}
+    assert record["scene"]["output"]["width"] == 96 and len(record["scene_hash"]) == 64
+    assert record["gl"]["renderer"] and record["cappa"] and record["timings"]["wall_s"] > 0
+    assert record["size_bytes"] == out.stat().st_size
+
+    def status(*extra):
+        result = cappa(*args, "--resume", *extra)
+        assert result.returncode == 0, result.stderr
+        return json.loads(result.stdout)["status"]
+
+    assert status() == "skipped"
+    assert status("--seed", 8) == "ok"  # another scene: rendered again
+    assert status("--seed", 8) == "skipped"
+    out.write_bytes(out.read_bytes()[:-10])  # damaged: size no longer matches
+    assert status("--seed", 8) == "ok"
+
+
+def test_resume_of_a_png_sequence_renders_only_the_missing_frames(tmp_path):
+    pattern = tmp_path / "f" / "f_##.png"
+    args = ["render", DEFAULT_SCENE, *SMALL, "--frames", 6, "-o", pattern, "--json"]
+    assert cappa(*args).returncode == 0
+    before = {p.name: p.stat().st_mtime_ns for p in pattern.parent.glob("*.png")}
+    (pattern.parent / "f_02.png").unlink()
+    (pattern.parent / "f_05.png").unlink()
+    result = cappa(*args, "--resume")
+    assert result.returncode == 0 and json.loads(result.stdout)["frames"] == 2
+    after = {p.name: p.stat().st_mtime_ns for p in pattern.parent.glob("*.png")}
+    assert after.keys() == before.keys()
+    assert sorted(n for n in after if after[n] != before[n]) == ["f_02.png", "f_05.png"]
+
+
+# --- variants ------------------------------------------------------------------------------------
+
+
+def test_a_2x2_matrix_gives_4_outputs_4_manifests_and_a_contact_sheet(tmp_path):
+    sheet = tmp_path / "sheet.png"
+    result = cappa(
+        "variants", DEFAULT_SCENE, "--size", "128x72", "output.samples=1", "--frames", 3,
+        "--matrix", "seed=1,2", "--matrix", "balloons.count=3,12",
+        "-o", tmp_path / "sweep" / "seed{seed}-n{balloons.count}.mp4",
+        "--contact-sheet", sheet, "--jobs", 2, "--json",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    names = sorted(p.name for p in (tmp_path / "sweep").iterdir())
+    videos = ["seed1-n12.mp4", "seed1-n3.mp4", "seed2-n12.mp4", "seed2-n3.mp4"]
+    assert names == sorted(videos + [v + ".json" for v in videos])
+    table = json.loads(result.stdout)["variants"]
+    assert [r["status"] for r in table] == ["ok"] * 4
+    assert [r["label"] for r in table][1] == "seed=1 balloons.count=12"
+    seeds = {json.loads((tmp_path / "sweep" / (v + ".json")).read_text())["seed"] for v in videos}
+    assert seeds == {1, 2}
+
+    picture = iio.imread(sheet)
+    cell_w, cell_h, gap, label = 128, 72, 4, 22
+    assert picture.shape == (2 * (cell_h + label) + 3 * gap, 2 * cell_w + 3 * gap, 3)
+    cells = [
+        picture[gap + r * (cell_h + label + gap) :][:cell_h, gap + c * (cell_w + gap) :][:, :cell_w]
+        for r in range(2)
+        for c in range(2)
+    ]
+    # Each cell is the variant's middle frame (frame 1 of 3), as the renderer draws it.
+    middle = iio.imread(tmp_path / "sweep" / "seed1-n12.mp4", index=1)
+    assert np.abs(cells[1].astype(int) - middle).mean() < 6
+    assert np.abs(cells[1].astype(int) - cells[0]).mean() > 1  # 12 balloons, not 3
+    assert len({c.tobytes() for c in cells}) == 4
+
+
+def test_list_json_renders_nothing_and_feeds_a_ci_matrix(tmp_path):
+    result = cappa(
+        "variants", DEFAULT_SCENE, "--matrix", "seed=1,2,3", "-o", tmp_path / "s{seed}.mp4",
+        "--list", "--json",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    listing = json.loads(result.stdout)
+    assert [v["overrides"] for v in listing] == [["seed=1"], ["seed=2"], ["seed=3"]]
+    assert listing[2]["output"] == str(tmp_path / "s3.mp4") and not list(tmp_path.iterdir())
+
+
+def test_a_failing_variant_is_reported_and_keep_going_finishes_the_rest(tmp_path):
+    common = [
+        "variants", DEFAULT_SCENE, *SMALL, "--frames", 2, "--matrix", "output.width=97,96",
+        "-o", tmp_path / "w{output.width}.mp4",
+    ]  # fmt: skip
+    stop = cappa(*common)
+    assert stop.returncode == 2 and "even dimensions" in stop.stderr
+    assert "cancelled" in stop.stdout and not (tmp_path / "w96.mp4").exists()
+    going = cappa(*common, "--keep-going")
+    assert going.returncode == 2 and "failed" in going.stdout
+    assert (tmp_path / "w96.mp4").is_file() and not (tmp_path / "w97.mp4").exists()
+    assert "Traceback" not in going.stderr
+
+
+@pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
+def test_interrupting_parallel_variants_leaves_no_partial_file(tmp_path, how):
+    sweep = tmp_path / "sweep"
+    process = long_cappa(
+        "variants", DEFAULT_SCENE, "--size", "320x180", "--frames", 2000,
+        "--matrix", "seed=1,2,3", "-o", sweep / "s{seed}.mp4", "--jobs", 2,
+        started=lambda: sweep.is_dir() and len(list(sweep.iterdir())) == 2, new_session=True,
+    )  # fmt: skip
+    time.sleep(1.0)
+    if how == "ctrl-c":  # the terminal signals the whole process group, workers included
+        os.killpg(process.pid, signal.SIGINT)
+    else:
+        process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr and list(sweep.iterdir()) == []
+
+
+# --- Dask ----------------------------------------------------------------------------------------
+
+
+def test_dask_cluster_renders_the_same_frames_as_the_local_path(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    common = [DEFAULT_SCENE, *LOSSLESS, "--frames", 6]
+    assert cappa("render", *common, "-o", tmp_path / "local.mp4").returncode == 0
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        env = {"DASK_SCHEDULER_ADDRESS": cluster.scheduler_address}
+        render = cappa("render", *common, "--executor", "dask", "-o", tmp_path / "d.mp4", env=env)
+        sweep = cappa(
+            "variants", *common, "--matrix", "seed=7,8",
+            "-o", tmp_path / "v{seed}.mp4", "--executor", "dask", "--json", env=env,
+        )  # fmt: skip
+    assert render.returncode == 0, render.stderr
+    assert "chunk 1/2: ok" in render.stderr and "chunk 2/2: ok" in render.stderr
+    assert np.array_equal(decoded(tmp_path / "d.mp4"), decoded(tmp_path / "local.mp4"))
+    assert sweep.returncode == 0, sweep.stderr
+    assert [r["status"] for r in json.loads(sweep.stdout)["variants"]] == ["ok", "ok"]
+    assert np.array_equal(decoded(tmp_path / "v7.mp4"), decoded(tmp_path / "local.mp4"))  # seed 7
+    assert not np.array_equal(decoded(tmp_path / "v8.mp4"), decoded(tmp_path / "local.mp4"))
