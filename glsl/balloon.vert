@@ -7,7 +7,7 @@ in vec3 in_normal;
 #endif
 in vec2 in_uv;
 in vec4 in_placement;   // per instance: xyz envelope centre, w envelope radius
-in vec2 in_look;        // per instance: yaw (radians), envelope texture layer
+in vec3 in_look;        // per instance: yaw (radians), envelope texture layer, light index
 out vec3 v_world;
 out vec3 v_object;
 out vec3 v_normal;
@@ -28,7 +28,7 @@ void main() {
     v_object = p;
     v_normal = yaw * n;
     v_uv = in_uv;
-    v_balloon = gl_InstanceID;
+    v_balloon = int(in_look.z);
     v_layer = in_look.y;
     gl_Position = u_view_projection * vec4(v_world, 1.0);
 }

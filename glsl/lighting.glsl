@@ -1,5 +1,6 @@
 // Phong shading of a surface point: ambient, the sun, and the balloons' point lights.
-// Point lights are culled per screen tile on the CPU: a fragment loops over its tile's list only.
+// Point lights are culled per cluster (screen tile × log-depth slice) on the CPU
+// (renderer/lights.py): a fragment loops over its own cluster's list only.
 
 struct PointLight {
     vec4 position_range;   // xyz world position, w: range (no light beyond it)
@@ -7,9 +8,14 @@ struct PointLight {
 };
 
 layout(std430, binding = 1) readonly buffer Lights { PointLight u_lights[]; };
-layout(std430, binding = 2) readonly buffer Tiles { uint u_tiles[]; };  // (offset, count)…, ids
+layout(std430, binding = 2) readonly buffer Clusters { uint u_tiles[]; };  // (offset, count)…, ids
 uniform int u_tile_size;
 uniform int u_tiles_x;
+uniform int u_tiles_y;
+uniform int u_slices;
+uniform float u_cluster_near;
+uniform float u_slice_scale;  // slices / log(far / near)
+uniform vec3 u_camera_forward;
 
 #include "phong.glsl"
 
@@ -23,8 +29,11 @@ vec3 point_light(uint id, vec3 P, vec3 N, vec3 V, Material m) {
 }
 
 vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {
-    ivec2 tile = ivec2(gl_FragCoord.xy) / u_tile_size;
-    uint header = uint(tile.y * u_tiles_x + tile.x) * 2u;
+    ivec2 tile = min(ivec2(gl_FragCoord.xy) / u_tile_size, ivec2(u_tiles_x, u_tiles_y) - 1);
+    float depth = dot(P - u_camera_position, u_camera_forward);
+    int slice = clamp(int(floor(log(max(depth, 1e-6) / u_cluster_near) * u_slice_scale)), 0,
+                      u_slices - 1);
+    uint header = uint((slice * u_tiles_y + tile.y) * u_tiles_x + tile.x) * 2u;
     uint first = u_tiles[header];
     uint count = u_tiles[header + 1u];
     vec3 sum = vec3(0.0);

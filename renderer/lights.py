@@ -1,24 +1,72 @@
-"""Tiled light culling on the CPU (numpy): which point lights can reach each screen tile.
+"""Clustered light culling on the CPU (numpy): which point lights can reach each cluster.
 
-A light reaches nothing beyond its range (its attenuation is exactly 0 there), so a tile only
-lists the lights whose range sphere's screen footprint covers it, and culling changes no pixel.
+The view frustum is cut into clusters: TILE×TILE-pixel screen tiles times SLICES depth slices
+spaced evenly in log(depth). A light reaches nothing beyond its range (its attenuation is exactly
+0 there), so a cluster lists only the lights whose range sphere meets the cluster's view-space
+bounding box; a fragment then loops over its own cluster's list, and culling changes no pixel.
+Screen tiles alone are not enough: a balloon's light sphere covers a third of the frame, so every
+tile of a dense fleet would list nearly every light, though at any depth only a few reach.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from .camera import CameraState
 
-TILE = 16
+TILE = 32
+SLICES = 32
 
 
 def tile_columns(width: int, tile: int = TILE) -> int:
     return -(-width // tile)
 
 
+@dataclass(frozen=True)
+class ClusterGrid:
+    width: int
+    height: int
+    near: float  # depth of the first slice's front
+    far: float  # depth of the last slice's back
+    tile: int = TILE
+    slices: int = SLICES
+
+    @property
+    def tiles_x(self) -> int:
+        return tile_columns(self.width, self.tile)
+
+    @property
+    def tiles_y(self) -> int:
+        return tile_columns(self.height, self.tile)
+
+    @property
+    def count(self) -> int:
+        return self.tiles_x * self.tiles_y * self.slices
+
+    @property
+    def slice_scale(self) -> float:
+        """slice = floor(log(depth / near) · slice_scale): what the shader computes."""
+        return self.slices / np.log(self.far / self.near)
+
+    def slice_depths(self) -> np.ndarray:
+        """The SLICES + 1 depths that bound the slices."""
+        return self.near * (self.far / self.near) ** (np.arange(self.slices + 1) / self.slices)
+
+    def slice_of(self, depth: np.ndarray) -> np.ndarray:
+        s = np.floor(np.log(np.maximum(depth, 1e-9) / self.near) * self.slice_scale)
+        return np.clip(s, 0, self.slices - 1).astype(np.int64)
+
+
+def cluster_grid(camera: CameraState, width: int, height: int) -> ClusterGrid:
+    # Slices start a little in front of the camera: nothing of the scene is closer, and the
+    # first slice would otherwise waste the log spacing on the last metre.
+    return ClusterGrid(width, height, max(camera.near, 0.5), camera.far)
+
+
 def light_footprints(
-    positions: np.ndarray, reach: float, camera: CameraState, width: int, height: int
+    positions: np.ndarray, reach: np.ndarray, camera: CameraState, width: int, height: int
 ) -> np.ndarray:
     """Per light, the pixel rectangle (x0, y0, x1, y1) its range sphere can cover (y from the
     top; empty rectangles for lights wholly behind the camera)."""
@@ -41,33 +89,74 @@ def light_footprints(
     return rect
 
 
-def bin_lights(
-    positions: np.ndarray,
-    reach: float,
-    camera: CameraState,
-    width: int,
-    height: int,
-    tile: int = TILE,
-) -> tuple[np.ndarray, int]:
-    """The Tiles buffer: (offset, count) per tile, row-major from the top-left, then light ids."""
-    tiles_x, tiles_y = tile_columns(width, tile), tile_columns(height, tile)
-    n_tiles = tiles_x * tiles_y
-    rect = light_footprints(positions, reach, camera, width, height) / tile
-    x0 = np.clip(np.floor(rect[:, 0]), 0, tiles_x).astype(np.int64)
-    y0 = np.clip(np.floor(rect[:, 1]), 0, tiles_y).astype(np.int64)
-    x1 = np.clip(np.floor(rect[:, 2]) + 1, 0, tiles_x).astype(np.int64)
-    y1 = np.clip(np.floor(rect[:, 3]) + 1, 0, tiles_y).astype(np.int64)
-    w, h = np.maximum(x1 - x0, 0), np.maximum(y1 - y0, 0)
-    area = w * h
-    light = np.repeat(np.arange(len(positions)), area)
-    k = np.arange(area.sum()) - np.repeat(np.cumsum(area) - area, area)  # index inside the rect
-    wl = np.maximum(w[light], 1)
-    tile_ids = (y0[light] + k // wl) * tiles_x + x0[light] + k % wl
-    order = np.argsort(tile_ids, kind="stable")
-    counts = np.bincount(tile_ids, minlength=n_tiles)
-    offsets = 2 * n_tiles + np.cumsum(counts) - counts
-    data = np.empty(2 * n_tiles + len(light), dtype=np.uint32)
-    data[0 : 2 * n_tiles : 2] = offsets
-    data[1 : 2 * n_tiles : 2] = counts
-    data[2 * n_tiles :] = light[order]
+def _boxes(positions, reach, camera, grid: ClusterGrid):
+    """Per light, the cluster index box [x0, x1) × [y0, y1) × [s0, s1) its sphere may touch."""
+    rect = light_footprints(positions, reach, camera, grid.width, grid.height) / grid.tile
+    x0 = np.clip(np.floor(rect[:, 0]), 0, grid.tiles_x).astype(np.int64)
+    y0 = np.clip(np.floor(rect[:, 1]), 0, grid.tiles_y).astype(np.int64)
+    x1 = np.clip(np.floor(rect[:, 2]) + 1, 0, grid.tiles_x).astype(np.int64)
+    y1 = np.clip(np.floor(rect[:, 3]) + 1, 0, grid.tiles_y).astype(np.int64)
+    depth = -(np.c_[positions, np.ones(len(positions))] @ camera.view.T)[:, 2]
+    s0 = grid.slice_of(depth - reach)
+    s1 = grid.slice_of(depth + reach) + 1
+    gone = (depth + reach <= camera.near) | (depth - reach > grid.far)
+    s1[gone] = s0[gone]
+    return x0, x1, y0, y1, s0, s1
+
+
+def _expand(starts: list[np.ndarray], stops: list[np.ndarray]):
+    """Every integer point of each light's box: (light index, coordinates…), boxes row-major."""
+    sizes = [np.maximum(b - a, 0) for a, b in zip(starts, stops, strict=True)]
+    volume = np.prod(sizes, axis=0)
+    light = np.repeat(np.arange(len(volume)), volume)
+    k = np.arange(volume.sum()) - np.repeat(np.cumsum(volume) - volume, volume)
+    coords = []
+    for a, size in zip(reversed(starts), reversed(sizes), strict=True):  # last axis fastest
+        s = np.maximum(size[light], 1)
+        coords.append(a[light] + k % s)
+        k = k // s
+    return light, coords[::-1]
+
+
+def bin_lights(positions: np.ndarray, reach, camera: CameraState, grid: ClusterGrid) -> np.ndarray:
+    """The cluster buffer: (offset, count) per cluster, then light ids.
+    Cluster index = (slice · tiles_y + tile_y) · tiles_x + tile_x, tile rows from the top."""
+    positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    reach = np.broadcast_to(np.asarray(reach, dtype=np.float64), len(positions))
+    reach = reach * (1 + 1e-4) + 1e-3  # the shader picks clusters in float32: stay conservative
+    x0, x1, y0, y1, s0, s1 = _boxes(positions, reach, camera, grid)
+    light, (s, y, x) = _expand([s0, y0, x0], [s1, y1, x1])
+    keep = _gap_to_cluster(positions, camera, grid, light, x, y, s) < reach[light]
+    light, x, y, s = light[keep], x[keep], y[keep], s[keep]
+    cluster = (s * grid.tiles_y + y) * grid.tiles_x + x
+    order = np.argsort(cluster, kind="stable")
+    n = grid.count
+    counts = np.bincount(cluster, minlength=n)
+    data = np.empty(2 * n + len(light), dtype=np.uint32)
+    data[0 : 2 * n : 2] = 2 * n + np.cumsum(counts) - counts
+    data[1 : 2 * n : 2] = counts
+    data[2 * n :] = light[order]
     return data
+
+
+def _gap_to_cluster(positions, camera, grid: ClusterGrid, light, x, y, s):
+    """Distance from light[i] to the view-space bounding box of cluster (x[i], y[i], s[i])."""
+    view = (np.c_[positions, np.ones(len(positions))] @ camera.view.T)[:, :3]
+    center = view[light]
+    depths = grid.slice_depths()
+    depths[0], depths[-1] = 0.0, np.inf  # fragments nearer or further fall in the end slices
+    z0, z1 = depths[s], depths[s + 1]  # distances in front of the camera
+    # Tile edges in NDC (y up), and where those planes are at the slice's two depths.
+    px0 = x * grid.tile * 2.0 / grid.width - 1.0
+    px1 = np.minimum((x + 1) * grid.tile, grid.width) * 2.0 / grid.width - 1.0
+    py1 = 1.0 - y * grid.tile * 2.0 / grid.height
+    py0 = 1.0 - np.minimum((y + 1) * grid.tile, grid.height) * 2.0 / grid.height
+    sx, sy = 1.0 / camera.projection[0, 0], 1.0 / camera.projection[1, 1]
+    lo_x = np.minimum(px0 * z0, px0 * z1) * sx
+    hi_x = np.maximum(px1 * z0, px1 * z1) * sx
+    lo_y = np.minimum(py0 * z0, py0 * z1) * sy
+    hi_y = np.maximum(py1 * z0, py1 * z1) * sy
+    dx = center[:, 0] - np.clip(center[:, 0], lo_x, hi_x)
+    dy = center[:, 1] - np.clip(center[:, 1], lo_y, hi_y)
+    dz = -center[:, 2] - np.clip(-center[:, 2], z0, z1)
+    return np.sqrt(dx * dx + dy * dy + dz * dz)

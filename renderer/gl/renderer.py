@@ -12,7 +12,8 @@ import numpy as np
 
 from .. import geometry
 from ..errors import GpuError, SceneError
-from ..lights import TILE, bin_lights, tile_columns
+from ..lights import bin_lights, cluster_grid
+from ..lod import ENVELOPE_LODS, draw_order, envelope_lod
 from ..motion import FrameState, srgb_to_linear
 from ..scene import Scene
 from ..terrain_data import height_field
@@ -23,6 +24,9 @@ PASSES = ("beauty", "sun-only", "points-only", "albedo", "normals", "height")
 # Rendering upside down (y flipped in clip space) makes GL's first row the image's top row, so
 # readback needs no flip. Winding flips with it.
 _FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
+_INSTANCE = "4f 3f/i"  # per balloon: centre + radius; yaw, texture layer, light index
+_PER_BALLOON = ("in_placement", "in_look")
+_INSTANCE_BYTES = 7 * 4
 _UNIT = {"height": 0, "low": 1, "high": 2, "envelopes": 3, "basket": 4}
 
 
@@ -78,19 +82,23 @@ class Renderer:
             ctx.buffer(plane.indices.tobytes()),
             index_element_size=4,
         )
-        ball = geometry.sphere()
-        sphere_vbo = ctx.buffer(ball.vertices.tobytes())
-        sphere_ibo = ctx.buffer(ball.indices.tobytes())
-        self.instances = ctx.buffer(reserve=n * 6 * 4)
-        self.envelope_vao = ctx.vertex_array(
-            self.envelope,
-            [
-                (sphere_vbo, "3f 2f", "in_position", "in_uv"),
-                (self.instances, "4f 2f/i", "in_placement", "in_look"),
-            ],
-            sphere_ibo,
-            index_element_size=4,
-        )
+        # One instance buffer for all baskets, one for each envelope mesh (LOD) in use.
+        self.instances = ctx.buffer(reserve=n * _INSTANCE_BYTES)
+        self.envelopes = []
+        for longitudes, latitudes, _ in ENVELOPE_LODS:
+            ball = geometry.sphere(longitudes, latitudes)
+            vbo, ibo = ctx.buffer(ball.vertices.tobytes()), ctx.buffer(ball.indices.tobytes())
+            placements = ctx.buffer(reserve=n * _INSTANCE_BYTES)
+            vao = ctx.vertex_array(
+                self.envelope,
+                [(vbo, "3f 2f", "in_position", "in_uv"), (placements, _INSTANCE, *_PER_BALLOON)],
+                ibo,
+                index_element_size=4,
+            )
+            self.envelopes.append((vao, placements))
+        sun_ball = geometry.sphere()
+        sphere_vbo = ctx.buffer(sun_ball.vertices.tobytes())
+        sphere_ibo = ctx.buffer(sun_ball.indices.tobytes())
         rig = geometry.basket_and_rigging(self.scene.balloons.stretch)
         self.rigging_vao = ctx.vertex_array(
             self.rigging,
@@ -102,7 +110,7 @@ class Renderer:
                     "in_normal",
                     "in_uv",
                 ),
-                (self.instances, "4f 2f/i", "in_placement", "in_look"),
+                (self.instances, _INSTANCE, *_PER_BALLOON),
             ],
         )
         self.sun_vao = ctx.vertex_array(
@@ -150,8 +158,6 @@ class Renderer:
             "u_texture_repeat": t.texture_repeat,
             "u_stretch": s.balloons.stretch,
             "u_glow": light.glow,
-            "u_tile_size": TILE,
-            "u_tiles_x": tile_columns(self.width),
             "u_height_map": _UNIT["height"],
             "u_texture_low": _UNIT["low"],
             "u_texture_high": _UNIT["high"],
@@ -173,28 +179,47 @@ class Renderer:
             "u_sun_direction": tuple(sun.direction),
             "u_sun_position": tuple(sun.position),
             "u_sun_radius": sun.radius,
+            "u_camera_forward": tuple(-cam.view[2, :3]),
         }
+        grid = self.grid = cluster_grid(cam, self.width, self.height)
+        values.update(
+            u_tile_size=grid.tile,
+            u_tiles_x=grid.tiles_x,
+            u_tiles_y=grid.tiles_y,
+            u_slices=grid.slices,
+            u_cluster_near=grid.near,
+            u_slice_scale=grid.slice_scale,
+        )
         for program in self.programs:
             set_uniforms(program, values)
 
     def _upload_balloons(self, state: FrameState) -> None:
-        n = len(state.positions)
-        instances = np.empty((n, 6), dtype="f4")
-        instances[:, :3] = state.positions
-        instances[:, 3] = state.size
-        instances[:, 4] = state.yaw
-        instances[:, 5] = state.texture
+        """Balloons (and their lights) nearest first; each envelope mesh gets its own balloons."""
+        order = draw_order(state.positions, state.camera)
+        n = len(order)
+        instances = np.empty((n, 7), dtype="f4")
+        instances[:, :3] = state.positions[order]
+        instances[:, 3] = state.size[order]
+        instances[:, 4] = state.yaw[order]
+        instances[:, 5] = state.texture[order]
+        instances[:, 6] = np.arange(n)  # its light, in the same order
         self.instances.write(instances.tobytes())
+        level = envelope_lod(instances[:, :3], instances[:, 3], state.camera, self.height)
+        self.envelope_counts = []
+        for i, (_, placements) in enumerate(self.envelopes):
+            chosen = instances[level == i]
+            placements.write(chosen.tobytes())
+            self.envelope_counts.append(len(chosen))
         falloff = self.scene.balloons.light.falloff
         lights = np.empty((n, 8), dtype="f4")
-        lights[:, :3] = state.light_position
+        lights[:, :3] = state.light_position[order]
         lights[:, 3] = state.light_range
-        lights[:, 4:7] = srgb_to_linear(state.light_color) * state.light_intensity[:, None]
+        lights[:, 4:7] = (
+            srgb_to_linear(state.light_color[order]) * state.light_intensity[order, None]
+        )
         lights[:, 7] = falloff
         self.lights.write(lights.tobytes())
-        tiles = bin_lights(
-            state.light_position, state.light_range, state.camera, self.width, self.height
-        )
+        tiles = bin_lights(lights[:, :3], state.light_range, state.camera, self.grid)
         if tiles.nbytes > self.tiles.size:
             self.tiles.orphan(int(tiles.nbytes * 1.5))
         self.tiles.write(tiles.tobytes())
@@ -210,14 +235,19 @@ class Renderer:
             self.textures[name].use(location=unit)
         self.lights.bind_to_storage_buffer(1)
         self.tiles.bind_to_storage_buffer(2)
-        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-        self.sky_vao.render(moderngl.TRIANGLES, vertices=3)
+        # Front to back, so the depth test rejects hidden fragments before they are shaded:
+        # balloons (nearest first), terrain, the sun, and the sky only where nothing else is.
+        ctx.disable(moderngl.CULL_FACE)
         ctx.enable(moderngl.DEPTH_TEST)
-        self.sun_vao.render()
+        ctx.depth_func = "<"
+        for (vao, _), count in zip(self.envelopes, self.envelope_counts, strict=True):
+            if count:
+                vao.render(instances=count)
+        self.rigging_vao.render(instances=len(state.positions))
         self.terrain_vao.render()
-        n = len(state.positions)
-        self.envelope_vao.render(instances=n)
-        self.rigging_vao.render(instances=n)
+        self.sun_vao.render()
+        ctx.depth_func = "<="  # the sky triangle lies on the far plane, where the clear depth is
+        self.sky_vao.render(moderngl.TRIANGLES, vertices=3)
         if self.target is not self.resolved:
             ctx.copy_framebuffer(self.resolved, self.target)
 

@@ -1,0 +1,93 @@
+"""Clustered light culling and balloon level of detail: what they keep must be all that matters."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import renderer.gl.renderer as gl_renderer
+from renderer.camera import make_camera
+from renderer.gl.renderer import Renderer
+from renderer.lights import ClusterGrid, bin_lights, cluster_grid
+from renderer.lod import ENVELOPE_LODS, draw_order, envelope_lod
+from renderer.motion import frame_state
+from tests.conftest import tiny
+
+W, H = 320, 180
+
+
+def camera():
+    return make_camera((0.0, 30.0, 90.0), (0.0, 20.0, 0.0), 42.0, W / H, 600.0)
+
+
+def cluster_of(points, cam, grid: ClusterGrid) -> np.ndarray:
+    """The cluster a fragment at each world point reads, computed as glsl/lighting.glsl does."""
+    projected = cam.project(points, W, H)
+    tx = np.clip((projected[:, 0] // grid.tile).astype(int), 0, grid.tiles_x - 1)
+    ty = np.clip((projected[:, 1] // grid.tile).astype(int), 0, grid.tiles_y - 1)
+    forward = -cam.view[2, :3]
+    depth = (points - cam.position) @ forward
+    s = grid.slice_of(depth)
+    return (s * grid.tiles_y + ty) * grid.tiles_x + tx
+
+
+def test_every_light_that_reaches_a_visible_point_is_in_its_cluster():
+    rng = np.random.default_rng(3)
+    cam = camera()
+    grid = cluster_grid(cam, W, H)
+    lights = rng.uniform((-60, 0, -60), (60, 50, 60), size=(300, 3))
+    reach = 12.0
+    data = bin_lights(lights, reach, cam, grid)
+    # Points on screen at all depths, plus points right next to lights.
+    ndc = rng.uniform(-0.999, 0.999, size=(4000, 2))
+    depth = np.exp(rng.uniform(np.log(0.6), np.log(400), size=4000))
+    inv = np.linalg.inv(cam.view)
+    view = np.c_[ndc[:, 0] * depth / cam.projection[0, 0], ndc[:, 1] * depth / cam.projection[1, 1]]
+    points = (np.c_[view, -depth, np.ones(4000)] @ inv.T)[:, :3]
+    near_lights = lights[rng.integers(0, 300, 2000)] + rng.normal(scale=5.0, size=(2000, 3))
+    near_lights = near_lights[(cam.project(near_lights, W, H)[:, 2] > 1.0)]
+    on_screen = cam.project(near_lights, W, H)
+    inside = (on_screen[:, 0] >= 0) & (on_screen[:, 0] < W) & (on_screen[:, 1] >= 0)
+    inside &= on_screen[:, 1] < H
+    points = np.concatenate([points, near_lights[inside]])
+    clusters = cluster_of(points, cam, grid)
+    listed_total = 0
+    for point, c in zip(points, clusters, strict=True):
+        first, count = data[2 * c], data[2 * c + 1]
+        listed = set(data[first : first + count].tolist())
+        reaching = set(np.flatnonzero(np.linalg.norm(lights - point, axis=1) < reach).tolist())
+        assert reaching <= listed, (point, reaching - listed)
+        listed_total += count
+    # …and culling is worth it: a cluster lists far fewer than all the lights.
+    assert listed_total / len(points) < 0.1 * len(lights)
+
+
+def test_a_frame_with_clusters_equals_one_without_culling(ctx, monkeypatch):
+    scene = tiny("balloons.count=60", "output.width=192", "output.height=108")
+    state = frame_state(scene, 2.0)
+    culled = Renderer(ctx, scene).render(state).copy()
+    everything = lambda cam, w, h: ClusterGrid(w, h, 0.5, cam.far, tile=4096, slices=1)  # noqa: E731
+    monkeypatch.setattr(gl_renderer, "cluster_grid", everything)
+    whole = Renderer(ctx, scene).render(state).copy()
+    assert np.abs(culled.astype(int) - whole).max() <= 1  # float sums in another order at most
+
+
+def test_balloons_are_drawn_nearest_first_with_finer_meshes_near():
+    cam = camera()
+    positions = np.array([[0, 20, 80.0], [0, 20, -200.0], [0, 20, 40.0], [5, 20, 0.0]])
+    order = draw_order(positions, cam)
+    assert order.tolist() == [0, 2, 3, 1]
+    radii = np.full(4, 2.0)
+    level = envelope_lod(positions, radii, cam, 720)
+    assert level[0] == 0 and level[1] == len(ENVELOPE_LODS) - 1
+    assert all(level[i] <= level[j] for i, j in zip(order, order[1:], strict=False))
+    assert envelope_lod(positions, radii * 50, cam, 720).tolist() == [0, 0, 0, 0]
+
+
+@pytest.mark.parametrize("sides,radius_px", [(lod[0], lod[2]) for lod in ENVELOPE_LODS[:-1]])
+def test_a_coarser_mesh_is_used_only_where_its_outline_error_is_sub_pixel(sides, radius_px):
+    finer = {lod[2]: lod[0] for lod in ENVELOPE_LODS}
+    coarser_sides = [lod[0] for lod in ENVELOPE_LODS if lod[2] < radius_px][0]
+    # Largest radius the coarser mesh is used for is just below `radius_px`.
+    error = radius_px * (1 - np.cos(np.pi / coarser_sides))
+    assert error < 0.35 and finer[radius_px] == sides
