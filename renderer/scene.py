@@ -50,7 +50,10 @@ class Output:
     fps: Annotated[float, Field(gt=0, le=240)] = 30.0
     frames: Annotated[int, Field(ge=1, le=MAX_FRAMES)] = 300
     start: Annotated[float, Field(ge=0)] = 0.0  # scene time of frame 0, seconds
-    samples: Literal[1, 2, 4, 8] = 4  # MSAA samples per pixel
+    # Antialiasing: FXAA by default, the best picture per millisecond on llvmpipe; 4× MSAA is
+    # crisper at about twice the frame time (benchmarks/README.md).
+    samples: Literal[1, 2, 4, 8] = 1  # MSAA samples per pixel
+    fxaa: bool = True  # FXAA on the final picture (the beauty pass only)
     crf: Annotated[int, Field(ge=0, le=51)] = 20
     preset: Preset = "veryfast"
 

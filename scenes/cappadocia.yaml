@@ -8,7 +8,8 @@ output:
   height: 720
   fps: 30
   frames: 300
-  samples: 4
+  samples: 1      # MSAA; 4 is crisper and about twice as slow on a CPU
+  fxaa: true
 
 framing:
   fov: 42

@@ -68,10 +68,16 @@ def long_cappa(*args, started, new_session=False) -> subprocess.Popen:
 
 
 def tiny(*overrides: str, text: str | None = None, base_dir=None):
-    """The default scene at 160×90 (no MSAA unless asked), with overrides."""
+    """The default scene at 160×90 (no antialiasing unless asked), with overrides."""
     source = DEFAULT_SCENE.read_text() if text is None else text
     return load_scene_text(
         source,
-        ["output.width=160", "output.height=90", "output.samples=1", *overrides],
+        [
+            "output.width=160",
+            "output.height=90",
+            "output.samples=1",
+            "output.fxaa=false",
+            *overrides,
+        ],
         base_dir=base_dir or DEFAULT_SCENE.parent,
     )

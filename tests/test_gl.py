@@ -312,6 +312,24 @@ def test_msaa_smooths_edges(ctx):
     )
 
 
+def test_fxaa_blends_only_across_contrasty_edges(ctx):
+    scene = tiny("output.width=192", "output.height=108")
+    plain = render(ctx, scene)[..., :3].astype(int)
+    smoothed = render(ctx, tiny("output.width=192", "output.height=108", "output.fxaa=true"))
+    changed = np.abs(smoothed[..., :3].astype(int) - plain).max(-1) > 0
+    luma = plain @ np.array([0.299, 0.587, 0.114])
+    window = np.stack(  # each pixel's contrast with its 8 neighbours (as FXAA measures it)
+        [np.roll(luma, (dy, dx), (0, 1)) for dy in (-1, 0, 1) for dx in (-1, 0, 1)]
+    )
+    contrast = (window.max(0) - window.min(0))[1:-1, 1:-1]
+    changed = changed[1:-1, 1:-1]
+    assert 0.005 < changed.mean() < 0.3  # some pixels, not the whole picture
+    assert np.all(contrast[changed] >= 255 / 16 - 1)  # only where FXAA saw an edge
+    # The debug passes are never touched.
+    albedo = tiny("output.width=192", "output.height=108", "output.fxaa=true")
+    assert np.array_equal(render(ctx, albedo, "albedo"), render(ctx, scene, "albedo"))
+
+
 @pytest.mark.parametrize(
     "pass_name", ["beauty", "sun-only", "points-only", "albedo", "normals", "height"]
 )

@@ -27,7 +27,7 @@ _FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
 _INSTANCE = "4f 3f/i"  # per balloon: centre + radius; yaw, texture layer, light index
 _PER_BALLOON = ("in_placement", "in_look")
 _INSTANCE_BYTES = 7 * 4
-_UNIT = {"height": 0, "low": 1, "high": 2, "envelopes": 3, "basket": 4}
+_UNIT = {"height": 0, "low": 1, "high": 2, "envelopes": 3, "basket": 4, "image": 5}
 
 
 def _mat(m: np.ndarray) -> bytes:
@@ -58,6 +58,7 @@ class Renderer:
         self.terrain = build_program(ctx, "terrain.vert", "terrain.frag")
         self.envelope = build_program(ctx, "balloon.vert", "balloon.frag", {"ENVELOPE": None})
         self.rigging = build_program(ctx, "balloon.vert", "balloon.frag")
+        self.fxaa_program = build_program(ctx, "sky.vert", "fxaa.frag")
         self.programs = (self.sky, self.sun, self.terrain, self.envelope, self.rigging)
 
     def _build_textures(self) -> None:
@@ -117,14 +118,25 @@ class Renderer:
             self.sun, [(sphere_vbo, "3f 2x4", "in_position")], sphere_ibo, index_element_size=4
         )
         self.sky_vao = ctx.vertex_array(self.sky, [])
+        self.fxaa_vao = ctx.vertex_array(self.fxaa_program, [])
         self.lights = ctx.buffer(reserve=max(n, 1) * 8 * 4)
         self.tiles = ctx.buffer(reserve=4096)
 
     def _build_framebuffers(self) -> None:
         ctx, size = self.ctx, (self.width, self.height)
         self.samples = min(self.scene.output.samples, ctx.max_samples or 1)
+        self.fxaa = self.scene.output.fxaa and self.pass_index == 0  # debug passes stay exact
         try:
-            self.resolved = ctx.framebuffer(ctx.renderbuffer(size), ctx.depth_renderbuffer(size))
+            depth = ctx.depth_renderbuffer(size)
+            if self.fxaa:  # the picture lands in a texture, and FXAA draws it into `final`
+                self.image = ctx.texture(size, 4)
+                self.image.filter = (moderngl.LINEAR, moderngl.LINEAR)
+                self.image.repeat_x = self.image.repeat_y = False
+                self.resolved = ctx.framebuffer(self.image, depth)
+                self.final = ctx.framebuffer(ctx.renderbuffer(size))
+            else:
+                self.resolved = ctx.framebuffer(ctx.renderbuffer(size), depth)
+                self.final = self.resolved
             if self.samples > 1:
                 self.target = ctx.framebuffer(
                     ctx.renderbuffer(size, samples=self.samples),
@@ -166,6 +178,7 @@ class Renderer:
         }
         for program in self.programs:
             set_uniforms(program, values)
+        set_uniforms(self.fxaa_program, {"u_image": _UNIT["image"]})
 
     # --- per frame -------------------------------------------------------------------------------
 
@@ -231,8 +244,8 @@ class Renderer:
         self._upload_balloons(state)
         self.target.use()
         ctx.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
-        for name, unit in _UNIT.items():
-            self.textures[name].use(location=unit)
+        for name, texture in self.textures.items():
+            texture.use(location=_UNIT[name])
         self.lights.bind_to_storage_buffer(1)
         self.tiles.bind_to_storage_buffer(2)
         # Front to back, so the depth test rejects hidden fragments before they are shaded:
@@ -250,12 +263,17 @@ class Renderer:
         self.sky_vao.render(moderngl.TRIANGLES, vertices=3)
         if self.target is not self.resolved:
             ctx.copy_framebuffer(self.resolved, self.target)
+        if self.fxaa:
+            self.final.use()
+            ctx.disable(moderngl.DEPTH_TEST)
+            self.image.use(location=_UNIT["image"])
+            self.fxaa_vao.render(moderngl.TRIANGLES, vertices=3)
 
     def render(self, state: FrameState, out: np.ndarray | None = None) -> np.ndarray:
         """Draw and read back: H×W×4 uint8, top row first (into `out` if given)."""
         self.draw(state)
         out = self.pixels if out is None else out
-        self.resolved.read_into(out, components=4)
+        self.final.read_into(out, components=4)
         error = self.ctx.error
         if error != "GL_NO_ERROR":
             raise GpuError(f"OpenGL reported {error} while rendering frame {state.frame}")
