@@ -17,6 +17,7 @@ from renderer.errors import CappaError, SceneError
 from renderer.jobs import Job, Result, select_frames
 
 SHEET_WIDTH = 320
+MIN_FRAMES_PER_PROCESS = 30  # below this, starting another render process costs more than it gives
 
 
 def parse_shard(shard: str | None, index_env: str | None, count: int | None):
@@ -72,9 +73,35 @@ def _raise_first_failure(results: list[Result]) -> None:
         raise error
 
 
-def render_chunked(scene, job: Job, jobs: int, executor: str, scheduler, chunks, quiet) -> dict:
+def auto_jobs(scene, job: Job, executor: str) -> tuple[int, int | None]:
+    """How many local render processes, with how many llvmpipe threads each, for `--jobs auto`.
+
+    On a CPU, llvmpipe runs each frame's vertex work on one thread and only its rasterization on
+    all, so one process leaves cores idle: two single-threaded processes on 2 cores render about
+    1.2× as fast (benchmarks/README.md). A GPU, a GIF (no lossless join) or a short clip (each
+    process costs about a second to start) renders in this process.
+    """
+    from renderer.gl.context import context_info
+    from renderer.jobs import context_for
+
+    cores = os.cpu_count() or 1
+    frames = len(select_frames(scene.output.frames, job.frame_range, job.shard))
+    if executor != "local" or cores < 2 or Path(job.output).suffix.lower() == ".gif":
+        return 1, None
+    if frames < 2 * MIN_FRAMES_PER_PROCESS:
+        return 1, None
+    if "llvmpipe" not in context_info(context_for(job.device))["renderer"].lower():
+        return 1, None
+    processes = min(cores, 4, frames // MIN_FRAMES_PER_PROCESS)
+    return processes, max(1, cores // processes)
+
+
+def render_chunked(
+    scene, job: Job, jobs: int, executor: str, scheduler, chunks, quiet, render_threads=None
+) -> dict:
     """One render split into contiguous chunks run by workers; MP4 chunks are joined losslessly.
     Finished chunks stay (with manifests) until the join succeeds, so `--resume` reuses them."""
+    from cli.progress import Progress
     from renderer.concat import concat
     from renderer.executors import dask_client, run_dask, run_local
 
@@ -83,30 +110,36 @@ def render_chunked(scene, job: Job, jobs: int, executor: str, scheduler, chunks,
     if output.suffix.lower() == ".gif":
         raise SceneError(f"-o {output}: a GIF cannot be split into chunks; use .mp4 or PNGs")
     client = dask_client(scheduler) if executor == "dask" else None
+    parts_dir = output.with_name(f".{output.name}.parts")
     try:
         workers = sum(client.nthreads().values()) if client else jobs
         frames = select_frames(scene.output.frames, job.frame_range, job.shard)
         count = min(chunks or workers, len(frames))
         span = (frames[0], frames[-1])
         video = output.suffix.lower() == ".mp4"
-        parts_dir = output.with_name(f".{output.name}.parts")
         parts = [
             Job(job.scene, str(parts_dir / f"part-{i:04d}.mp4") if video else job.output, span,
                 (i, count), job.pass_name, job.device, job.resume, f"chunk {i}/{count}")
             for i in range(1, count + 1)
         ]  # fmt: skip
 
+        progress = Progress(len(frames), quiet=quiet)
+
         def report(_, result: Result) -> None:
-            if not quiet or result.status == "failed":
+            if result.status == "failed" or (not quiet and client):
                 click.echo(f"{result.label}: {result.status} {_detail(result)}", err=True)
 
         if client:
             results = run_dask(parts, client, on_result=report)
         else:
-            results = run_local(parts, jobs, on_result=report)
+            results = run_local(parts, jobs, False, report, progress, render_threads)
     finally:
         if client:
             client.close()
+        try:
+            parts_dir.rmdir()  # only if no finished part is left for --resume
+        except OSError:
+            pass
     _raise_first_failure(results)
     if video:
         concat([Path(p.output) for p in parts], output)
@@ -197,7 +230,7 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
                        err=True)  # fmt: skip
 
     started = time.perf_counter()
-    results = run_jobs(work, executor, jobs, scheduler, keep_going, report)
+    results = run_jobs(work, executor, jobs or 1, scheduler, keep_going, report)
     wall = time.perf_counter() - started
     if contact_sheet:
         from renderer.contact_sheet import contact_sheet as make_sheet

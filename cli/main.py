@@ -96,8 +96,14 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
     if part is not None:
         path = batch.shard_output(path, *part)
     job = batch.Job(source, str(path), span, part, pass_name, device, resume)
+    threads = None
+    if jobs is None and not chunks:
+        jobs, threads = batch.auto_jobs(scene, job, executor)
+    jobs = jobs or 1
     if jobs > 1 or executor == "dask" or chunks:
-        summary = batch.render_chunked(scene, job, jobs, executor, scheduler, chunks, quiet)
+        summary = batch.render_chunked(
+            scene, job, jobs, executor, scheduler, chunks, quiet or as_json, threads
+        )
     else:
         from cli.progress import Progress
         from renderer.jobs import execute, select_frames

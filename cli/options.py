@@ -94,8 +94,9 @@ def device_option(func):
 def batch_options(func):
     """How work is spread: local processes or a Dask cluster, and what a failure does."""
     options = [
-        click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True,
-                     help="Local worker processes (each with its own EGL context)."),
+        click.option("--jobs", type=click.IntRange(1, 256), default=None,
+                     help="Local worker processes, each with its own EGL context "
+                          "[render: auto, 2 on a 2-core CPU; variants: 1]."),
         click.option("--executor", type=click.Choice(["local", "dask"]), default="local",
                      show_default=True, help="Where the work runs."),
         click.option("--scheduler", metavar="ADDRESS",

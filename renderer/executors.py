@@ -17,6 +17,7 @@ from .errors import Interrupted, SceneError
 from .jobs import Job, Result, run_job, worker_init
 
 OnResult = Callable[[int, Result], None]
+OnFrames = Callable[[int], None]  # frames rendered so far, all jobs together
 DASK_HINT = "the Dask executor needs the extra: pip install 'cappa[dask]'"
 
 
@@ -29,10 +30,12 @@ def run_local(
     workers: int = 1,
     keep_going: bool = False,
     on_result: OnResult | None = None,
+    on_frames: OnFrames | None = None,
+    render_threads: int | None = None,
 ) -> list[Result]:
     """`workers` 1: one after another in this process (one EGL context for all); more: that many
     spawned processes (a forked process must not inherit a GL driver's threads), each with its own
-    context."""
+    context and `render_threads` llvmpipe threads."""
     results: list[Result | None] = [None] * len(jobs)
 
     def settle(i: int, result: Result) -> bool:
@@ -42,24 +45,35 @@ def run_local(
         return result.status == "failed" and not keep_going
 
     if workers <= 1 or len(jobs) <= 1:
+        before = 0
         for i, job in enumerate(jobs):
-            if settle(i, run_job(job, in_worker=False)):
+            count = None if on_frames is None else (lambda done, b=before: on_frames(b + done))
+            if settle(i, run_job(job, in_worker=False, on_frame=count)):
                 break
+            before += results[i].frames
         return [r or cancelled(j) for r, j in zip(results, jobs, strict=True)]
 
+    spawn = multiprocessing.get_context("spawn")
+    frames_done = spawn.Value("q", 0)
     pool = cf.ProcessPoolExecutor(
         max_workers=min(workers, len(jobs)),
-        mp_context=multiprocessing.get_context("spawn"),
+        mp_context=spawn,
         initializer=worker_init,
+        initargs=(frames_done, render_threads),
     )
     previous = signal.signal(signal.SIGTERM, _raise_interrupted)
     try:
         futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
-        for future in cf.as_completed(futures):
-            i = futures[future]
-            if settle(i, _outcome(future, jobs[i])):
-                for other in futures:
-                    other.cancel()
+        waiting = set(futures)
+        while waiting:
+            finished, waiting = cf.wait(waiting, timeout=0.25, return_when=cf.FIRST_COMPLETED)
+            if on_frames:
+                on_frames(frames_done.value)
+            for future in finished:
+                i = futures[future]
+                if settle(i, _outcome(future, jobs[i])):
+                    for other in futures:
+                        other.cancel()
         pool.shutdown(wait=True)
     except BaseException:
         for pid in list(getattr(pool, "_processes", {}) or {}):  # they abort their own sinks

@@ -197,32 +197,49 @@ def _thumbnail(scene: Scene, renderer, frame: int, width: int) -> np.ndarray:
 
 
 _stopping = False  # set in a worker process once it has been told to stop
+_frames_done = None  # in a local worker process: the counter its parent shows progress from
+_busy = False  # a job is running in this process
 
 
-def worker_init() -> None:
+def worker_init(frames_done=None, render_threads: int | None = None) -> None:
     """For local worker processes: the first SIGINT or SIGTERM stops the job at hand cleanly (its
     sink aborted) and every job after it; later signals are ignored, so clean-up runs to the end
-    (a Ctrl-C reaches the whole process group, and the parent may send a SIGTERM on top)."""
+    (a Ctrl-C reaches the whole process group, and the parent may send a SIGTERM on top).
+    `render_threads`: llvmpipe's rasterizer threads in this process (read when its first context
+    is made)."""
+    global _frames_done
+    _frames_done = frames_done
+    if render_threads:
+        os.environ["LP_NUM_THREADS"] = str(render_threads)
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
+
+
+def _count_frame(_done: int) -> None:
+    with _frames_done.get_lock():
+        _frames_done.value += 1
 
 
 def _stop(signum, _frame) -> None:
     global _stopping
     if not _stopping:
         _stopping = True
-        raise Interrupted(f"interrupted by {signal.Signals(signum).name}")
+        if _busy:  # between jobs there is nothing to undo: just take no more
+            raise Interrupted(f"interrupted by {signal.Signals(signum).name}")
 
 
-def run_job(job: Job, in_worker: bool = True) -> Result:
+def run_job(job: Job, in_worker: bool = True, on_frame=None) -> Result:
     """`execute`, with every failure turned into a failed Result (what executors collect). Here in
     the main process (`in_worker=False`) an interrupt stops the whole batch instead."""
-    global _stopping
+    global _stopping, _busy
     started = time.perf_counter()
     if _stopping:
         return Result(job.label, job.output, "cancelled")
+    if on_frame is None and _frames_done is not None:
+        on_frame = _count_frame
     try:
-        return execute(job, started=started)
+        _busy = True
+        return execute(job, on_frame, started)
     except (Interrupted, KeyboardInterrupt) as exc:
         if not in_worker:
             raise
@@ -235,6 +252,8 @@ def run_job(job: Job, in_worker: bool = True) -> Result:
         detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
         where = traceback.extract_tb(exc.__traceback__)[-1]
         return _failed(job, f"{detail} (at {where.filename}:{where.lineno})", 1, started)
+    finally:
+        _busy = False
 
 
 def _failed(job: Job, error: str, code: int, started: float) -> Result:

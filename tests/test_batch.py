@@ -285,3 +285,16 @@ def test_dask_cluster_renders_the_same_frames_as_the_local_path(tmp_path):
     assert [r["status"] for r in json.loads(sweep.stdout)["variants"]] == ["ok", "ok"]
     assert np.array_equal(decoded(tmp_path / "v7.mp4"), decoded(tmp_path / "local.mp4"))  # seed 7
     assert not np.array_equal(decoded(tmp_path / "v8.mp4"), decoded(tmp_path / "local.mp4"))
+
+
+def test_a_long_render_on_a_cpu_splits_itself_across_the_cores(tmp_path):
+    out = tmp_path / "v.mp4"
+    result = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 64, "-o", out, "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    cores = os.cpu_count() or 1
+    assert summary.get("chunks", 1) == (min(cores, 4, 64 // 30) if cores >= 2 else 1)
+    assert summary["frames"] == 64 and len(decoded(out)) == 64
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4", "v.mp4.json"]
+    short = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 12, "-o", out, "--json")
+    assert "chunks" not in json.loads(short.stdout)  # not worth a second process

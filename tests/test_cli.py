@@ -85,7 +85,7 @@ def long_render(out: Path, started) -> subprocess.Popen:
 def test_interrupt_leaves_no_partial_file_and_keeps_the_old_one(tmp_path):
     out = tmp_path / "v.mp4"
     out.write_bytes(b"earlier good video")
-    process = long_render(out, lambda: any("partial" in p.name for p in tmp_path.iterdir()))
+    process = long_render(out, lambda: any("partial" in p.name for p in tmp_path.rglob("*")))
     time.sleep(1.5)  # frames are flowing into ffmpeg now
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
