@@ -42,13 +42,24 @@ def color_texture_array(ctx: moderngl.Context, paths: tuple[str, ...]) -> modern
     return _finish(ctx.texture_array((size[0], size[1], len(layers)), 4, data))
 
 
+NORMAL_STEP = 2  # texels between a vertex and the neighbours its normal is taken from
+
+
 def height_texture(ctx: moderngl.Context, heights: np.ndarray) -> moderngl.Texture:
-    """Float heights, linearly filtered and clamped at the edges (as the CPU sampler assumes)."""
+    """Float heights, linearly filtered and clamped at the edges (as the CPU sampler assumes).
+
+    Channel r is the height h; g and b are the heights NORMAL_STEP texels along u and along v, so
+    the terrain's vertex shader reads h and both neighbours of the spec's finite differences in one
+    fetch instead of three. Bilinear filtering is linear in the texels and clamping the shifted
+    index is what clamp-to-edge does, so each channel filters to exactly what a fetch of h at the
+    shifted coordinate would give, except within half a texel of the low edges (terrain.vert).
+    """
+    rows, cols = heights.shape
+    shift_u = heights[:, np.minimum(np.arange(cols) + NORMAL_STEP, cols - 1)]
+    shift_v = heights[np.minimum(np.arange(rows) + NORMAL_STEP, rows - 1), :]
+    packed = np.stack([heights, shift_u, shift_v], axis=-1)
     texture = ctx.texture(
-        (heights.shape[1], heights.shape[0]),
-        1,
-        np.ascontiguousarray(heights, dtype="f4").tobytes(),
-        dtype="f4",
+        (cols, rows), 3, np.ascontiguousarray(packed, dtype="f4").tobytes(), dtype="f4"
     )
     texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
     texture.repeat_x = texture.repeat_y = False
