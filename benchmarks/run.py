@@ -1,16 +1,20 @@
 """cappa's speed and memory benchmark: medians over repetitions, ratios measured in one run.
 
-    python benchmarks/run.py [--quick] [--json]
+    python benchmarks/run.py [--quick] [--json] [--size WxH]
 
-Keys: render_fps, encode_fps (per preset), e2e_fps, e2e_efficiency, e2e_over_render,
-first_frame_s, fps_by_balloons (8/100/1000), peak_rss_mb (60/600 frames). --quick uses a small
-frame and few frames so it finishes in a couple of minutes on a 2-core CPU machine.
+Keys: gl_renderer, render_fps, encode (per preset: fps, MB, PSNR), encode_fps, e2e_fps,
+e2e_fps_one_process, e2e_efficiency, e2e_over_render, first_frame_s, fps_by_balloons
+(8/100/1000), peak_rss_mb (60/600 frames). Everything at the default scene's settings (1280×720,
+its 300 frames, its encoder) unless a key says otherwise. Render-only and end-to-end runs are
+interleaved so that a slow minute of a shared machine hits both alike. --quick: 320×180 and fewer
+frames, a smoke test of the benchmark itself.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -30,7 +34,7 @@ from renderer.motion import frame_state  # noqa: E402
 from renderer.resources import DEFAULT_SCENE  # noqa: E402
 from renderer.sinks import Mp4Sink  # noqa: E402
 
-PRESETS = ("ultrafast", "veryfast", "medium")
+PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium")
 
 
 def scene_at(size: tuple[int, int], *overrides: str):
@@ -38,96 +42,81 @@ def scene_at(size: tuple[int, int], *overrides: str):
     return load_scene(DEFAULT_SCENE, [f"output.width={w}", f"output.height={h}", *overrides])
 
 
-def median_of(reps: int, measure) -> float:
-    return statistics.median(measure() for _ in range(reps))
-
-
-def render_seconds(ctx, scene, frames: int) -> tuple[float, list[np.ndarray]]:
+def render_seconds(ctx, scene, frames: int, keep: bool = False):
+    """Render + readback only (one process, frames discarded unless `keep`)."""
     renderer = Renderer(ctx, scene)
-    renderer.render(frame_state(scene, 0.0, 0))  # warm-up: shader and texture upload
+    renderer.render(frame_state(scene, 0.0, 0))  # warm-up: shader variants, texture upload
     kept = []
     start = time.perf_counter()
     for i in range(frames):
         pixels = renderer.render(frame_state(scene, scene.frame_time(i), i))
-        if len(kept) < frames:
+        if keep:
             kept.append(pixels.copy())
-    return time.perf_counter() - start, kept
+    elapsed = time.perf_counter() - start
+    del renderer
+    ctx.gc()
+    return elapsed, kept
 
 
-def encode_seconds(frames: list[np.ndarray], fps: float, preset: str) -> float:
+def encode_seconds(frames: list[np.ndarray], fps: float, preset: str, crf: int, keep: Path = None):
     h, w = frames[0].shape[:2]
     with tempfile.TemporaryDirectory() as tmp:
+        path = keep or Path(tmp) / "e.mp4"
         start = time.perf_counter()
-        sink = Mp4Sink(Path(tmp) / "e.mp4", w, h, fps, 20, preset)
+        sink = Mp4Sink(path, w, h, fps, crf, preset)
         for i, f in enumerate(frames):
             sink.write(i, f)
         sink.close()
         return time.perf_counter() - start
 
 
-def cappa_render(size: tuple[int, int], frames: int, output: str, *extra: str) -> list[str]:
+def psnr(path: Path, frames: list[np.ndarray]) -> float:
+    import imageio.v3 as iio
+
+    errors = [
+        np.mean((decoded.astype(np.float64) - source[..., :3]) ** 2)
+        for decoded, source in zip(iio.imiter(path), frames, strict=True)
+    ]
+    return float(10 * np.log10(255.0**2 / max(np.mean(errors), 1e-12)))
+
+
+def cappa_render(size, frames: int, output: str, *extra: str) -> list[str]:
     """The real `cappa render` command line, as a user runs it."""
     return [
-        sys.executable,
-        "-m",
-        "cli.main",
-        "render",
-        str(DEFAULT_SCENE),
-        "--size",
-        f"{size[0]}x{size[1]}",
-        "--frames",
-        str(frames),
-        "-o",
-        output,
-        "--quiet",
-        *extra,
-    ]
+        sys.executable, "-m", "cli.main", "render", str(DEFAULT_SCENE),
+        "--size", f"{size[0]}x{size[1]}", "--frames", str(frames), "-o", output, "--quiet", *extra,
+    ]  # fmt: skip
 
 
-def e2e_seconds(size: tuple[int, int], frames: int) -> float:
+def e2e_seconds(size, frames: int, *extra: str) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        subprocess.run(
-            cappa_render(size, frames, f"{tmp}/v.mp4"),
-            check=True,
-            cwd=ROOT,
-        )
+        subprocess.run(cappa_render(size, frames, f"{tmp}/v.mp4", *extra), check=True, cwd=ROOT)
         return time.perf_counter() - start
 
 
-def first_frame_seconds(size: tuple[int, int]) -> float:
+def first_frame_seconds(size) -> float:
+    """Process start to the first frame on disk (context, shaders, assets, first draw)."""
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        process = subprocess.Popen(
-            cappa_render(size, 3, f"{tmp}/f_####.png"),
-            cwd=ROOT,
-        )
+        process = subprocess.Popen(cappa_render(size, 3, f"{tmp}/f_####.png"), cwd=ROOT)
         first = Path(tmp) / "f_0000.png"
         while not first.exists() and process.poll() is None:
-            time.sleep(0.01)
+            time.sleep(0.005)
         elapsed = time.perf_counter() - start
         process.wait()
         return elapsed
 
 
-def peak_rss_mb(size: tuple[int, int], frames: int) -> float:
+def peak_rss_mb(size, frames: int) -> float:
+    """The largest resident set of any process of a `cappa render` (main or worker)."""
     probe = (
         "import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True); "
         "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
     )
     with tempfile.TemporaryDirectory() as tmp:
-        out = subprocess.run(
-            [
-                sys.executable,
-                "-c",
-                probe,
-                *cappa_render(size, frames, f"{tmp}/v.mp4", "--preset", "ultrafast"),
-            ],
-            check=True,
-            capture_output=True,
-            text=True,
-            cwd=ROOT,
-        )
+        command = [sys.executable, "-c", probe, *cappa_render(size, frames, f"{tmp}/v.mp4")]
+        out = subprocess.run(command, check=True, capture_output=True, text=True, cwd=ROOT)
     return int(out.stdout.strip().splitlines()[-1]) / 1024
 
 
@@ -135,48 +124,89 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--size", help="WxH (default 1280x720; --quick: 320x180)")
     args = parser.parse_args()
-    size = (320, 180) if args.quick else (1280, 720)
-    frames = 12 if args.quick else 60
+    size = tuple(map(int, args.size.split("x"))) if args.size else None
+    size = size or ((320, 180) if args.quick else (1280, 720))
     reps = 3
     ctx = create_context()
     scene = scene_at(size)
+    frames = 60 if args.quick else scene.output.frames
+    say = (lambda *a: None) if args.json else (lambda *a: print(*a, file=sys.stderr, flush=True))
     results: dict = {
         "gl_renderer": context_info(ctx)["renderer"],
+        "cpu_cores": os.cpu_count(),
         "size": f"{size[0]}x{size[1]}",
         "frames": frames,
+        "preset": scene.output.preset,
+        "crf": scene.output.crf,
     }
-    render_s = median_of(reps, lambda: render_seconds(ctx, scene, frames)[0])
-    _, rendered = render_seconds(ctx, scene, frames)
-    results["render_fps"] = frames / render_s
-    encode_s = {p: median_of(reps, lambda p=p: encode_seconds(rendered, 30, p)) for p in PRESETS}
-    results["encode_fps"] = {p: frames / s for p, s in encode_s.items()}
-    e2e_s = median_of(reps, lambda: e2e_seconds(size, frames))
-    results["e2e_fps"] = frames / e2e_s
-    encode_default = encode_s.get(scene.output.preset, encode_s["veryfast"])
-    results["e2e_efficiency"] = (render_s + encode_default) / e2e_s
-    results["e2e_over_render"] = render_s / e2e_s
-    results["first_frame_s"] = median_of(reps, lambda: first_frame_seconds(size))
+    say(f"benchmark on {results['gl_renderer']}, {results['size']}, {frames} frames")
+
+    render_s, e2e_s, e2e_one_s = [], [], []
+    for rep in range(reps):  # interleaved, so drifts of a shared machine hit all three alike
+        render_s.append(render_seconds(ctx, scene, frames)[0])
+        e2e_s.append(e2e_seconds(size, frames))
+        e2e_one_s.append(e2e_seconds(size, frames, "--jobs", "1"))
+        last = f"render {render_s[-1]:.1f}s, e2e {e2e_s[-1]:.1f}s, one process {e2e_one_s[-1]:.1f}s"
+        say(f"  rep {rep + 1}: {last}")
+    render, e2e, e2e_one = map(statistics.median, (render_s, e2e_s, e2e_one_s))
+    results["render_fps"] = frames / render
+
+    _, rendered = render_seconds(ctx, scene, min(frames, 120), keep=True)
+    results["encode"] = {}
+    for preset in PRESETS:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "e.mp4"
+            seconds = statistics.median(
+                encode_seconds(rendered, scene.output.fps, preset, scene.output.crf, path)
+                for _ in range(reps)
+            )
+            results["encode"][preset] = {
+                "fps": len(rendered) / seconds,
+                "mb_per_min": path.stat().st_size / 1e6 * (60 * scene.output.fps) / len(rendered),
+                "psnr_db": psnr(path, rendered),
+            }
+        say(f"  encode {preset}: {results['encode'][preset]}")
+    results["encode_fps"] = {p: r["fps"] for p, r in results["encode"].items()}
+    del rendered
+    encode = frames / results["encode_fps"][scene.output.preset]
+    results["e2e_fps"] = frames / e2e
+    results["e2e_fps_one_process"] = frames / e2e_one
+    results["e2e_efficiency"] = (render + encode) / e2e
+    results["e2e_over_render"] = render / e2e
+
+    results["first_frame_s"] = statistics.median(first_frame_seconds(size) for _ in range(reps))
     by_count = {}
-    for count in (8, 100, 1000):
-        n = max(2, frames // (4 if count > 100 else 1))
+    for count, n in ((8, 20), (100, 10), (1000, 3)):
         crowd = scene_at(size, f"balloons.count={count}")
-        by_count[str(count)] = n / median_of(
-            1 if count > 100 else reps, lambda c=crowd, n=n: render_seconds(ctx, c, n)[0]
+        by_count[str(count)] = n / statistics.median(
+            render_seconds(ctx, crowd, n)[0] for _ in range(reps if count < 1000 else 1)
         )
+        say(f"  {count} balloons: {by_count[str(count)]:.3f} fps")
     results["fps_by_balloons"] = by_count
-    long = 600 if not args.quick else 240
-    results["peak_rss_mb"] = {"60": peak_rss_mb(size, 60), str(long): peak_rss_mb(size, long)}
+    results["frame_time_vs_8"] = {k: by_count["8"] / v for k, v in by_count.items()}
+    short, long = (30, 300) if args.quick else (60, 600)
+    results["peak_rss_mb"] = {
+        str(short): peak_rss_mb(size, short),
+        str(long): peak_rss_mb(size, long),
+    }
     if args.json:
         print(json.dumps(results))
         return
-    print(f"cappa benchmark on {results['gl_renderer']} at {results['size']}, {frames} frames")
+    print(f"cappa benchmark on {results['gl_renderer']} ({results['cpu_cores']} cores)")
     for key, value in results.items():
+        if key == "encode":
+            continue
         if isinstance(value, dict):
-            value = ", ".join(f"{k}: {v:.2f}" for k, v in value.items())
+            value = ", ".join(f"{k}: {v:.3g}" for k, v in value.items())
         elif isinstance(value, float):
             value = f"{value:.3f}"
-        print(f"  {key:18s} {value}")
+        print(f"  {key:20s} {value}")
+    print(f"  encoder (crf {scene.output.crf}):")
+    for preset, r in results["encode"].items():
+        rate = f"{r['mb_per_min']:7.2f} MB/min"
+        print(f"    {preset:10s} {r['fps']:7.1f} fps {rate} {r['psnr_db']:6.2f} dB")
 
 
 if __name__ == "__main__":
