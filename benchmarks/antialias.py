@@ -45,10 +45,13 @@ def frames(
     scene = renderer.scene
     renderer.render(frame_state(scene, 0.0))  # warm-up
     pictures, seconds = [], []
-    for t in TIMES:
-        start = time.perf_counter()
-        pictures.append(renderer.render(frame_state(scene, t))[..., :3].astype(np.float64))
-        seconds.append(time.perf_counter() - start)
+    for repeat in range(1 if width * height > 4e6 else 4):  # the big reference: once
+        for t in TIMES:
+            start = time.perf_counter()
+            pixels = renderer.render(frame_state(scene, t))
+            seconds.append(time.perf_counter() - start)
+            if repeat == 0:
+                pictures.append(pixels[..., :3].astype(np.float64))
     del renderer
     ctx.gc()
     return pictures, statistics.median(seconds)
