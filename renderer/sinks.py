@@ -173,7 +173,9 @@ class FfmpegSink(FrameSink):
 
 
 class Mp4Sink(FfmpegSink):
-    """H.264, yuv420p, moov atom first (+faststart) so it plays while downloading."""
+    """H.264, yuv420p, moov atom first (+faststart) so it plays while downloading. Converted with
+    BT.709's matrix and tagged BT.709, as players assume for HD video: untagged, swscale's BT.601
+    default would shift reds and greens in every HD player."""
 
     def __init__(self, path: Path, width: int, height: int, fps: float, crf: int, preset: str):
         if width % 2 or height % 2:
@@ -193,6 +195,9 @@ class Mp4Sink(FfmpegSink):
                 preset,
                 "-crf",
                 str(crf),
+                "-vf",
+                "scale=out_color_matrix=bt709:out_range=tv,"
+                "setparams=colorspace=bt709:color_primaries=bt709:color_trc=bt709:range=tv",
                 "-pix_fmt",
                 "yuv420p",
                 "-movflags",

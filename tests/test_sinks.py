@@ -93,3 +93,27 @@ def test_unknown_output_type_is_a_clear_error(tmp_path):
         open_sink(tmp_path / "x.avi", 64, 48, 30)
     with pytest.raises(SceneError, match="'#'"):
         PngSequence(tmp_path / "x.png")
+
+
+def test_mp4_colours_survive_the_trip_and_are_tagged_bt709(tmp_path):
+    import subprocess
+
+    import imageio_ffmpeg
+
+    colours = np.array([[255, 0, 0], [0, 255, 0], [0, 0, 255], [230, 140, 60], [40, 60, 200]])
+    sink = Mp4Sink(tmp_path / "c.mp4", 64, 64, 30, 0, "veryfast")
+    for i, c in enumerate(colours):
+        f = np.full((64, 64, 4), 255, dtype=np.uint8)
+        f[..., :3] = c
+        sink.write(i, f)
+    sink.close()
+    decoded = [d[16:48, 16:48].reshape(-1, 3).mean(0) for d in iio.imiter(tmp_path / "c.mp4")]
+    # Through BT.709 limited-range YUV and back: within 3 of 255 steps (a BT.601/709 mix-up is
+    # ~20 steps off on saturated colours).
+    assert np.abs(np.array(decoded) - colours).max() <= 3
+    probe = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(tmp_path / "c.mp4")],
+        capture_output=True,
+        text=True,
+    )
+    assert "yuv420p(tv, bt709" in probe.stderr
