@@ -144,6 +144,8 @@ def render_chunked(
     if video:
         concat([Path(p.output) for p in parts], output)
         shutil.rmtree(parts_dir, ignore_errors=True)
+    else:
+        _merge_png_manifests(scene, output, frames, count, span)
     done = sum(r.frames for r in results)
     wall = time.perf_counter() - started
     status = "ok" if done else "skipped"
@@ -156,6 +158,26 @@ def render_chunked(
         "output": str(output),
         "chunks": count,
     }
+
+
+def _merge_png_manifests(scene, output: Path, frames: range, count: int, span) -> None:
+    """Chunks of a PNG sequence each wrote PATTERN.A-B.json; leave one manifest for the whole."""
+    from renderer import manifest
+    from renderer.sinks import resolve_output
+
+    pattern, total = resolve_output(output), scene.output.frames
+    files = [
+        manifest.manifest_path(pattern, select_frames(total, span, (i, count)), total)
+        for i in range(1, count + 1)
+    ]
+    records = [manifest.read(f) for f in files]
+    if not all(records):
+        return
+    target = manifest.manifest_path(pattern, frames, total)
+    manifest.write(target, manifest.merge(records, pattern))
+    for f in files:
+        if f != target:
+            f.unlink(missing_ok=True)
 
 
 def _detail(result: Result) -> str:

@@ -106,19 +106,10 @@ def concat(parts: list[Path], output: Path) -> dict:
 
 
 def _joined_manifest(parts, manifests, output: Path, counts: list[int]) -> dict:
-    record: dict = {"output": str(output), "parts": [str(p) for p in parts], "complete": True}
     if all(m is not None for m in manifests):
-        head, tail = manifests[0], manifests[-1]
-        record = {**head, **record}
-        record["frames"] = {
-            "first": head["frames"]["first"],
-            "last": tail["frames"]["last"],
-            "count": sum(m["frames"]["count"] for m in manifests),
-        }
-        wall = sum(m.get("timings", {}).get("wall_s") or 0 for m in manifests)
-        parts_timings = [m.get("timings") for m in manifests]
-        record["timings"] = {"wall_s": round(wall, 3), "parts": parts_timings}
-    else:
-        record["frames"] = {"count": sum(counts)}
-    record["size_bytes"] = output.stat().st_size
+        record = manifest.merge(manifests, output)
+    else:  # parts from elsewhere: what is known is what the file holds
+        record = {"output": str(output), "complete": True, "frames": {"count": sum(counts)}}
+        record["size_bytes"] = output.stat().st_size
+    record["parts"] = [str(p) for p in parts]
     return record

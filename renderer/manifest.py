@@ -101,6 +101,24 @@ def finish(manifest: dict, output: Path, wall_s: float, first_frame_s: float) ->
     return manifest
 
 
+def merge(parts: list[dict], output: Path) -> dict:
+    """One manifest for consecutive parts of the same work (a join, or a chunked render)."""
+    head, tail = parts[0], parts[-1]
+    record = dict(head, output=str(output), complete=all(p.get("complete") for p in parts))
+    record["frames"] = {
+        "first": head["frames"]["first"],
+        "last": tail["frames"]["last"],
+        "count": sum(p["frames"]["count"] for p in parts),
+    }
+    record["finished"] = tail.get("finished")
+    wall = sum((p.get("timings") or {}).get("wall_s") or 0 for p in parts)
+    record["timings"] = {"wall_s": round(wall, 3), "parts": [p.get("timings") for p in parts]}
+    record.pop("size_bytes", None)
+    if output.suffix.lower() != ".png":
+        record["size_bytes"] = output.stat().st_size
+    return record
+
+
 def write(path: Path, manifest: dict) -> None:
     """Atomically, like every output."""
     temp = temporary_beside(path)

@@ -298,3 +298,14 @@ def test_a_long_render_on_a_cpu_splits_itself_across_the_cores(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4", "v.mp4.json"]
     short = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 12, "-o", out, "--json")
     assert "chunks" not in json.loads(short.stdout)  # not worth a second process
+
+
+def test_a_png_sequence_rendered_in_chunks_keeps_one_manifest_for_the_whole(tmp_path):
+    pattern = tmp_path / "f" / "f_###.png"
+    result = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 64, "--chunks", 2, "-o", pattern)
+    assert result.returncode == 0, result.stderr
+    names = sorted(p.name for p in pattern.parent.iterdir())
+    assert names == ["f_###.png.json", *(f"f_{i:03d}.png" for i in range(64))]
+    record = json.loads((pattern.parent / "f_###.png.json").read_text())
+    assert record["frames"] == {"first": 0, "last": 63, "count": 64} and record["complete"]
+    assert len(record["timings"]["parts"]) == 2
