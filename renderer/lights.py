@@ -6,6 +6,9 @@ spaced evenly in log(depth). A light reaches nothing beyond its range (its atten
 bounding box; a fragment then loops over its own cluster's list, and culling changes no pixel.
 Screen tiles alone are not enough: a balloon's light sphere covers a third of the frame, so every
 tile of a dense fleet would list nearly every light, though at any depth only a few reach.
+64-px tiles × 64 slices: smaller clusters list fewer lights that miss (1.33× the lights that
+reach, against 1.41× for 32 px × 32) but cost more to bin on the CPU than they save on the GPU
+(at 100 balloons 32 ms against 100 ms a frame; benchmarks/README.md).
 """
 
 from __future__ import annotations
@@ -16,8 +19,8 @@ import numpy as np
 
 from .camera import CameraState
 
-TILE = 32
-SLICES = 32
+TILE = 64
+SLICES = 64
 
 
 def tile_columns(width: int, tile: int = TILE) -> int:
