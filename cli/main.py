@@ -71,7 +71,7 @@ def main():
 )
 @click.option("--shard-count", type=click.IntRange(1), help="N, with --shard-index-env.")
 @click.option(
-    "--chunks", type=click.IntRange(1), help="Split the frames into K jobs (default: one a worker)."
+    "--chunks", type=click.IntRange(1), help="Split the frames into K jobs (default: 1 per worker)."
 )
 @batch_options
 @pass_option
