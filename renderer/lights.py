@@ -147,7 +147,9 @@ def _gap_to_cluster(positions, camera, grid: ClusterGrid, light, x, y, s):
     view = (np.c_[positions, np.ones(len(positions))] @ camera.view.T)[:, :3]
     center = view[light]
     depths = grid.slice_depths()
-    depths[0], depths[-1] = 0.0, np.inf  # fragments nearer or further fall in the end slices
+    # Fragments nearer than the first slice fall in it, and the far plane clips the last one
+    # (a finite bound: 0 · inf would be NaN for a tile edge at the screen's centre line).
+    depths[0], depths[-1] = 0.0, grid.far * 1.01
     z0, z1 = depths[s], depths[s + 1]  # distances in front of the camera
     # Tile edges in NDC (y up), and where those planes are at the slice's two depths.
     px0 = x * grid.tile * 2.0 / grid.width - 1.0

@@ -91,3 +91,19 @@ def test_a_coarser_mesh_is_used_only_where_its_outline_error_is_sub_pixel(sides,
     # Largest radius the coarser mesh is used for is just below `radius_px`.
     error = radius_px * (1 - np.cos(np.pi / coarser_sides))
     assert error < 0.35 and finer[radius_px] == sides
+
+
+def test_a_light_in_the_last_slice_beside_the_centre_line_is_kept():
+    # 1280 px / 64-px tiles: a tile edge lies on the screen's centre line (NDC x = 0), where a
+    # far bound of +inf once made the cluster box NaN and dropped the light.
+    cam = make_camera((0.0, 30.0, 90.0), (0.0, 20.0, 0.0), 42.0, 1280 / 720, 600.0)
+    grid = cluster_grid(cam, 1280, 720)
+    ahead = -cam.view[2, :3]
+    right = cam.view[0, :3]
+    point = cam.position + ahead * (cam.far * 0.995) + right * 1.0
+    data = bin_lights(point[None], 3.0, cam, grid)
+    projected = cam.project(point[None], 1280, 720)[0]
+    tx, ty = int(projected[0] // grid.tile), int(projected[1] // grid.tile)
+    c = (grid.slices - 1) * grid.tiles_x * grid.tiles_y + ty * grid.tiles_x + tx
+    assert tx * grid.tile == 640 and grid.slice_of(np.array([cam.far * 0.99]))[0] == grid.slices - 1
+    assert data[2 * c + 1] == 1 and data[data[2 * c]] == 0
