@@ -22,11 +22,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks.run import scene_at  # noqa: E402
 from renderer.gl.context import context_info, create_context  # noqa: E402
 from renderer.gl.renderer import Renderer  # noqa: E402
-from renderer.load import load_scene  # noqa: E402
 from renderer.motion import frame_state  # noqa: E402
-from renderer.resources import DEFAULT_SCENE  # noqa: E402
 
 OPTIONS = {
     "none": ["output.samples=1", "output.fxaa=false"],
@@ -40,8 +39,7 @@ TIMES = (2.0, 6.0, 9.0)  # scene times of the frames compared and timed
 def frames(
     ctx, width: int, height: int, *overrides: str, pass_name: str = "beauty"
 ) -> tuple[list[np.ndarray], float]:
-    size = [f"output.width={width}", f"output.height={height}"]
-    renderer = Renderer(ctx, load_scene(DEFAULT_SCENE, [*size, *overrides]), pass_name)
+    renderer = Renderer(ctx, scene_at((width, height), *overrides), pass_name)
     scene = renderer.scene
     renderer.render(frame_state(scene, 0.0))  # warm-up
     pictures, seconds = [], []

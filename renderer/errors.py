@@ -29,3 +29,10 @@ class Interrupted(CappaError):
     """The render was stopped by SIGINT or SIGTERM."""
 
     exit_code = 130
+
+
+def raise_interrupted(signum, _frame):
+    """A signal handler: SIGTERM (or any) stops the work like Ctrl-C does."""
+    import signal
+
+    raise Interrupted(f"interrupted by {signal.Signals(signum).name}")

@@ -13,16 +13,12 @@ import os
 import signal
 from collections.abc import Callable, Sequence
 
-from .errors import Interrupted, SceneError
-from .jobs import Job, Result, run_job, worker_init
+from .errors import SceneError, raise_interrupted
+from .jobs import Job, Result, cancelled, failed, run_job, worker_init
 
 OnResult = Callable[[int, Result], None]
 OnFrames = Callable[[int], None]  # frames rendered so far, all jobs together
 DASK_HINT = "the Dask executor needs the extra: pip install 'cappa[dask]'"
-
-
-def cancelled(job: Job) -> Result:
-    return Result(job.label, job.output, "cancelled")
 
 
 def run_local(
@@ -61,7 +57,7 @@ def run_local(
         initializer=worker_init,
         initargs=(frames_done, render_threads),
     )
-    previous = signal.signal(signal.SIGTERM, _raise_interrupted)
+    previous = signal.signal(signal.SIGTERM, raise_interrupted)
     try:
         futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
         waiting = set(futures)
@@ -94,11 +90,7 @@ def _outcome(future, job: Job) -> Result:
     try:
         return future.result()
     except Exception as exc:  # the worker process itself died (a crash in a driver, say)
-        return Result(job.label, job.output, "failed", error=f"worker lost: {exc}", exit_code=1)
-
-
-def _raise_interrupted(signum, _frame):
-    raise Interrupted(f"interrupted by {signal.Signals(signum).name}")
+        return failed(job, f"worker lost: {exc}")
 
 
 def dask_client(address: str | None):
@@ -133,8 +125,7 @@ def run_dask(
             try:
                 result = future.result()
             except Exception as exc:  # e.g. KilledWorker: the worker died under the task
-                job = jobs[i]
-                result = Result(job.label, job.output, "failed", error=str(exc), exit_code=1)
+                result = failed(jobs[i], str(exc))
             if future.cancelled():
                 result = cancelled(jobs[i])
             results[i] = result

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, manifest
-from .errors import CappaError, Interrupted, SceneError
+from . import manifest
+from .errors import CappaError, Interrupted, SceneError, raise_interrupted
 from .load import load_scene_text
 from .scene import Scene
 from .sinks import open_sink, resolve_output
@@ -132,12 +132,7 @@ def execute(job: Job, on_frame=None, started: float | None = None) -> Result:
     frames = select_frames(o.frames, job.frame_range, job.shard)
     output = resolve_output(Path(job.output))
     manifest_file = manifest.manifest_path(output, frames, o.frames)
-    expected = {
-        "cappa": __version__,
-        "scene_hash": manifest.scene_hash(scene),
-        "pass": job.pass_name,
-        "frames": manifest.frames_entry(frames),
-    }
+    expected = manifest.work(scene, frames, job.pass_name)
     is_video = output.suffix.lower() != ".png"
     todo = frames
     if (
@@ -162,9 +157,8 @@ def execute(job: Job, on_frame=None, started: float | None = None) -> Result:
         renderer = Renderer(ctx, scene, job.pass_name)
         if todo:
             record = manifest.new_manifest(
-                scene, job.scene.source, job.scene.overrides, output, frames, job.pass_name,
-                context_info(ctx),
-            )  # fmt: skip
+                scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
+            )
             sink = open_sink(output, o.width, o.height, o.fps, o.crf, o.preset)
             if not is_video:  # PNGs land one by one: say what they belong to from the start
                 manifest.write(manifest_file, record)
@@ -225,7 +219,7 @@ def _stop(signum, _frame) -> None:
     if not _stopping:
         _stopping = True
         if _busy:  # between jobs there is nothing to undo: just take no more
-            raise Interrupted(f"interrupted by {signal.Signals(signum).name}")
+            raise_interrupted(signum, _frame)
 
 
 def run_job(job: Job, in_worker: bool = True, on_frame=None) -> Result:
@@ -234,7 +228,7 @@ def run_job(job: Job, in_worker: bool = True, on_frame=None) -> Result:
     global _stopping, _busy
     started = time.perf_counter()
     if _stopping:
-        return Result(job.label, job.output, "cancelled")
+        return cancelled(job)
     if on_frame is None and _frames_done is not None:
         on_frame = _count_frame
     try:
@@ -245,23 +239,21 @@ def run_job(job: Job, in_worker: bool = True, on_frame=None) -> Result:
             raise
         _stopping = True
         error = exc if isinstance(exc, Interrupted) else Interrupted("interrupted by SIGINT")
-        return _failed(job, str(error), error.exit_code, started)
+        return failed(job, str(error), error.exit_code, started)
     except CappaError as exc:
-        return _failed(job, str(exc), exc.exit_code, started)
+        return failed(job, str(exc), exc.exit_code, started)
     except Exception as exc:  # a bug: report it with its traceback, never lose the other jobs
         detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
         where = traceback.extract_tb(exc.__traceback__)[-1]
-        return _failed(job, f"{detail} (at {where.filename}:{where.lineno})", 1, started)
+        return failed(job, f"{detail} (at {where.filename}:{where.lineno})", 1, started)
     finally:
         _busy = False
 
 
-def _failed(job: Job, error: str, code: int, started: float) -> Result:
-    return Result(
-        job.label,
-        job.output,
-        "failed",
-        wall_s=time.perf_counter() - started,
-        error=error,
-        exit_code=code,
-    )
+def failed(job: Job, error: str, code: int = 1, started: float | None = None) -> Result:
+    wall_s = 0.0 if started is None else time.perf_counter() - started
+    return Result(job.label, job.output, "failed", wall_s=wall_s, error=error, exit_code=code)
+
+
+def cancelled(job: Job) -> Result:
+    return Result(job.label, job.output, "cancelled")

@@ -67,20 +67,26 @@ def frames_entry(frames: range) -> dict:
     return {"first": frames[0], "last": frames[-1], "count": len(frames)}
 
 
-def new_manifest(
-    scene: Scene, source: str, overrides, output: Path, frames: range, pass_name: str, gl: dict
-) -> dict:
+def work(scene: Scene, frames: range, pass_name: str) -> dict:
+    """What identifies a render's work: cappa version, scene hash, pass and frames."""
     return {
         "cappa": __version__,
+        "scene_hash": scene_hash(scene),
+        "pass": pass_name,
+        "frames": frames_entry(frames),
+    }
+
+
+def new_manifest(scene: Scene, source: str, overrides, output: Path, key: dict, gl: dict) -> dict:
+    """An incomplete manifest for the work `key` (from `work`)."""
+    return {
+        **key,
         "complete": False,
         "output": str(output),
         "scene_source": source,
         "overrides": list(overrides),
         "seed": scene.seed,
-        "scene_hash": scene_hash(scene),
-        "frames": frames_entry(frames),
         "total_frames": scene.output.frames,
-        "pass": pass_name,
         "gl": gl,
         "host": platform.node(),
         "started": _now(),
@@ -139,7 +145,7 @@ def read(path: Path) -> dict | None:
 
 
 def same_work(manifest: dict | None, expected: dict) -> bool:
-    """Does this manifest describe the same work (scene, pass, version) as `expected`?"""
+    """Does this manifest describe the same work (scene, pass, version) as `expected` (`work`)?"""
     if manifest is None:
         return False
     return all(manifest.get(k) == expected[k] for k in ("cappa", "scene_hash", "pass"))

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import Interrupted
+from .errors import Interrupted, raise_interrupted
 from .motion import frame_state
 from .scene import Scene
 from .sinks import FrameSink
@@ -82,10 +82,6 @@ class _Writers:
         self.check()
 
 
-def _raise_interrupted(signum, _frame):
-    raise Interrupted(f"interrupted by {signal.Signals(signum).name}")
-
-
 def render_to_sink(
     scene: Scene,
     renderer,
@@ -105,7 +101,7 @@ def render_to_sink(
     # SIGTERM stops the render like Ctrl-C, unless the process already says what it means.
     if threading.current_thread() is threading.main_thread():
         if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
-            previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, _raise_interrupted)}
+            previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, raise_interrupted)}
     writers = _Writers(sink, pool, depth)
     first_frame_s = 0.0
     try:

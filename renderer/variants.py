@@ -41,7 +41,11 @@ class Variant:
 
     @property
     def overrides(self) -> tuple[str, ...]:
-        return tuple(f"{k}={v}" for k, v in self.values.items())
+        return _overrides(self.values)
+
+
+def _overrides(values: dict[str, str]) -> tuple[str, ...]:
+    return tuple(f"{k}={v}" for k, v in values.items())
 
 
 def _label(values: dict[str, str]) -> str:
@@ -90,7 +94,7 @@ def plan(source: SceneSource, axes: list[Axis], template: str) -> list[Variant]:
     variants = []
     for index, combo in enumerate(itertools.product(*(a.values for a in axes)), start=1):
         values = dict(zip(keys, combo, strict=True))
-        variant_source = source.with_overrides(f"{k}={v}" for k, v in values.items())
+        variant_source = source.with_overrides(_overrides(values))
         try:
             scene = variant_source.load()
         except CappaError as exc:

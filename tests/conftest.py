@@ -38,15 +38,18 @@ def _gl_stays_clean(request):
 SMALL = ["--size", "96x54", "output.samples=1"]  # CLI arguments for a tiny, quick render
 
 
+def _command(args) -> list[str]:
+    return [sys.executable, "-m", "cli.main", *map(str, args)]
+
+
+def _env(extra=None) -> dict:
+    return {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1]), **(extra or {})}
+
+
 def cappa(*args, cwd=None, timeout=120, env=None):
     """The command line in a subprocess, as a user runs it."""
     return subprocess.run(
-        [sys.executable, "-m", "cli.main", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=timeout,
-        env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1]), **(env or {})},
+        _command(args), capture_output=True, text=True, cwd=cwd, timeout=timeout, env=_env(env)
     )
 
 
@@ -54,11 +57,11 @@ def long_cappa(*args, started, new_session=False) -> subprocess.Popen:
     """A command far longer than the test, returned once `started()` says work is flowing;
     `new_session`: in a process group of its own, as a terminal's Ctrl-C would reach it."""
     process = subprocess.Popen(
-        [sys.executable, "-m", "cli.main", *map(str, args)],
+        _command(args),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])},
+        env=_env(),
         start_new_session=new_session,
     )
     deadline = time.time() + 60

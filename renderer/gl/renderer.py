@@ -96,10 +96,9 @@ class Renderer:
                 ibo,
                 index_element_size=4,
             )
+            if not self.envelopes:  # the sun is drawn with the finest sphere, shared
+                sphere_vbo, sphere_ibo = vbo, ibo
             self.envelopes.append((vao, placements))
-        sun_ball = geometry.sphere()
-        sphere_vbo = ctx.buffer(sun_ball.vertices.tobytes())
-        sphere_ibo = ctx.buffer(sun_ball.indices.tobytes())
         rig = geometry.basket_and_rigging(self.scene.balloons.stretch)
         self.rigging_vao = ctx.vertex_array(
             self.rigging,
