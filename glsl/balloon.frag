@@ -21,10 +21,10 @@ void main() {
     if (u_pass == PASS_HEIGHT) { f_color = vec4(0.0, 0.0, 0.0, 1.0); return; }
 #ifdef ENVELOPE
     vec3 albedo_display = texture(u_envelope_textures, vec3(v_uv, v_layer)).rgb;
-    Material m = Material(srgb_to_linear(albedo_display), 0.22, 28.0);
+    Material m = Material(srgb_to_linear(albedo_display), 0.22, 28);
 #else
     vec3 albedo_display = texture(u_basket_texture, v_uv).rgb;
-    Material m = Material(srgb_to_linear(albedo_display), 0.05, 8.0);
+    Material m = Material(srgb_to_linear(albedo_display), 0.05, 8);
 #endif
     if (u_pass == PASS_ALBEDO) { f_color = vec4(albedo_display, 1.0); return; }
     vec3 color = shade(v_world, N, m);

@@ -3,8 +3,8 @@
 // (renderer/lights.py): a fragment loops over its own cluster's list only.
 
 struct PointLight {
-    vec4 position_range;   // xyz world position, w: range (no light beyond it)
-    vec4 color_falloff;    // rgb linear colour times intensity, w: falloff distance
+    vec4 position_range;   // xyz world position, w: 1 / range² (no light beyond the range)
+    vec4 color_falloff;    // rgb linear colour times intensity, w: 1 / falloff²
 };
 
 layout(std430, binding = 1) readonly buffer Lights { PointLight u_lights[]; };
@@ -22,10 +22,9 @@ uniform vec3 u_camera_forward;
 vec3 point_light(uint id, vec3 P, vec3 N, vec3 V, Material m) {
     PointLight light = u_lights[id];
     vec3 ray = P - light.position_range.xyz;
-    float dist = length(ray);
-    float a = attenuation(dist, light.position_range.w, light.color_falloff.w);
-    if (a <= 0.0) return vec3(0.0);
-    return phong(N, V, ray / max(dist, 1e-4), light.color_falloff.rgb * a, m);
+    float dist2 = max(dot(ray, ray), 1e-8);
+    float a = attenuation(dist2, light.position_range.w, light.color_falloff.w);
+    return phong(N, V, ray * inversesqrt(dist2), light.color_falloff.rgb * a, m);
 }
 
 vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {

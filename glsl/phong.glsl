@@ -3,23 +3,35 @@
 struct Material {
     vec3 albedo;      // linear
     float specular;   // k_s
-    float shininess;
+    int shininess;    // a whole exponent (below 256): the highlight is a few multiplications
 };
 
+// x^n by repeated squaring. n is a constant of each material, so the compiler unrolls the loop
+// and folds the bit tests away: x^28 costs 6 multiplications where pow() costs a log and an exp.
+float whole_power(float x, int n) {
+    float result = 1.0;
+    for (int bit = 0; bit < 8; ++bit) {
+        if ((n & (1 << bit)) != 0) result *= x;
+        x *= x;
+    }
+    return result;
+}
+
 // One light's Phong contribution: diffuse + specular, in the light's colour.
+// R = reflect(L, N) = L - 2 (N·L) N, so R·V = L·V + 2 (N·-L)(N·V) without forming R.
 vec3 phong(vec3 N, vec3 V, vec3 L_incident, vec3 light, Material m) {
-    vec3 to_light = -L_incident;
-    float n_dot_l = dot(N, to_light);
+    float n_dot_l = -dot(N, L_incident);
     if (n_dot_l <= 0.0) return vec3(0.0);
-    vec3 R = reflect(L_incident, N);
-    float spec = pow(max(dot(R, V), 0.0), m.shininess);
+    float r_dot_v = dot(L_incident, V) + 2.0 * n_dot_l * dot(N, V);
+    float spec = whole_power(max(r_dot_v, 0.0), m.shininess);
     return light * (m.albedo * n_dot_l + m.specular * spec);
 }
 
-// Smooth inverse-square falloff that reaches exactly 0 at the light's range.
-float attenuation(float dist, float range, float falloff) {
-    float ratio = dist / range;
-    float window = clamp(1.0 - ratio * ratio * ratio * ratio, 0.0, 1.0);
-    return window * window / (1.0 + (dist * dist) / (falloff * falloff));
+// Smooth inverse-square falloff that reaches exactly 0 at the light's range:
+// (1 - (d/range)^4)^2 / (1 + (d/falloff)^2), taken in squared distances so that a light costs
+// no square root or division here (the light table holds 1/range² and 1/falloff²).
+float attenuation(float dist2, float inv_range2, float inv_falloff2) {
+    float x = dist2 * inv_range2;
+    float window = clamp(1.0 - x * x, 0.0, 1.0);
+    return window * window / (1.0 + dist2 * inv_falloff2);
 }
-

@@ -27,7 +27,7 @@ void main() {
     vec3 high = texture(u_texture_high, uv).rgb;
     vec3 albedo_display = mix(low, high, f);
     if (u_pass == PASS_ALBEDO) { f_color = vec4(albedo_display, 1.0); return; }
-    Material m = Material(srgb_to_linear(albedo_display), 0.04, 12.0);
+    Material m = Material(srgb_to_linear(albedo_display), 0.04, 12);
     vec3 color = shade(v_world, N, m);
     if (u_pass == PASS_BEAUTY) color = apply_haze(color, v_world);
     f_color = display(color);

@@ -74,7 +74,10 @@ def box(start: np.ndarray, end: np.ndarray, width: float, depth: float | None = 
                 p = p.copy()
                 p[a], p[b] = du * half[a], dv * half[b]
                 corners.append((centre + p @ basis, n @ basis, ((du + 1) / 2, (dv + 1) / 2)))
-            for i in (0, 1, 2, 0, 2, 3):
+            # Counter-clockwise seen from outside, like the sphere, so back faces can be culled.
+            edge_normal = np.cross(corners[1][0] - corners[0][0], corners[2][0] - corners[0][0])
+            ccw = edge_normal @ corners[0][1] > 0
+            for i in (0, 1, 2, 0, 2, 3) if ccw else (0, 2, 1, 0, 3, 2):
                 pos, nrm, uv = corners[i]
                 rows.append([*pos, *nrm, uv[0] * half[a] * 4, uv[1] * half[b] * 4])
     return np.asarray(rows, dtype=np.float32)

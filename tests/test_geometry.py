@@ -44,3 +44,23 @@ def test_rigging_reaches_from_basket_to_envelope():
     ys = mesh.vertices[:, 1]
     assert ys.min() < geometry.mouth_y(0.55) - 0.4  # basket hangs below the mouth
     assert ys.max() > geometry.mouth_y(0.55)  # connectors reach up into the envelope's throat
+
+
+def _face_normals(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    tri = positions[indices.reshape(-1, 3)]
+    return np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+
+
+def test_balloon_meshes_face_outwards_counter_clockwise():
+    """The renderer culls back faces of balloons: every triangle must wind CCW seen from outside."""
+    sphere = geometry.sphere(24, 16)
+    normals = _face_normals(sphere.vertices[:, :3], sphere.indices)
+    centres = sphere.vertices[sphere.indices.reshape(-1, 3), :3].mean(axis=1)
+    area = np.linalg.norm(normals, axis=1)
+    solid = area > 1e-9  # the poles' degenerate triangles
+    assert solid.sum() > 0.9 * len(area)
+    assert np.all(np.sum(normals[solid] * centres[solid], axis=1) > 0)
+    rig = geometry.basket_and_rigging(0.55)
+    normals = _face_normals(rig.vertices[:, :3], rig.indices)
+    vertex_normals = rig.vertices[rig.indices.reshape(-1, 3)[:, 0], 3:6]
+    assert np.all(np.sum(normals * vertex_normals, axis=1) > 0)

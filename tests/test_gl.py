@@ -114,16 +114,20 @@ def test_envelope_deformation_matches_the_formula(ctx):
 
 PHONG_TEST_SHADER = """
 #include "phong.glsl"
-in vec3 in_n; in vec3 in_l; in vec3 in_v; in vec3 in_color; in vec3 in_albedo;
+in vec3 in_n; in vec3 in_l; in vec3 in_v; in vec3 in_color; in vec3 in_albedo; in vec3 in_light;
 out vec3 v_result;
+out float v_attenuation;
 void main() {
-    Material m = Material(in_albedo, 0.3, 16.0);
+    Material m = Material(in_albedo, 0.3, 27);
     v_result = phong(normalize(in_n), normalize(in_v), normalize(in_l), in_color, m);
+    // in_light: distance, range, falloff
+    v_attenuation = attenuation(in_light.x * in_light.x, 1.0 / (in_light.y * in_light.y),
+                                1.0 / (in_light.z * in_light.z));
 }
 """
 
 
-def test_phong_matches_numpy(ctx, tmp_path, monkeypatch):
+def test_phong_and_attenuation_match_numpy(ctx, tmp_path, monkeypatch):
     import renderer.gl.shaders as shaders
 
     shader_dir = tmp_path / "glsl"
@@ -132,7 +136,7 @@ def test_phong_matches_numpy(ctx, tmp_path, monkeypatch):
         (shader_dir / f.name).write_text(f.read_text())
     (shader_dir / "phong_test.vert").write_text(PHONG_TEST_SHADER)
     monkeypatch.setattr(shaders, "GLSL_DIR", shader_dir)
-    program = build_program(ctx, "phong_test.vert", varyings=("v_result",))
+    program = build_program(ctx, "phong_test.vert", varyings=("v_result", "v_attenuation"))
     rng = np.random.default_rng(5)
     n = 256
     normals = rng.normal(size=(n, 3))
@@ -140,15 +144,18 @@ def test_phong_matches_numpy(ctx, tmp_path, monkeypatch):
     views = rng.normal(size=(n, 3))
     colors = rng.uniform(0, 2, (n, 3))
     albedo = rng.uniform(0, 1, (n, 3))
-    data = np.concatenate([normals, lights, views, colors, albedo], 1).astype("f4")
+    range_, falloff = rng.uniform(5, 30, n), rng.uniform(1, 10, n)
+    dist = range_ * rng.uniform(0, 1.2, n)  # some beyond the range
+    light = np.stack([dist, range_, falloff], 1)
+    data = np.concatenate([normals, lights, views, colors, albedo, light], 1).astype("f4")
     vbo = ctx.buffer(data.tobytes())
-    vao = ctx.vertex_array(
-        program, [(vbo, "3f 3f 3f 3f 3f", "in_n", "in_l", "in_v", "in_color", "in_albedo")]
-    )
-    out = ctx.buffer(reserve=n * 12)
+    names = ("in_n", "in_l", "in_v", "in_color", "in_albedo", "in_light")
+    vao = ctx.vertex_array(program, [(vbo, "3f 3f 3f 3f 3f 3f", *names)])
+    out = ctx.buffer(reserve=n * 16)
     ctx.simple_framebuffer((4, 4)).use()
     vao.transform(out, moderngl.POINTS, vertices=n)
-    got = np.frombuffer(out.read(), dtype="f4").reshape(n, 3)
+    result = np.frombuffer(out.read(), dtype="f4").reshape(n, 4)
+    got, got_attenuation = result[:, :3], result[:, 3]
 
     def unit(a):
         return a / np.linalg.norm(a, axis=1, keepdims=True)
@@ -156,10 +163,14 @@ def test_phong_matches_numpy(ctx, tmp_path, monkeypatch):
     N, L, V = unit(normals), unit(lights), unit(views)
     n_dot_l = np.sum(N * -L, 1)
     R = L - 2 * np.sum(N * L, 1, keepdims=True) * N
-    spec = np.maximum(np.sum(R * V, 1), 0) ** 16
+    spec = np.maximum(np.sum(R * V, 1), 0) ** 27
     expected = colors * (albedo * n_dot_l[:, None] + 0.3 * spec[:, None])
     expected[n_dot_l <= 0] = 0
     assert np.allclose(got, expected, atol=1e-4)
+    # (1 - (d/range)^4)^2 / (1 + (d/falloff)^2), exactly 0 from the range on
+    window = np.clip(1 - (dist / range_) ** 4, 0, 1) ** 2
+    assert np.allclose(got_attenuation, window / (1 + (dist / falloff) ** 2), atol=1e-6)
+    assert np.all(got_attenuation[dist >= range_] == 0) and np.any(dist >= range_)
     for thing in (vao, vbo, out, program):
         thing.release()
 

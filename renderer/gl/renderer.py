@@ -41,7 +41,7 @@ class Renderer:
         self.ctx, self.scene = ctx, scene
         self.pass_index = PASSES.index(pass_name)
         self.width, self.height = scene.output.width, scene.output.height
-        ctx.front_face = "cw"
+        ctx.front_face = "cw"  # meshes are counter-clockwise outside; _FLIP_Y mirrors them
         self._build_programs()
         self._build_textures()
         self._build_geometry()
@@ -223,13 +223,13 @@ class Renderer:
             placements.write(chosen.tobytes())
             self.envelope_counts.append(len(chosen))
         falloff = self.scene.balloons.light.falloff
-        lights = np.empty((n, 8), dtype="f4")
+        lights = np.empty((n, 8), dtype="f4")  # see PointLight in lighting.glsl
         lights[:, :3] = state.light_position[order]
-        lights[:, 3] = state.light_range
+        lights[:, 3] = 1.0 / state.light_range**2
         lights[:, 4:7] = (
             srgb_to_linear(state.light_color[order]) * state.light_intensity[order, None]
         )
-        lights[:, 7] = falloff
+        lights[:, 7] = 1.0 / falloff**2
         self.lights.write(lights.tobytes())
         tiles = bin_lights(lights[:, :3], state.light_range, state.camera, self.grid)
         if tiles.nbytes > self.tiles.size:
@@ -249,13 +249,15 @@ class Renderer:
         self.tiles.bind_to_storage_buffer(2)
         # Front to back, so the depth test rejects hidden fragments before they are shaded:
         # balloons (nearest first), terrain, the sun, and the sky only where nothing else is.
-        ctx.disable(moderngl.CULL_FACE)
-        ctx.enable(moderngl.DEPTH_TEST)
+        # Balloons are closed meshes wound counter-clockwise outside: their back faces are hidden,
+        # and culling them spares the rasteriser (a quarter of a 1,000-balloon frame on llvmpipe).
+        ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         ctx.depth_func = "<"
         for (vao, _), count in zip(self.envelopes, self.envelope_counts, strict=True):
             if count:
                 vao.render(instances=count)
         self.rigging_vao.render(instances=len(state.positions))
+        ctx.disable(moderngl.CULL_FACE)  # the full-screen triangles below face either way
         self.terrain_vao.render()
         self.sun_vao.render()
         ctx.depth_func = "<="  # the sky triangle lies on the far plane, where the clear depth is
