@@ -1,9 +1,9 @@
 """Per frame, which balloons to draw first and with how fine an envelope mesh (numpy, no GL).
 
 Near balloons are drawn first (and before the terrain), so the depth test rejects what they hide
-before it is shaded. An envelope's mesh is chosen by its radius on screen so that the polygon never
-strays more than about 0.3 px from the true outline: a 12-sided one below 8 px of radius, while
-one that fills the frame gets 48 sides.
+before it is shaded. An envelope's mesh is the coarsest whose outline strays at most
+OUTLINE_ERROR_PX from the true circle at its radius on screen: an n-gon of radius r is
+r (1 - cos(pi / n)) inside it, so 12 sides up to 8.8 px, 24 up to 35 px, 48 beyond.
 """
 
 from __future__ import annotations
@@ -12,8 +12,14 @@ import numpy as np
 
 from .camera import CameraState
 
-# (longitudes, latitudes, smallest on-screen radius in pixels it is used for), finest first.
-ENVELOPE_LODS = ((48, 32, 24.0), (24, 16, 8.0), (12, 8, 0.0))
+# (longitudes, latitudes) of the envelope meshes, finest first.
+ENVELOPE_LODS = ((48, 32), (24, 16), (12, 8))
+OUTLINE_ERROR_PX = 0.3
+
+
+def largest_radius_px(longitudes: int) -> float:
+    """The largest on-screen radius a mesh of this many sides draws within OUTLINE_ERROR_PX."""
+    return OUTLINE_ERROR_PX / (1.0 - np.cos(np.pi / longitudes))
 
 
 def draw_order(positions: np.ndarray, camera: CameraState) -> np.ndarray:
@@ -29,7 +35,7 @@ def envelope_lod(
     view = np.c_[positions, np.ones(len(positions))] @ camera.view.T
     depth = np.maximum(-view[:, 2] - radii, 1e-3)  # the nearest point of its bounding sphere
     pixels = radii * camera.projection[1, 1] * height / 2 / depth
-    level = np.full(len(positions), len(ENVELOPE_LODS) - 1)
-    for i in reversed(range(len(ENVELOPE_LODS))):
-        level[pixels >= ENVELOPE_LODS[i][2]] = i
+    level = np.zeros(len(positions), dtype=int)
+    for i, (longitudes, _) in enumerate(ENVELOPE_LODS):
+        level[pixels <= largest_radius_px(longitudes)] = i  # coarser ones overwrite finer
     return level

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 import renderer.gl.renderer as gl_renderer
 from renderer.camera import make_camera
@@ -84,13 +83,23 @@ def test_balloons_are_drawn_nearest_first_with_finer_meshes_near():
     assert envelope_lod(positions, radii * 50, cam, 720).tolist() == [0, 0, 0, 0]
 
 
-@pytest.mark.parametrize("sides,radius_px", [(lod[0], lod[2]) for lod in ENVELOPE_LODS[:-1]])
-def test_a_coarser_mesh_is_used_only_where_its_outline_error_is_sub_pixel(sides, radius_px):
-    finer = {lod[2]: lod[0] for lod in ENVELOPE_LODS}
-    coarser_sides = [lod[0] for lod in ENVELOPE_LODS if lod[2] < radius_px][0]
-    # Largest radius the coarser mesh is used for is just below `radius_px`.
-    error = radius_px * (1 - np.cos(np.pi / coarser_sides))
-    assert error < 0.35 and finer[radius_px] == sides
+def test_a_coarser_mesh_is_used_only_where_its_outline_error_is_sub_pixel():
+    cam = camera()
+    depths = np.geomspace(5, 500, 400)
+    ahead = np.stack([np.zeros_like(depths), np.zeros_like(depths), -depths], 1)  # view space
+    positions = ahead @ cam.view[:3, :3] + cam.position  # straight ahead, near to far
+    radii = np.full(len(depths), 2.0)
+    level = envelope_lod(positions, radii, cam, 720)
+    nearest = np.maximum(depths - radii, 1e-3)
+    pixels = radii * cam.projection[1, 1] * 720 / 2 / nearest
+    sides = np.array([ENVELOPE_LODS[i][0] for i in level])
+    error = pixels * (1 - np.cos(np.pi / sides))
+    assert np.all(error[level > 0] <= 0.3 + 1e-9)  # a coarse mesh only where it is sub-pixel
+    assert set(level.tolist()) == {0, 1, 2}  # each mesh is used somewhere along the way
+    # and the next coarser mesh would have been over the budget where a finer one was chosen
+    finer = level < len(ENVELOPE_LODS) - 1
+    coarser_sides = np.array([ENVELOPE_LODS[i + 1][0] for i in level[finer]])
+    assert np.all(pixels[finer] * (1 - np.cos(np.pi / coarser_sides)) > 0.3)
 
 
 def test_a_light_in_the_last_slice_beside_the_centre_line_is_kept():

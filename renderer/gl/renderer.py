@@ -86,7 +86,7 @@ class Renderer:
         # One instance buffer for all baskets, one for each envelope mesh (LOD) in use.
         self.instances = ctx.buffer(reserve=n * _INSTANCE_BYTES)
         self.envelopes = []
-        for longitudes, latitudes, _ in ENVELOPE_LODS:
+        for longitudes, latitudes in ENVELOPE_LODS:
             ball = geometry.sphere(longitudes, latitudes)
             vbo, ibo = ctx.buffer(ball.vertices.tobytes()), ctx.buffer(ball.indices.tobytes())
             placements = ctx.buffer(reserve=n * _INSTANCE_BYTES)
