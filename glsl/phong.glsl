@@ -1,21 +1,11 @@
 // The Phong reflection model for one light, and the lights' falloff.
+#include "power.glsl"
 
 struct Material {
     vec3 albedo;      // linear
     float specular;   // k_s
-    int shininess;    // a whole exponent (below 256): the highlight is a few multiplications
+    int shininess;    // a whole exponent (see power.glsl): the highlight is a few multiplications
 };
-
-// x^n by repeated squaring. n is a constant of each material, so the compiler unrolls the loop
-// and folds the bit tests away: x^28 costs 6 multiplications where pow() costs a log and an exp.
-float whole_power(float x, int n) {
-    float result = 1.0;
-    for (int bit = 0; bit < 8; ++bit) {
-        if ((n & (1 << bit)) != 0) result *= x;
-        x *= x;
-    }
-    return result;
-}
 
 // One light's Phong contribution: diffuse + specular, in the light's colour.
 // R = reflect(L, N) = L - 2 (N·L) N, so R·V = L·V + 2 (N·-L)(N·V) without forming R.
