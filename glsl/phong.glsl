@@ -11,10 +11,10 @@ struct Material {
 // R = reflect(L, N) = L - 2 (N·L) N, so R·V = L·V + 2 (N·-L)(N·V) without forming R.
 vec3 phong(vec3 N, vec3 V, vec3 L_incident, vec3 light, Material m) {
     float n_dot_l = -dot(N, L_incident);
-    if (n_dot_l <= 0.0) return vec3(0.0);
+    float facing = float(n_dot_l > 0.0);  // a multiply, not a branch: SIMD lanes run both ways
     float r_dot_v = dot(L_incident, V) + 2.0 * n_dot_l * dot(N, V);
     float spec = whole_power(max(r_dot_v, 0.0), m.shininess);
-    return light * (m.albedo * n_dot_l + m.specular * spec);
+    return light * facing * (m.albedo * n_dot_l + m.specular * spec);
 }
 
 // Smooth inverse-square falloff that reaches exactly 0 at the light's range:

@@ -143,9 +143,11 @@ class Light:
         (1.0, 0.82, 0.50),
         (0.95, 0.35, 0.20),
     )
-    intensity: PositiveRange = (3.0, 8.0)
-    range: Annotated[float, Field(gt=0, le=1e4)] = 28.0  # no light reaches further
-    falloff: Annotated[float, Field(gt=0, le=1e4)] = 8.0  # distance where it has fallen to 1/2
+    intensity: PositiveRange = (1.5, 4.0)
+    # No light reaches further: the cost of a fragment is the number of lights within range of
+    # it, so a range of a few envelope radii keeps 1,000 balloons affordable.
+    range: Annotated[float, Field(gt=0, le=1e4)] = 13.0
+    falloff: Annotated[float, Field(gt=0, le=1e4)] = 6.0  # distance where it has fallen to 1/2
     glow: Annotated[float, Field(ge=0, le=10)] = 0.12  # burner light seen through the fabric
     offset: float = -1.55  # burner height relative to the envelope centre, in envelope radii
 
