@@ -108,17 +108,24 @@ def _boxes(positions, reach, camera, grid: ClusterGrid):
 
 
 def _expand(starts: list[np.ndarray], stops: list[np.ndarray]):
-    """Every integer point of each light's box: (light index, coordinates…), boxes row-major."""
+    """Every integer point of each light's box: (light index, coordinates…), boxes row-major.
+    Rows of the box (all axes but the last) are enumerated by division, then each row's run
+    along the last axis by one subtraction: most points are in runs, so this is the cheap part."""
     sizes = [np.maximum(b - a, 0) for a, b in zip(starts, stops, strict=True)]
-    volume = np.prod(sizes, axis=0)
-    light = np.repeat(np.arange(len(volume)), volume)
-    k = np.arange(volume.sum()) - np.repeat(np.cumsum(volume) - volume, volume)
-    coords = []
-    for a, size in zip(reversed(starts), reversed(sizes), strict=True):  # last axis fastest
+    rows_per_light = np.prod(sizes[:-1], axis=0)
+    light = np.repeat(np.arange(len(rows_per_light)), rows_per_light)
+    first_row = np.cumsum(rows_per_light) - rows_per_light
+    k = np.arange(len(light)) - np.repeat(first_row, rows_per_light)
+    row_coords = []
+    for a, size in zip(reversed(starts[:-1]), reversed(sizes[:-1]), strict=True):
         s = np.maximum(size[light], 1)
-        coords.append(a[light] + k % s)
+        row_coords.append(a[light] + k % s)
         k = k // s
-    return light, coords[::-1]
+    run = sizes[-1][light]  # points in each row
+    first = np.cumsum(run) - run
+    point_row = np.repeat(np.arange(len(light)), run)
+    last = starts[-1][light][point_row] + np.arange(len(point_row)) - first[point_row]
+    return light[point_row], [c[point_row] for c in row_coords[::-1]] + [last]
 
 
 def bin_lights(positions: np.ndarray, reach, camera: CameraState, grid: ClusterGrid) -> np.ndarray:
@@ -143,25 +150,35 @@ def bin_lights(positions: np.ndarray, reach, camera: CameraState, grid: ClusterG
 
 
 def _gap_to_cluster(positions, camera, grid: ClusterGrid, light, x, y, s):
-    """Distance from light[i] to the view-space bounding box of cluster (x[i], y[i], s[i])."""
-    view = (np.c_[positions, np.ones(len(positions))] @ camera.view.T)[:, :3]
+    """Distance from light[i] to the view-space bounding box of cluster (x[i], y[i], s[i]).
+    In float32, as the shader works (3× faster than float64): bin_lights' margin on the reach
+    covers the rounding."""
+    view = (np.c_[positions, np.ones(len(positions))] @ camera.view.T)[:, :3].astype(np.float32)
+    lo_x, hi_x, lo_y, hi_y, z0, z1 = (b.astype(np.float32) for b in _cluster_bounds(camera, grid))
+    column, row = x * grid.slices + s, y * grid.slices + s  # the tables are (tile, slice)
     center = view[light]
+    dx = center[:, 0] - np.clip(center[:, 0], lo_x[column], hi_x[column])
+    dy = center[:, 1] - np.clip(center[:, 1], lo_y[row], hi_y[row])
+    dz = -center[:, 2] - np.clip(-center[:, 2], z0[s], z1[s])
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+def _cluster_bounds(camera, grid: ClusterGrid):
+    """View-space box bounds of every cluster, as small tables: x bounds per (tile column, slice),
+    y bounds per (tile row, slice), depth bounds per slice (distances in front of the camera)."""
     depths = grid.slice_depths()
     # Fragments nearer than the first slice fall in it, and the far plane clips the last one
     # (a finite bound: 0 · inf would be NaN for a tile edge at the screen's centre line).
     depths[0], depths[-1] = 0.0, grid.far * 1.01
-    z0, z1 = depths[s], depths[s + 1]  # distances in front of the camera
+    z0, z1 = depths[:-1], depths[1:]
     # Tile edges in NDC (y up), and where those planes are at the slice's two depths.
-    px0 = x * grid.tile * 2.0 / grid.width - 1.0
-    px1 = np.minimum((x + 1) * grid.tile, grid.width) * 2.0 / grid.width - 1.0
-    py1 = 1.0 - y * grid.tile * 2.0 / grid.height
-    py0 = 1.0 - np.minimum((y + 1) * grid.tile, grid.height) * 2.0 / grid.height
+    edges_x = np.minimum(np.arange(grid.tiles_x + 1) * grid.tile, grid.width) * 2.0 / grid.width
+    edges_y = np.minimum(np.arange(grid.tiles_y + 1) * grid.tile, grid.height) * 2.0 / grid.height
+    px0, px1 = edges_x[:-1, None] - 1.0, edges_x[1:, None] - 1.0
+    py1, py0 = 1.0 - edges_y[:-1, None], 1.0 - edges_y[1:, None]
     sx, sy = 1.0 / camera.projection[0, 0], 1.0 / camera.projection[1, 1]
-    lo_x = np.minimum(px0 * z0, px0 * z1) * sx
-    hi_x = np.maximum(px1 * z0, px1 * z1) * sx
-    lo_y = np.minimum(py0 * z0, py0 * z1) * sy
-    hi_y = np.maximum(py1 * z0, py1 * z1) * sy
-    dx = center[:, 0] - np.clip(center[:, 0], lo_x, hi_x)
-    dy = center[:, 1] - np.clip(center[:, 1], lo_y, hi_y)
-    dz = -center[:, 2] - np.clip(-center[:, 2], z0, z1)
-    return np.sqrt(dx * dx + dy * dy + dz * dz)
+    lo_x = (np.minimum(px0 * z0, px0 * z1) * sx).ravel()
+    hi_x = (np.maximum(px1 * z0, px1 * z1) * sx).ravel()
+    lo_y = (np.minimum(py0 * z0, py0 * z1) * sy).ravel()
+    hi_y = (np.maximum(py1 * z0, py1 * z1) * sy).ravel()
+    return lo_x, hi_x, lo_y, hi_y, z0, z1

@@ -7,7 +7,7 @@ import numpy as np
 import renderer.gl.renderer as gl_renderer
 from renderer.camera import make_camera
 from renderer.gl.renderer import Renderer
-from renderer.lights import ClusterGrid, bin_lights, cluster_grid
+from renderer.lights import ClusterGrid, _expand, bin_lights, cluster_grid
 from renderer.lod import ENVELOPE_LODS, draw_order, envelope_lod
 from renderer.motion import frame_state
 from tests.conftest import tiny
@@ -116,3 +116,19 @@ def test_a_light_in_the_last_slice_beside_the_centre_line_is_kept():
     c = (grid.slices - 1) * grid.tiles_x * grid.tiles_y + ty * grid.tiles_x + tx
     assert tx * grid.tile == 640 and grid.slice_of(np.array([cam.far * 0.99]))[0] == grid.slices - 1
     assert data[2 * c + 1] == 1 and data[data[2 * c]] == 0
+
+
+def test_light_boxes_expand_to_every_cluster_they_cover_in_order():
+    rng = np.random.default_rng(3)
+    starts = [rng.integers(0, 5, 40) for _ in range(3)]
+    stops = [a + rng.integers(-1, 4, 40) for a in starts]  # some empty, some one wide
+    light, coords = _expand(starts, stops)
+    expected = [
+        (i, s, y, x)
+        for i in range(40)
+        for s in range(starts[0][i], stops[0][i])
+        for y in range(starts[1][i], stops[1][i])
+        for x in range(starts[2][i], stops[2][i])
+    ]
+    assert len(expected) > 50
+    assert list(zip(light.tolist(), *(c.tolist() for c in coords), strict=True)) == expected
