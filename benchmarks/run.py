@@ -3,11 +3,11 @@
     python benchmarks/run.py [--quick] [--json] [--size WxH]
 
 Keys: gl_renderer, render_fps, encode (per preset: fps, MB, PSNR), encode_fps, e2e_fps,
-e2e_fps_one_process, e2e_efficiency, e2e_over_render, first_frame_s, fps_by_balloons
-(8/100/1000), peak_rss_mb (60/600 frames). Everything at the default scene's settings (1280×720,
-its 300 frames, its encoder) unless a key says otherwise. Render-only and end-to-end runs are
-interleaved so that a slow minute of a shared machine hits both alike. --quick: 320×180 and fewer
-frames, a smoke test of the benchmark itself.
+e2e_fps_one_process, e2e_efficiency, e2e_over_render, e2e_over_encode (the GPU criterion),
+first_frame_s, fps_by_balloons (8/100/1000), peak_rss_mb (60/600 frames). Everything at the
+default scene's settings (1280×720, its 300 frames, its encoder) unless a key says otherwise.
+Render-only and end-to-end runs are interleaved so that a slow minute of a shared machine hits
+both alike. --quick: 320×180 and fewer frames, a smoke test of the benchmark itself.
 """
 
 from __future__ import annotations
@@ -175,13 +175,16 @@ def main() -> None:
     results["e2e_fps_one_process"] = frames / e2e_one
     results["e2e_efficiency"] = (render + encode) / e2e
     results["e2e_over_render"] = render / e2e
+    # Where rendering is cheap (a GPU), the encoder sets the pace: 1 / 1.15 = 0.87 or more
+    # means the end-to-end time is within 15% of the encoder-only time.
+    results["e2e_over_encode"] = encode / e2e
 
     results["first_frame_s"] = statistics.median(first_frame_seconds(size) for _ in range(reps))
     by_count = {}
-    for count, n in ((8, 20), (100, 10), (1000, 3)):
+    for count, n in ((8, 20), (100, 10), (1000, 5)):
         crowd = scene_at(size, f"balloons.count={count}")
         by_count[str(count)] = n / statistics.median(
-            render_seconds(ctx, crowd, n)[0] for _ in range(reps if count < 1000 else 1)
+            render_seconds(ctx, crowd, n)[0] for _ in range(reps)
         )
         say(f"  {count} balloons: {by_count[str(count)]:.3f} fps")
     results["fps_by_balloons"] = by_count
