@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import re
 import subprocess
 import tempfile
 from pathlib import Path
@@ -33,6 +34,22 @@ def stream_info(path: Path) -> dict:
     finally:
         reader.close()
     return {k: meta.get(k) for k in _STREAM_KEYS}
+
+
+def count_frames(path: Path) -> int:
+    """The video frames in an MP4, counted by copying its packets to the null muxer: no decoding
+    (imageio_ffmpeg.count_frames_and_secs decodes every frame, 10× slower)."""
+    import imageio_ffmpeg
+
+    command = [
+        imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path),
+        "-map", "0:v:0", "-c", "copy", "-f", "null", "-",
+    ]  # fmt: skip
+    done = subprocess.run(command, capture_output=True, text=True)
+    found = re.findall(r"frame=\s*(\d+)", done.stderr)
+    if done.returncode != 0 or not found:
+        raise EncoderError(f"{path}: ffmpeg could not count its frames: {done.stderr[-300:]}")
+    return int(found[-1])
 
 
 def check_parts(parts: list[Path]) -> list[dict | None]:
@@ -90,8 +107,8 @@ def concat(parts: list[Path], output: Path) -> dict:
         done = subprocess.run(command, capture_output=True, text=True)
         if done.returncode != 0:
             raise EncoderError(f"ffmpeg could not join the parts: {done.stderr.strip()[-400:]}")
-        counts = [imageio_ffmpeg.count_frames_and_secs(str(p))[0] for p in parts]
-        joined = imageio_ffmpeg.count_frames_and_secs(str(temp))[0]
+        counts = [count_frames(p) for p in parts]
+        joined = count_frames(temp)
         if joined != sum(counts):
             raise EncoderError(f"joined file has {joined} frames, the parts {sum(counts)}")
         os.replace(temp, output)

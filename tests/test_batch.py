@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from renderer import manifest
-from renderer.errors import SceneError
+from renderer.concat import count_frames
+from renderer.errors import EncoderError, SceneError
 from renderer.jobs import SceneSource, select_frames
 from renderer.resources import DEFAULT_SCENE
 from renderer.variants import parse_axis, plan
@@ -111,6 +112,10 @@ def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
         assert result.returncode == 0, result.stderr
     parts = [tmp_path / "v.part1of2.mp4", tmp_path / "v.part2of2.mp4"]
     assert [len(decoded(p)) for p in parts] == [3, 4]
+    assert [count_frames(p) for p in parts] == [3, 4]  # counted without decoding
+    (tmp_path / "junk.mp4").write_bytes(b"not a video")
+    with pytest.raises(EncoderError, match="junk.mp4"):
+        count_frames(tmp_path / "junk.mp4")
     joined = cappa("concat", *parts, "-o", tmp_path / "joined.mp4")
     assert joined.returncode == 0, joined.stderr
     full, join = decoded(tmp_path / "full.mp4"), decoded(tmp_path / "joined.mp4")
