@@ -144,7 +144,9 @@ def main() -> None:
     say(f"benchmark on {results['gl_renderer']}, {results['size']}, {frames} frames")
 
     render_s, e2e_s, e2e_one_s = [], [], []
-    for rep in range(reps):  # interleaved, so drifts of a shared machine hit all three alike
+    # Interleaved, so drifts of a shared machine hit all three alike; five repetitions, as a
+    # single one of these swings by ±10% on a shared VM.
+    for rep in range(5 if not args.quick else reps):
         render_s.append(render_seconds(ctx, scene, frames)[0])
         e2e_s.append(e2e_seconds(size, frames))
         e2e_one_s.append(e2e_seconds(size, frames, "--jobs", "1"))
