@@ -19,12 +19,17 @@ uniform vec3 u_camera_forward;
 
 #include "phong.glsl"
 
-vec3 point_light(uint id, vec3 P, vec3 N, vec3 V, Material m) {
+// One point light's colour at P, times its (diffuse, specular) terms: the material is applied
+// once to the sums, not once per light.
+void add_point_light(uint id, vec3 P, vec3 N, vec3 V, Material m, inout vec3 diffuse,
+                     inout vec3 specular) {
     PointLight light = u_lights[id];
     vec3 ray = P - light.position_range.xyz;
     float dist2 = max(dot(ray, ray), 1e-8);
     float a = attenuation(dist2, light.position_range.w, light.color_falloff.w);
-    return phong(N, V, ray * inversesqrt(dist2), light.color_falloff.rgb * a, m);
+    vec2 terms = a * phong_terms(N, V, ray * inversesqrt(dist2), m);
+    diffuse += light.color_falloff.rgb * terms.x;
+    specular += light.color_falloff.rgb * terms.y;
 }
 
 vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {
@@ -35,9 +40,10 @@ vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {
     uint header = uint((slice * u_tiles_y + tile.y) * u_tiles_x + tile.x) * 2u;
     uint first = u_tiles[header];
     uint count = u_tiles[header + 1u];
-    vec3 sum = vec3(0.0);
-    for (uint i = 0u; i < count; ++i) sum += point_light(u_tiles[first + i], P, N, V, m);
-    return sum;
+    vec3 diffuse = vec3(0.0), specular = vec3(0.0);
+    for (uint i = 0u; i < count; ++i)
+        add_point_light(u_tiles[first + i], P, N, V, m, diffuse, specular);
+    return m.albedo * diffuse + m.specular * specular;
 }
 
 // The whole lighting of a surface point, as the current pass wants it (linear HDR).
