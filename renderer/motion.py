@@ -253,7 +253,7 @@ class FrameState:
     light_position: np.ndarray  # (n, 3)
     light_color: np.ndarray  # (n, 3) display colour
     light_intensity: np.ndarray  # (n,)
-    light_range: float
+    light_range: np.ndarray  # (n,) no light reaches further (see light_reach)
 
 
 def balloon_positions(scene: Scene, t: float) -> np.ndarray:
@@ -337,6 +337,15 @@ def auto_camera(scene: Scene, aspect: float) -> CameraState:
     return fit_camera(points_of_interest(scene), forward, fr.fov, aspect, fr.margin)
 
 
+def light_reach(scene: Scene, intensity: np.ndarray) -> np.ndarray:
+    """Each light's range: `balloons.light.range` for the brightest light the scene allows, less
+    for dimmer ones. Far from a light its falloff is about intensity · falloff² / d², so the
+    distance at which it has faded to a given level grows as the square root of its intensity:
+    every light is cut where it is as faint as the brightest one is at `range`."""
+    light = scene.balloons.light
+    return light.range * np.sqrt(np.asarray(intensity, dtype=np.float64) / light.intensity[1])
+
+
 def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
     f = fleet(scene)
     positions = balloon_positions(scene, t)
@@ -358,5 +367,5 @@ def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
         light_position=light_position,
         light_color=f.light_color,
         light_intensity=f.light_intensity,
-        light_range=scene.balloons.light.range,
+        light_range=light_reach(scene, f.light_intensity),
     )

@@ -144,8 +144,9 @@ class Light:
         (0.95, 0.35, 0.20),
     )
     intensity: PositiveRange = (1.5, 4.0)
-    # No light reaches further: the cost of a fragment is the number of lights within range of
-    # it, so a range of a few envelope radii keeps 1,000 balloons affordable.
+    # How far the brightest light reaches (dimmer ones less, as the square root of their
+    # intensity; nothing beyond): a fragment costs one step per light within range of it, so a
+    # few envelope radii keep 1,000 balloons affordable.
     range: Annotated[float, Field(gt=0, le=1e4)] = 13.0
     falloff: Annotated[float, Field(gt=0, le=1e4)] = 6.0  # distance where it has fallen to 1/2
     glow: Annotated[float, Field(ge=0, le=10)] = 0.12  # burner light seen through the fabric

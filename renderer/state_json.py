@@ -25,7 +25,7 @@ def state_to_dict(scene: Scene, state: FrameState) -> dict:
                 "position": _v(state.light_position[i]),
                 "color": _v(state.light_color[i]),
                 "intensity": round(float(state.light_intensity[i]), 6),
-                "range": state.light_range,
+                "range": round(float(state.light_range[i]), 6),
             },
         }
         if kind == CIRCLE:

@@ -42,7 +42,8 @@ balloons:
   count: 9
   height: [20, 36]
   radius: [6, 34]
-  # A burner lights its neighbours within 13 units (6 envelope radii), not the ground 20+ below.
+  # The brightest burner lights its neighbours within 13 units (6 envelope radii), dimmer ones
+  # less (as the square root of their intensity); none the ground 20+ below.
   light: {intensity: [1.5, 4.0], range: 13, falloff: 6}
   waypoints: {every: 4, points: 6, speed: [1.5, 3.0]}
   physics:

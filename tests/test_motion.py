@@ -150,6 +150,18 @@ def test_lights_ride_with_their_balloons():
     assert len({tuple(c) for c in f.light_color}) > 1
 
 
+def test_a_light_reaches_as_far_as_its_intensity_allows():
+    scene = tiny("balloons.count=40")
+    light = scene.balloons.light
+    s = frame_state(scene, 0.0)
+    assert s.light_range.shape == (40,) and np.all(s.light_range <= light.range)
+    # Far from a light, falloff ~ I / d²: each is cut where it is as faint as the brightest at
+    # `range`, so I / range_i² is the same for every light.
+    assert np.allclose(s.light_intensity / s.light_range**2, light.intensity[1] / light.range**2)
+    dim, bright = np.argmin(s.light_intensity), np.argmax(s.light_intensity)
+    assert s.light_range[dim] < 0.8 * s.light_range[bright]
+
+
 def test_motion_kinds_are_stable_per_index():
     scene = tiny("balloons.count=20")
     assert [motion_kind(scene, i) for i in range(20)] == list(fleet(scene).kinds)

@@ -225,13 +225,14 @@ class Renderer:
         falloff = self.scene.balloons.light.falloff
         lights = np.empty((n, 8), dtype="f4")  # see PointLight in lighting.glsl
         lights[:, :3] = state.light_position[order]
-        lights[:, 3] = 1.0 / state.light_range**2
+        reach = state.light_range[order]
+        lights[:, 3] = 1.0 / reach**2
         lights[:, 4:7] = (
             srgb_to_linear(state.light_color[order]) * state.light_intensity[order, None]
         )
         lights[:, 7] = 1.0 / falloff**2
         self.lights.write(lights.tobytes())
-        tiles = bin_lights(lights[:, :3], state.light_range, state.camera, self.grid)
+        tiles = bin_lights(lights[:, :3], reach, state.camera, self.grid)
         if tiles.nbytes > self.tiles.size:
             self.tiles.orphan(int(tiles.nbytes * 1.5))
         self.tiles.write(tiles.tobytes())
