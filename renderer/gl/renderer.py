@@ -258,7 +258,9 @@ class Renderer:
             if count:
                 vao.render(instances=count)
         self.rigging_vao.render(instances=len(state.positions))
-        ctx.disable(moderngl.CULL_FACE)  # the full-screen triangles below face either way
+        # Not culled: the terrain (a ridge's far side is open to view at the horizon), the sun
+        # and the full-screen sky triangle.
+        ctx.disable(moderngl.CULL_FACE)
         self.terrain_vao.render()
         self.sun_vao.render()
         ctx.depth_func = "<="  # the sky triangle lies on the far plane, where the clear depth is
