@@ -16,7 +16,8 @@ vec3 sky_color(vec3 dir) {
     vec3 sky = mix(horizon, u_sky_zenith, pow(clamp(up, 0.0, 1.0), 0.45));
     sky = mix(sky, horizon * 0.7, clamp(-up * 6.0, 0.0, 1.0));  // below the horizon: dusk haze
     float g = max(dot(dir, to_sun), 0.0);
-    sky += u_sky_glow * (0.12 * whole_power(g, 8) + 0.3 * whole_power(g, 64) + 0.9 * whole_power(g, 900));
+    sky += u_sky_glow *
+           (0.12 * whole_power(g, 8) + 0.3 * whole_power(g, 64) + 0.9 * whole_power(g, 900));
     return sky;
 }
 

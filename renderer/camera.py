@@ -17,6 +17,11 @@ class CameraState:
     view: np.ndarray  # 4×4, column vectors (p_view = view @ p)
     projection: np.ndarray  # 4×4, OpenGL clip space
 
+    def to_view(self, points: np.ndarray) -> np.ndarray:
+        """World points → view space (n, 3): the camera at the origin looking down -z."""
+        points = np.atleast_2d(points)
+        return (np.c_[points, np.ones(len(points))] @ self.view.T)[:, :3]
+
     def project(self, points: np.ndarray, width: int, height: int) -> np.ndarray:
         """World points → pixel (x, y) with y from the top row, and depth in front (+)."""
         p = np.c_[np.atleast_2d(points), np.ones(len(np.atleast_2d(points)))]

@@ -69,12 +69,11 @@ def cluster_grid(camera: CameraState, width: int, height: int) -> ClusterGrid:
 
 
 def light_footprints(
-    positions: np.ndarray, reach: np.ndarray, camera: CameraState, width: int, height: int
+    positions: np.ndarray, depth: np.ndarray, reach: np.ndarray, camera: CameraState, width, height
 ) -> np.ndarray:
-    """Per light, the pixel rectangle (x0, y0, x1, y1) its range sphere can cover (y from the
-    top; empty rectangles for lights wholly behind the camera)."""
-    view = np.c_[positions, np.ones(len(positions))] @ camera.view.T
-    depth = -view[:, 2]  # distance in front of the camera
+    """Per light (world position, and its distance in front of the camera), the pixel rectangle
+    (x0, y0, x1, y1) its range sphere can cover (y from the top; empty rectangles for lights
+    wholly behind the camera)."""
     projected = camera.project(positions, width, height)
     fy = camera.projection[1, 1] * height / 2
     fx = camera.projection[0, 0] * width / 2
@@ -92,14 +91,13 @@ def light_footprints(
     return rect
 
 
-def _boxes(positions, reach, camera, grid: ClusterGrid):
+def _boxes(positions, depth, reach, camera, grid: ClusterGrid):
     """Per light, the cluster index box [x0, x1) × [y0, y1) × [s0, s1) its sphere may touch."""
-    rect = light_footprints(positions, reach, camera, grid.width, grid.height) / grid.tile
+    rect = light_footprints(positions, depth, reach, camera, grid.width, grid.height) / grid.tile
     x0 = np.clip(np.floor(rect[:, 0]), 0, grid.tiles_x).astype(np.int64)
     y0 = np.clip(np.floor(rect[:, 1]), 0, grid.tiles_y).astype(np.int64)
     x1 = np.clip(np.floor(rect[:, 2]) + 1, 0, grid.tiles_x).astype(np.int64)
     y1 = np.clip(np.floor(rect[:, 3]) + 1, 0, grid.tiles_y).astype(np.int64)
-    depth = -(np.c_[positions, np.ones(len(positions))] @ camera.view.T)[:, 2]
     s0 = grid.slice_of(depth - reach)
     s1 = grid.slice_of(depth + reach) + 1
     gone = (depth + reach <= camera.near) | (depth - reach > grid.far)
@@ -134,9 +132,10 @@ def bin_lights(positions: np.ndarray, reach, camera: CameraState, grid: ClusterG
     positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     reach = np.broadcast_to(np.asarray(reach, dtype=np.float64), len(positions))
     reach = reach * (1 + 1e-4) + 1e-3  # the shader picks clusters in float32: stay conservative
-    x0, x1, y0, y1, s0, s1 = _boxes(positions, reach, camera, grid)
+    view = camera.to_view(positions)
+    x0, x1, y0, y1, s0, s1 = _boxes(positions, -view[:, 2], reach, camera, grid)
     light, (s, y, x) = _expand([s0, y0, x0], [s1, y1, x1])
-    keep = _gap_to_cluster(positions, camera, grid, light, x, y, s) < reach[light]
+    keep = _gap_to_cluster(view, camera, grid, light, x, y, s) < reach[light]
     light, x, y, s = light[keep], x[keep], y[keep], s[keep]
     cluster = (s * grid.tiles_y + y) * grid.tiles_x + x
     order = np.argsort(cluster, kind="stable")
@@ -149,11 +148,11 @@ def bin_lights(positions: np.ndarray, reach, camera: CameraState, grid: ClusterG
     return data
 
 
-def _gap_to_cluster(positions, camera, grid: ClusterGrid, light, x, y, s):
-    """Distance from light[i] to the view-space bounding box of cluster (x[i], y[i], s[i]).
-    In float32, as the shader works (3× faster than float64): bin_lights' margin on the reach
-    covers the rounding."""
-    view = (np.c_[positions, np.ones(len(positions))] @ camera.view.T)[:, :3].astype(np.float32)
+def _gap_to_cluster(view, camera, grid: ClusterGrid, light, x, y, s):
+    """Distance from light[i] (view space) to the view-space bounding box of cluster
+    (x[i], y[i], s[i]). In float32, as the shader works (3× faster than float64): bin_lights'
+    margin on the reach covers the rounding."""
+    view = view.astype(np.float32)
     lo_x, hi_x, lo_y, hi_y, z0, z1 = (b.astype(np.float32) for b in _cluster_bounds(camera, grid))
     column, row = x * grid.slices + s, y * grid.slices + s  # the tables are (tile, slice)
     center = view[light]

@@ -24,16 +24,15 @@ def largest_radius_px(longitudes: int) -> float:
 
 def draw_order(positions: np.ndarray, camera: CameraState) -> np.ndarray:
     """Indices of the balloons, nearest first."""
-    view = np.c_[positions, np.ones(len(positions))] @ camera.view.T
-    return np.argsort(view[:, 2] * -1.0, kind="stable")
+    return np.argsort(-camera.to_view(positions)[:, 2], kind="stable")
 
 
 def envelope_lod(
     positions: np.ndarray, radii: np.ndarray, camera: CameraState, height: int
 ) -> np.ndarray:
     """Per balloon, the index into ENVELOPE_LODS of the mesh to draw it with."""
-    view = np.c_[positions, np.ones(len(positions))] @ camera.view.T
-    depth = np.maximum(-view[:, 2] - radii, 1e-3)  # the nearest point of its bounding sphere
+    nearest = -camera.to_view(positions)[:, 2] - radii  # the nearest point of its bounding sphere
+    depth = np.maximum(nearest, 1e-3)
     pixels = radii * camera.projection[1, 1] * height / 2 / depth
     level = np.zeros(len(positions), dtype=int)
     for i, (longitudes, _) in enumerate(ENVELOPE_LODS):
