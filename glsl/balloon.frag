@@ -33,7 +33,7 @@ void main() {
     if (u_pass == PASS_BEAUTY || u_pass == PASS_POINTS_ONLY) {
         PointLight own = u_lights[v_balloon];
         float near_mouth = smoothstep(0.2, -1.6, v_object.y);
-        color += u_glow * near_mouth * own.color_falloff.rgb * m.albedo;
+        color += u_glow * near_mouth * own.color_inv_falloff2.rgb * m.albedo;
     }
 #endif
     if (u_pass == PASS_BEAUTY) color = apply_haze(color, v_world);

@@ -3,8 +3,8 @@
 // (renderer/lights.py): a fragment loops over its own cluster's list only.
 
 struct PointLight {
-    vec4 position_range;   // xyz world position, w: 1 / range² (no light beyond the range)
-    vec4 color_falloff;    // rgb linear colour times intensity, w: 1 / falloff²
+    vec4 position_inv_range2;   // xyz world position, w: 1 / range² (no light beyond the range)
+    vec4 color_inv_falloff2;    // rgb linear colour times intensity, w: 1 / falloff²
 };
 
 layout(std430, binding = 1) readonly buffer Lights { PointLight u_lights[]; };
@@ -24,12 +24,12 @@ uniform vec3 u_camera_forward;
 void add_point_light(uint id, vec3 P, vec3 N, vec3 V, Material m, inout vec3 diffuse,
                      inout vec3 specular) {
     PointLight light = u_lights[id];
-    vec3 ray = P - light.position_range.xyz;
+    vec3 ray = P - light.position_inv_range2.xyz;
     float dist2 = max(dot(ray, ray), 1e-8);
-    float a = attenuation(dist2, light.position_range.w, light.color_falloff.w);
+    float a = attenuation(dist2, light.position_inv_range2.w, light.color_inv_falloff2.w);
     vec2 terms = a * phong_terms(N, V, ray * inversesqrt(dist2), m);
-    diffuse += light.color_falloff.rgb * terms.x;
-    specular += light.color_falloff.rgb * terms.y;
+    diffuse += light.color_inv_falloff2.rgb * terms.x;
+    specular += light.color_inv_falloff2.rgb * terms.y;
 }
 
 vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {
