@@ -1,4 +1,5 @@
 // The sunset sky and the haze that fades distant things into it.
+#include "common.glsl"
 #include "power.glsl"
 uniform vec3 u_sky_zenith;    // linear
 uniform vec3 u_sky_horizon;   // linear

@@ -5,14 +5,7 @@ uniform vec3 u_sun_direction;   // incident L: from the sun towards the scene
 uniform vec3 u_sun_color;       // linear, times intensity
 uniform vec3 u_ambient;         // linear, times intensity
 uniform float u_exposure;
-uniform int u_pass;
-
-#define PASS_BEAUTY 0
-#define PASS_SUN_ONLY 1
-#define PASS_POINTS_ONLY 2
-#define PASS_ALBEDO 3
-#define PASS_NORMALS 4
-#define PASS_HEIGHT 5
+uniform int u_pass;             // one of PASS_* (generated from PASSES in gl/shaders.py)
 
 vec3 srgb_to_linear(vec3 c) {
     return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), step(vec3(0.04045), c));

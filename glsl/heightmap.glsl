@@ -1,5 +1,5 @@
 // The terrain's displacement and the spec's finite-difference normals, in the vertex shader.
-uniform sampler2D u_height_map;  // r: h; g, b: h two texels along u and along v (gl/textures.py)
+uniform sampler2D u_height_map;  // r: h; g, b: h NORMAL_STEP texels along u and v (gl/textures.py)
 uniform float u_y_offset;     // the spec's Y_OFFSET
 uniform float u_texel_size;   // 1 / dim of the (square) height map
 uniform mat4 u_model;
@@ -9,7 +9,7 @@ vec3 terrain_position(vec2 uv, float h) {
     return vec3(uv.x - 0.5, u_y_offset * h, uv.y - 0.5);
 }
 
-// N = normalize(cross(B_ws, T_ws)) from the neighbours 2 texels along u and along v.
+// N = normalize(cross(B_ws, T_ws)) from the neighbours NORMAL_STEP texels along u and along v.
 vec3 terrain_normal(float h, float h_right, float h_up) {
     float dx = (h_right - h) * u_y_offset;
     float dz = (h_up - h) * u_y_offset;

@@ -10,9 +10,9 @@ void main() {
     // Within half a texel of the low edges, clamping happens before the shift, not after: there
     // (the first row and column of vertices) fetch the neighbours themselves.
     if (in_uv.x < 0.5 * u_texel_size)
-        heights.g = texture(u_height_map, in_uv + vec2(2.0 * u_texel_size, 0.0)).r;
+        heights.g = texture(u_height_map, in_uv + vec2(float(NORMAL_STEP) * u_texel_size, 0.0)).r;
     if (in_uv.y < 0.5 * u_texel_size)
-        heights.b = texture(u_height_map, in_uv + vec2(0.0, 2.0 * u_texel_size)).r;
+        heights.b = texture(u_height_map, in_uv + vec2(0.0, float(NORMAL_STEP) * u_texel_size)).r;
     float h = heights.r;
     vec4 world = u_model * vec4(terrain_position(in_uv, h), 1.0);
     v_world = world.xyz;

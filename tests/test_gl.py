@@ -83,7 +83,7 @@ def test_envelope_deformation_matches_the_formula(ctx):
     )
     stretch = 0.55
     set_uniforms(
-        program, {"u_stretch": stretch, "u_view_projection": np.identity(4, dtype="f4").tobytes()}
+        [program], {"u_stretch": stretch, "u_view_projection": np.identity(4, dtype="f4").tobytes()}
     )
     mesh = geometry.sphere(24, 32)
     vbo = ctx.buffer(mesh.vertices.tobytes())

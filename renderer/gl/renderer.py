@@ -17,10 +17,9 @@ from ..lod import ENVELOPE_LODS, draw_order, envelope_lod
 from ..motion import FrameState, srgb_to_linear
 from ..scene import Scene
 from ..terrain_data import height_field
-from .shaders import build_program, set_uniforms
+from .shaders import PASSES, build_program, set_uniforms
 from .textures import color_texture, color_texture_array, height_texture
 
-PASSES = ("beauty", "sun-only", "points-only", "albedo", "normals", "height")
 # Rendering upside down (y flipped in clip space) makes GL's first row the image's top row, so
 # readback needs no flip. Winding flips with it.
 _FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
@@ -175,9 +174,8 @@ class Renderer:
             "u_envelope_textures": _UNIT["envelopes"],
             "u_basket_texture": _UNIT["basket"],
         }
-        for program in self.programs:
-            set_uniforms(program, values)
-        set_uniforms(self.fxaa_program, {"u_image": _UNIT["image"]})
+        set_uniforms(self.programs, values)  # a name no program uses fails here, at construction
+        set_uniforms([self.fxaa_program], {"u_image": _UNIT["image"]})
 
     # --- per frame -------------------------------------------------------------------------------
 
@@ -202,8 +200,7 @@ class Renderer:
             u_cluster_near=grid.near,
             u_slice_scale=grid.slice_scale,
         )
-        for program in self.programs:
-            set_uniforms(program, values)
+        set_uniforms(self.programs, values)
 
     def _upload_balloons(self, state: FrameState) -> None:
         """Balloons (and their lights) nearest first; each envelope mesh gets its own balloons."""

@@ -2,18 +2,28 @@
 
 Composed text keeps a table from its lines back to (file, line), so a compile error is reported
 as glsl/<file>:<line> (Mesa ignores the source-string number of `#line`, so we map ourselves).
+The constants Python and GLSL share are written once, here, and prepended to every stage.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 
 import moderngl
 
 from ..errors import ShaderError
 from ..resources import GLSL_DIR
+from .textures import NORMAL_STEP
 
 VERSION = "#version 430 core"
+# What a frame draws: the picture or a debug view. GLSL reads u_pass against PASS_<NAME>.
+PASSES = ("beauty", "sun-only", "points-only", "albedo", "normals", "height")
+SHARED_DEFINES: dict[str, object] = {
+    **{"PASS_" + name.upper().replace("-", "_"): i for i, name in enumerate(PASSES)},
+    "NORMAL_STEP": NORMAL_STEP,  # the height texture's neighbour offset (gl/textures.py)
+}
+_GENERATED = "(generated)"
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
 # Mesa writes "0:LINE(COL): error", NVIDIA "0(LINE) : error".
 _ERROR_AT = re.compile(r"\b0:(\d+)\(\d+\)|\b0\((\d+)\)")
@@ -23,11 +33,11 @@ class Source:
     """One shader stage's text, and where each of its lines came from."""
 
     def __init__(self, name: str, defines: dict[str, object] | None = None):
-        self.origin: list[tuple[str, int]] = [("(header)", 0)]
+        self.origin: list[tuple[str, int]] = [(_GENERATED, 0)]
         lines = [VERSION]
-        for key, value in (defines or {}).items():
+        for key, value in {**SHARED_DEFINES, **(defines or {})}.items():
             lines.append(f"#define {key} {value}" if value is not None else f"#define {key}")
-            self.origin.append(("(defines)", 0))
+            self.origin.append((_GENERATED, 0))
         self.included: set[str] = set()
         self._expand(name, (), lines)
         self.text = "\n".join(lines) + "\n"
@@ -58,7 +68,7 @@ class Source:
             if not 1 <= line <= len(self.origin):
                 return match.group(0)
             name, local = self.origin[line - 1]
-            return f"glsl/{name}:{local}"
+            return "the generated #defines" if name == _GENERATED else f"glsl/{name}:{local}"
 
         return _ERROR_AT.sub(swap, message)
 
@@ -84,11 +94,17 @@ def build_program(
         ) from None
 
 
-def set_uniforms(program: moderngl.Program, values: dict[str, object]) -> None:
-    """Set the uniforms a program has; the rest of the shared set is not its business."""
+def set_uniforms(programs: Iterable[moderngl.Program], values: dict[str, object]) -> None:
+    """Set each value in every program that uses it. A name that no program uses is an error: a
+    misspelt or optimised-away uniform would otherwise leave the shader's value at 0 unnoticed."""
+    programs = tuple(programs)
     for name, value in values.items():
-        if name in program:
-            member = program[name]
+        members = [program[name] for program in programs if name in program]
+        if not members:
+            raise ShaderError(
+                f"uniform {name}: no shader program uses it (misspelt, or unused in GLSL)"
+            )
+        for member in members:
             if isinstance(value, (bytes, bytearray, memoryview)):
                 member.write(value)
             else:

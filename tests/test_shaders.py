@@ -1,0 +1,118 @@
+"""The Python–GLSL contract: composition, located errors, shared #defines, strict uniforms."""
+
+from __future__ import annotations
+
+import shutil
+
+import moderngl
+import numpy as np
+import pytest
+
+import renderer.gl.shaders as shaders
+from renderer.errors import ShaderError
+from renderer.gl.renderer import Renderer
+from renderer.gl.shaders import PASSES, Source, build_program, set_uniforms
+from renderer.gl.textures import NORMAL_STEP
+from tests.conftest import tiny
+
+CHUNKS = sorted(p.name for p in shaders.GLSL_DIR.glob("*.glsl"))
+QUAD_VERT = "void main() { gl_Position = vec4(0.0); }\n"
+
+
+@pytest.fixture
+def glsl(tmp_path, monkeypatch):
+    """A copy of the shader library that a test may add files to."""
+    folder = tmp_path / "glsl"
+    shutil.copytree(shaders.GLSL_DIR, folder)
+    monkeypatch.setattr(shaders, "GLSL_DIR", folder)
+
+    def write(name: str, text: str) -> str:
+        (folder / name).write_text(text)
+        return name
+
+    return write
+
+
+@pytest.mark.parametrize("chunk", CHUNKS)
+def test_every_chunk_compiles_on_its_own(ctx, glsl, chunk):
+    """A chunk includes what it uses: none relies on another being included before it."""
+    glsl("alone.vert", QUAD_VERT)
+    glsl(
+        "alone.frag",
+        f'#include "{chunk}"\nout vec4 f_color;\nvoid main() {{ f_color = vec4(1.0); }}\n',
+    )
+    build_program(ctx, "alone.vert", "alone.frag").release()
+
+
+def test_a_compile_error_in_a_chunk_names_the_chunk_and_its_line(ctx, glsl):
+    glsl("broken.glsl", "// a chunk\nfloat ok() { return 1.0; }\nfloat bad() { return nope; }\n")
+    glsl(
+        "main.frag", '#include "common.glsl"\n#include "broken.glsl"\nout vec4 c;\nvoid main() {}\n'
+    )
+    glsl("main.vert", QUAD_VERT)
+    with pytest.raises(ShaderError) as error:
+        build_program(ctx, "main.vert", "main.frag")
+    assert "glsl/broken.glsl:3" in str(error.value) and "nope" in str(error.value)
+
+
+def test_a_pass_name_that_python_does_not_define_fails_to_compile_where_it_is_used(ctx, glsl):
+    glsl("v.vert", QUAD_VERT)
+    glsl(
+        "p.frag",
+        '#include "common.glsl"\nout vec4 c;\nvoid main() {\n'
+        "    c = vec4(float(u_pass == PASS_SHINY));\n}\n",
+    )
+    with pytest.raises(ShaderError) as error:
+        build_program(ctx, "v.vert", "p.frag")
+    assert "glsl/p.frag:4" in str(error.value) and "PASS_SHINY" in str(error.value)
+
+
+def test_the_shared_defines_reach_glsl_with_pythons_values(ctx, glsl):
+    """GLSL sees each pass's number and the normals' texel step as Python has them."""
+    names = [f"PASS_{p.upper().replace('-', '_')}" for p in PASSES] + ["NORMAL_STEP"]
+    outputs = "".join(f"out float v_{i};\n" for i in range(len(names)))
+    body = "".join(f"    v_{i} = float({name});\n" for i, name in enumerate(names))
+    glsl("defines.vert", f"{outputs}void main() {{\n{body}    gl_Position = vec4(0.0);\n}}\n")
+    varyings = tuple(f"v_{i}" for i in range(len(names)))
+    program = build_program(ctx, "defines.vert", varyings=varyings)
+    out = ctx.buffer(reserve=4 * len(names))
+    vao = ctx.vertex_array(program, [])
+    vao.transform(out, moderngl.POINTS, vertices=1)
+    values = np.frombuffer(out.read(), dtype="f4")
+    assert values.tolist() == [*range(len(PASSES)), NORMAL_STEP]
+    for thing in (vao, out, program):
+        thing.release()
+
+
+def test_include_cycles_and_missing_files_are_named(glsl):
+    glsl("a.glsl", '#include "b.glsl"\n')
+    glsl("b.glsl", '#include "a.glsl"\n')
+    glsl("top.frag", '#include "a.glsl"\nvoid main() {}\n')
+    with pytest.raises(ShaderError, match=r"glsl/a\.glsl: included from itself via top\.frag"):
+        Source("top.frag")
+    glsl("lost.frag", '#include "nowhere.glsl"\nvoid main() {}\n')
+    with pytest.raises(ShaderError, match=r"glsl/nowhere\.glsl: no such .* from glsl/lost\.frag"):
+        Source("lost.frag")
+
+
+def test_a_chunk_included_twice_is_composed_once(glsl):
+    glsl("twice.frag", '#include "common.glsl"\n#include "atmosphere.glsl"\nvoid main() {}\n')
+    text = Source("twice.frag").text
+    assert text.count("vec3 srgb_to_linear(") == 1 and text.count("float whole_power(") == 1
+
+
+def test_a_misspelt_uniform_is_an_error_naming_it(ctx):
+    sky = build_program(ctx, "sky.vert", "sky.frag")
+    set_uniforms([sky], {"u_exposure": 0.5})  # a name it uses is set
+    assert sky["u_exposure"].value == 0.5
+    with pytest.raises(ShaderError, match="uniform u_hazee: no shader program uses it"):
+        set_uniforms([sky], {"u_exposure": 0.5, "u_hazee": 0.01})
+    sky.release()
+
+
+def test_a_uniform_python_sets_but_no_shader_declares_fails_at_renderer_construction(ctx, glsl):
+    Renderer(ctx, tiny())  # every name the renderer sets today is used by some program
+    haze = shaders.GLSL_DIR / "atmosphere.glsl"
+    haze.write_text(haze.read_text().replace("u_haze", "u_hazy"))  # GLSL and Python disagree
+    with pytest.raises(ShaderError, match="uniform u_haze: no shader program uses it"):
+        Renderer(ctx, tiny())
