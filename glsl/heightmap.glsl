@@ -3,6 +3,7 @@ uniform sampler2D u_height_map;  // r: h; g, b: h NORMAL_STEP texels along u and
 uniform float u_y_offset;     // the spec's Y_OFFSET
 uniform float u_texel_size;   // 1 / dim of the (square) height map
 uniform mat4 u_model;
+uniform bool u_flat_normals;  // terrain.normals: flat, every normal (0, 1, 0)
 
 // Object-space position of the plane's vertex at uv, displaced by the height map.
 vec3 terrain_position(vec2 uv, float h) {
@@ -10,7 +11,9 @@ vec3 terrain_position(vec2 uv, float h) {
 }
 
 // N = normalize(cross(B_ws, T_ws)) from the neighbours NORMAL_STEP texels along u and along v.
+// (terrain.normals: flat leaves it at (0, 1, 0), the assignment's picture before the fix.)
 vec3 terrain_normal(float h, float h_right, float h_up) {
+    if (u_flat_normals) return vec3(0.0, 1.0, 0.0);
     float dx = (h_right - h) * u_y_offset;
     float dz = (h_up - h) * u_y_offset;
     vec3 T_os = vec3(u_texel_size, dx, 0.0);

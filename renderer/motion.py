@@ -7,6 +7,7 @@ t = 0, so a frame is the same whether rendered alone, in a shard or in a full ru
 
 from __future__ import annotations
 
+import colorsys
 import functools
 from dataclasses import dataclass
 
@@ -16,12 +17,16 @@ from .camera import CameraState, fit_camera, make_camera
 from .geometry import mouth_y
 from .scene import Scene
 from .terrain_data import HeightField, height_field
+from .tonemap import faintest_visible
 
 CIRCLE, WAYPOINTS, PHYSICS = "circle", "waypoints", "physics"
-STREAM_BALLOON, STREAM_WAYPOINTS, STREAM_PHYSICS, STREAM_FLEET = 1, 2, 3, 4
+STREAM_BALLOON, STREAM_WAYPOINTS, STREAM_PHYSICS, STREAM_FLEET, STREAM_LIGHT = 1, 2, 3, 4, 5
 PHYSICS_DT = 1.0 / 120.0
 _GOLDEN = (np.sqrt(5.0) - 1) / 2  # low-discrepancy spreads: every radius and height distinct
 _SILVER = np.sqrt(2.0) - 1
+# The largest a surface can reflect of a light: albedo 1 facing it plus the envelopes' highlight
+# (k_s = 0.22 in glsl/balloon.frag).
+MAX_RESPONSE = 1.25
 
 
 def srgb_to_linear(c) -> np.ndarray:
@@ -180,7 +185,6 @@ def fleet(scene: Scene) -> Fleet:
     idx = np.arange(n)
     per = [np.random.default_rng([scene.seed, STREAM_BALLOON, i]) for i in range(n)]
     draws = np.array([g.uniform(0, 1, 10) for g in per]).reshape(n, 10)
-    palette = np.asarray(b.light.colors, dtype=np.float64)
     kinds = tuple(motion_kind(scene, i) for i in range(n))
     size = _lerp(b.size, draws[:, 0])
     paths, tracks = {}, {}
@@ -198,7 +202,7 @@ def fleet(scene: Scene) -> Fleet:
             (draws[:, 1] * len(b.envelope_textures)).astype(int), len(b.envelope_textures) - 1
         ),
         spin=np.stack([draws[:, 2] * 2 * np.pi, (draws[:, 3] - 0.5) * 0.1], axis=1),
-        light_color=palette[np.minimum((draws[:, 4] * len(palette)).astype(int), len(palette) - 1)],
+        light_color=_light_colors(scene, draws[:, 4]),
         light_intensity=_lerp(b.light.intensity, draws[:, 5]),
         radius=np.where(circle, _lerp(b.radius, (offsets[0] + idx * _GOLDEN) % 1.0), nan),
         height=np.where(circle, _lerp(b.height, (offsets[1] + idx * _SILVER) % 1.0), nan),
@@ -209,6 +213,21 @@ def fleet(scene: Scene) -> Fleet:
         paths=paths,
         tracks=tracks,
     )
+
+
+def _light_colors(scene: Scene, pick: np.ndarray) -> np.ndarray:
+    """Each balloon's light colour (display values): from the palette by its draw `pick`, or
+    (no palette) a random hue with saturation and value in the scene's ranges, from its own
+    seeded stream."""
+    light = scene.balloons.light
+    if light.colors is not None:
+        palette = np.asarray(light.colors, dtype=np.float64)
+        return palette[np.minimum((pick * len(palette)).astype(int), len(palette) - 1)]
+    colors = []
+    for i in range(len(pick)):
+        hue, s, v = np.random.default_rng([scene.seed, STREAM_LIGHT, i]).uniform(0, 1, 3)
+        colors.append(colorsys.hsv_to_rgb(hue, _lerp(light.saturation, s), _lerp(light.value, v)))
+    return np.array(colors, dtype=np.float64).reshape(-1, 3)
 
 
 def _waypoint_path(scene: Scene, index: int) -> WaypointPath:
@@ -338,12 +357,19 @@ def auto_camera(scene: Scene, aspect: float) -> CameraState:
 
 
 def light_reach(scene: Scene, intensity: np.ndarray) -> np.ndarray:
-    """Each light's range: `balloons.light.range` for the brightest light the scene allows, less
-    for dimmer ones. Far from a light its falloff is about intensity · falloff² / d², so the
-    distance at which it has faded to a given level grows as the square root of its intensity:
-    every light is cut where it is as faint as the brightest one is at `range`."""
+    """Each light's range: `balloons.light.range` if the scene sets one, else where the light
+    stops mattering to the picture. Its falloff is I · f² / (f² + d²) (inverse square beyond the
+    falloff distance f); on the brightest surface there is (MAX_RESPONSE: white albedo plus the
+    shiniest highlight) it adds less than half an 8-bit step after tone mapping beyond
+    d = f · sqrt(I · MAX_RESPONSE / faintest - 1). The window that takes it to 0 there changes no
+    pixel by more than that half step."""
     light = scene.balloons.light
-    return light.range * np.sqrt(np.asarray(intensity, dtype=np.float64) / light.intensity[1])
+    intensity = np.asarray(intensity, dtype=np.float64)
+    if light.range is not None:
+        return np.full(intensity.shape, float(light.range))
+    faintest = faintest_visible(scene.sky.exposure)
+    ratio = np.maximum(intensity * MAX_RESPONSE / faintest - 1.0, 1e-6)
+    return light.falloff * np.sqrt(ratio)
 
 
 def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:

@@ -108,6 +108,9 @@ class Terrain:
     quads: Annotated[int, Field(ge=1, le=2048)] = 256  # per side
     limits: Limits = field(default_factory=Limits)
     noise: Noise = field(default_factory=Noise)
+    # recomputed: the spec's finite-difference normals; flat: every normal (0, 1, 0), the
+    # assignment's "before" picture.
+    normals: Literal["recomputed", "flat"] = "recomputed"
 
 
 @scene_type
@@ -136,18 +139,18 @@ class Sky:
 class Light:
     """The point light each balloon carries at its burner."""
 
-    colors: Annotated[tuple[Color, ...], Field(min_length=1)] = (
-        (1.0, 0.55, 0.18),
-        (1.0, 0.70, 0.30),
-        (1.0, 0.42, 0.12),
-        (1.0, 0.82, 0.50),
-        (0.95, 0.35, 0.20),
-    )
+    # None (the default): each light draws a random hue from the seed, with saturation and value
+    # from the ranges below. A list of colours: a palette each light picks one from (seeded), e.g.
+    # [[1, 0.55, 0.18], [1, 0.7, 0.3]] for an all-warm look.
+    colors: Annotated[tuple[Color, ...], Field(min_length=1)] | None = None
+    saturation: Annotated[tuple[Unit, Unit], AfterValidator(_ordered)] = (0.55, 0.9)
+    value: Annotated[tuple[Unit, Unit], AfterValidator(_ordered)] = (0.9, 1.0)
     intensity: PositiveRange = (1.5, 4.0)
-    # How far the brightest light reaches (dimmer ones less, as the square root of their
-    # intensity; nothing beyond): a fragment costs one step per light within range of it, so a
-    # few envelope radii keep 1,000 balloons affordable.
-    range: Annotated[float, Field(gt=0, le=1e4)] = 13.0
+    # How far a light reaches (its falloff is windowed to exactly 0 there). None (the default):
+    # each light's own range from the picture, where even on a white surface it adds less than
+    # half an 8-bit step after tone mapping (renderer/lights.py, light_reach). A number: every
+    # light's range.
+    range: Annotated[float, Field(gt=0, le=1e4)] | None = None
     falloff: Annotated[float, Field(gt=0, le=1e4)] = 6.0  # distance where it has fallen to 1/2
     glow: Annotated[float, Field(ge=0, le=10)] = 0.12  # burner light seen through the fabric
     offset: float = -1.55  # burner height relative to the envelope centre, in envelope radii

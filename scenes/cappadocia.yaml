@@ -42,9 +42,9 @@ balloons:
   count: 9
   height: [20, 36]
   radius: [6, 34]
-  # The brightest burner lights its neighbours within 13 units (6 envelope radii), dimmer ones
-  # less (as the square root of their intensity); none the ground 20+ below.
-  light: {intensity: [1.5, 4.0], range: 13, falloff: 6}
+  # Each burner a random hue (`colors: [[1, 0.55, 0.18], ...]` for a palette instead), lighting
+  # its neighbours and the ground below as far as the picture can show (no `range`).
+  light: {intensity: [1.5, 4.0], falloff: 6}
   waypoints: {every: 4, points: 6, speed: [1.5, 3.0]}
   physics:
     count: 1

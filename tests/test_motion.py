@@ -7,6 +7,7 @@ import numpy as np
 from renderer.load import load_scene_text
 from renderer.motion import (
     CIRCLE,
+    MAX_RESPONSE,
     PHYSICS,
     WAYPOINTS,
     balloon_positions,
@@ -14,6 +15,7 @@ from renderer.motion import (
     frame_state,
     motion_kind,
 )
+from renderer.tonemap import display
 from tests.conftest import tiny
 
 TIMES = np.linspace(0, 60, 97)
@@ -150,16 +152,19 @@ def test_lights_ride_with_their_balloons():
     assert len({tuple(c) for c in f.light_color}) > 1
 
 
-def test_a_light_reaches_as_far_as_its_intensity_allows():
+def test_a_light_reaches_as_far_as_the_picture_can_show_it():
     scene = tiny("balloons.count=40")
     light = scene.balloons.light
     s = frame_state(scene, 0.0)
-    assert s.light_range.shape == (40,) and np.all(s.light_range <= light.range)
-    # Far from a light, falloff ~ I / d²: each is cut where it is as faint as the brightest at
-    # `range`, so I / range_i² is the same for every light.
-    assert np.allclose(s.light_intensity / s.light_range**2, light.intensity[1] / light.range**2)
-    dim, bright = np.argmin(s.light_intensity), np.argmax(s.light_intensity)
-    assert s.light_range[dim] < 0.8 * s.light_range[bright]
+    # At its range, the brightest surface there is gets half an 8-bit step from it after tone
+    # mapping: everything nearer shows, nothing further would.
+    f2 = light.falloff**2
+    at_range = s.light_intensity * MAX_RESPONSE * f2 / (f2 + s.light_range**2)
+    assert np.allclose(display(at_range) * 255, 0.5, atol=1e-6)
+    # Far beyond the balloons' height above the ground (they fly 20-36 units up).
+    assert np.all(s.light_range > 2 * scene.balloons.height[1])
+    fixed = frame_state(tiny("balloons.count=5", "balloons.light.range=30"), 0.0)
+    assert np.all(fixed.light_range == 30)
 
 
 def test_motion_kinds_are_stable_per_index():

@@ -162,6 +162,7 @@ class Renderer:
             "u_haze": sky.haze,
             "u_model": _mat(model),
             "u_y_offset": t.y_offset,
+            "u_flat_normals": t.normals == "flat",
             "u_texel_size": 1.0 / self.field.dim,
             "u_low_limit": t.limits.low,
             "u_high_limit": t.limits.high,
