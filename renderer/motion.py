@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import colorsys
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +23,7 @@ from .tonemap import faintest_visible
 CIRCLE, WAYPOINTS, PHYSICS = "circle", "waypoints", "physics"
 STREAM_BALLOON, STREAM_WAYPOINTS, STREAM_PHYSICS, STREAM_FLEET, STREAM_LIGHT = 1, 2, 3, 4, 5
 PHYSICS_DT = 1.0 / 120.0
+CHECKPOINT_STEPS = 1200  # one kept state per 10 s: seeking back costs at most this many steps
 _GOLDEN = (np.sqrt(5.0) - 1) / 2  # low-discrepancy spreads: every radius and height distinct
 _SILVER = np.sqrt(2.0) - 1
 # The largest a surface can reflect of a light: albedo 1 facing it plus the envelopes' highlight
@@ -68,8 +70,11 @@ class WaypointPath:
 class PhysicsTrack:
     """A balloon flown by gravity, buoyancy, wind and burner events, stepped from t = 0.
 
-    Steps are memoised, and the k-th step is computed from the (k-1)-th the same way whatever
-    asked for it, so a state is identical whether reached in one go or frame by frame.
+    The k-th step is always computed from the (k-1)-th the same way, so a state is identical
+    whether reached in one go, frame by frame, or from a checkpoint. Seeking costs one pass of
+    plain float arithmetic per step (the wind and burners, which depend on t alone, are evaluated
+    with numpy for a block of steps at once) and memory stays flat: only a checkpoint every
+    CHECKPOINT_STEPS steps and the last state reached are kept.
     """
 
     def __init__(self, scene: Scene, index: int, field: HeightField, size: float):
@@ -98,49 +103,113 @@ class PhysicsTrack:
                     self.center[1] + r * np.sin(angle),
                 ]
             )
-        self.states = [np.concatenate([start, np.zeros(3)])]
+        first = tuple(float(v) for v in np.concatenate([start, np.zeros(3)]))
+        self._checkpoints: list[tuple[float, ...]] = [first]  # state at step j * CHECKPOINT_STEPS
+        self._last = (0, first)  # the last step reached and its state
+        self._heights = memoryview(np.ascontiguousarray(field.heights, dtype=np.float32).ravel())
+        self.steps_taken = 0  # integration steps done so far (seeking cost, for tests)
 
-    def wind(self, t: float) -> np.ndarray:
+    def wind(self, t):
+        """The wind at t (a scalar) or at each of the times t (an array): (..., 3)."""
+        t = np.asarray(t, dtype=np.float64)[..., None, None]
         waves = self.wind_weight * np.sin(2 * np.pi * self.wind_freq * t + self.wind_phase)
-        w = self.params.wind * waves.sum(axis=1)
-        return np.array([w[0], 0.0, w[1]])
+        w = self.params.wind * waves.sum(axis=-1)
+        return np.stack([w[..., 0], np.zeros_like(w[..., 0]), w[..., 1]], axis=-1)
 
-    def burner(self, t: float) -> float:
-        return sum(e.strength for e in self.params.burner if e.at <= t < e.at + e.duration)
+    def burner(self, t):
+        """The burners' extra lift at t (a scalar) or at each of the times t (an array)."""
+        t = np.asarray(t, dtype=np.float64)
+        lift = np.zeros_like(t)
+        for e in self.params.burner:  # in order, adding 0.0 for the idle ones: the same sums
+            lift = lift + np.where((e.at <= t) & (t < e.at + e.duration), e.strength, 0.0)
+        return lift
 
     def floor(self, x: float, z: float) -> float:
-        return float(self.field.world_height(x, z)) + self.floor_clearance
+        """The lowest the balloon may fly above (x, z): field.world_height in plain floats."""
+        return self._floor_at()(x, z)
 
-    def _step(self, state: np.ndarray, t: float) -> np.ndarray:
-        p = self.params
-        pos, vel = state[:3], state[3:]
-        acc = p.drag * (self.wind(t) - vel)
-        acc[1] = p.buoyancy - p.gravity + self.burner(t) - 0.5 * vel[1]
-        floor = self.floor(pos[0], pos[2])
-        if pos[1] < floor + 3.0:  # the pilot's instinct: a short burn rather than a landing
-            acc[1] += 1.2 * (floor + 3.0 - pos[1])
-        if pos[1] > self.ceiling:
-            acc[1] -= 1.0 * (pos[1] - self.ceiling)
-        offset = pos[[0, 2]] - self.center
-        distance = np.hypot(*offset)
-        if distance > self.max_radius:  # stay over the valley, inside the frame
-            pull = -0.3 * (distance - self.max_radius) * offset / distance
-            acc[[0, 2]] += pull
-        vel = vel + acc * PHYSICS_DT
-        pos = pos + vel * PHYSICS_DT
-        floor = self.floor(pos[0], pos[2])
-        if pos[1] < floor:
-            pos[1], vel[1] = floor, max(vel[1], 0.0)
-        return np.concatenate([pos, vel])
+    def _floor_at(self):
+        f, h, clearance = self.field, self._heights, float(self.floor_clearance)
+        size, scale, dim, last, inner = f.size, f.size * f.y_offset, f.dim, f.dim - 1, f.dim - 2
+        floor_ = math.floor
+
+        def floor(x: float, z: float) -> float:  # np.clip and np.minimum, in plain floats
+            u = (x / size + 0.5) * dim - 0.5
+            v = (z / size + 0.5) * dim - 0.5
+            u = 0 if u < 0 else (last if u > last else u)
+            v = 0 if v < 0 else (last if v > last else v)
+            i, j = floor_(u), floor_(v)
+            i, j = (inner if i > inner else i), (inner if j > inner else j)
+            fu, fv = u - i, v - j
+            row = j * dim + i
+            top = h[row] * (1 - fu) + h[row + 1] * fu
+            bottom = h[row + dim] * (1 - fu) + h[row + dim + 1] * fu
+            return scale * (top * (1 - fv) + bottom * fv) + clearance
+
+        return floor
+
+    def _advance(self, k0: int, state: tuple[float, ...], k1: int) -> tuple[float, ...]:
+        """The state at step k1 from the one at step k0, keeping a checkpoint at each multiple of
+        CHECKPOINT_STEPS passed that is not kept yet."""
+        p, dt, ceiling, floor_at = self.params, PHYSICS_DT, self.ceiling, self._floor_at()
+        drag, lift = p.drag, p.buoyancy - p.gravity
+        cx, cz, radius = float(self.center[0]), float(self.center[1]), float(self.max_radius)
+        near_edge = radius * radius * (1 - 1e-9)  # inside this, hypot cannot exceed the radius
+        # No floor is higher than this (a bilinear sample is a mix of its texels): above it the
+        # floor tests below are false whatever the floor, so it need not be computed.
+        highest = self.field.top * (1 + 1e-9) + self.floor_clearance + 1e-9
+        px, py, pz, vx, vy, vz = state
+        k = k0
+        while k < k1:
+            stop = min(k1, (k // CHECKPOINT_STEPS + 1) * CHECKPOINT_STEPS)
+            times = np.arange(k, stop) * dt
+            wind = self.wind(times)
+            lifts = self.burner(times).tolist()
+            for wx, wz, burn in zip(wind[:, 0].tolist(), wind[:, 2].tolist(), lifts, strict=True):
+                ax = drag * (wx - vx)
+                az = drag * (wz - vz)
+                ay = lift + burn - 0.5 * vy
+                if py < highest + 3.0:
+                    floor = floor_at(px, pz)
+                    if py < floor + 3.0:  # the pilot's instinct: a short burn, not a landing
+                        ay += 1.2 * (floor + 3.0 - py)
+                if py > ceiling:
+                    ay -= 1.0 * (py - ceiling)
+                ox, oz = px - cx, pz - cz
+                if ox * ox + oz * oz > near_edge:  # stay over the valley, inside the frame
+                    distance = float(np.hypot(ox, oz))
+                    if distance > radius:
+                        pull = -0.3 * (distance - radius)
+                        ax += pull * ox / distance
+                        az += pull * oz / distance
+                vx, vy, vz = vx + ax * dt, vy + ay * dt, vz + az * dt
+                px, py, pz = px + vx * dt, py + vy * dt, pz + vz * dt
+                if py < highest:
+                    floor = floor_at(px, pz)
+                    if py < floor:
+                        py, vy = floor, max(vy, 0.0)
+            self.steps_taken += stop - k
+            k = stop
+            if k % CHECKPOINT_STEPS == 0 and k // CHECKPOINT_STEPS == len(self._checkpoints):
+                self._checkpoints.append((px, py, pz, vx, vy, vz))
+        return px, py, pz, vx, vy, vz
+
+    def _state_at_step(self, k: int) -> tuple[float, ...]:
+        """From the checkpoint before k, or from the last state reached if that is nearer."""
+        j = min(k // CHECKPOINT_STEPS, len(self._checkpoints) - 1)
+        start = (j * CHECKPOINT_STEPS, self._checkpoints[j])
+        if start[0] <= self._last[0] <= k:
+            start = self._last
+        state = self._advance(*start, k)
+        self._last = (k, state)
+        return state
 
     def state(self, t: float) -> np.ndarray:
         """Position and velocity at time t (linear between the two fixed steps around it)."""
         step = max(0.0, t) / PHYSICS_DT
         k = int(np.floor(step))
-        while len(self.states) <= k + 1:
-            n = len(self.states)
-            self.states.append(self._step(self.states[-1], (n - 1) * PHYSICS_DT))
-        a, b = self.states[k], self.states[k + 1]
+        a = np.array(self._state_at_step(k))
+        b = np.array(self._state_at_step(k + 1))
         return a + (b - a) * (step - k)
 
 
