@@ -11,8 +11,15 @@ from pathlib import Path
 
 import click
 
-from cli.options import batch_options, device_option, pass_option, scene_arguments
+from cli.options import (
+    batch_options,
+    device_option,
+    pass_option,
+    scene_arguments,
+    warn_unused_scheduler,
+)
 from cli.options import load as load_scene_args
+from cli.progress import Progress
 from renderer.errors import CappaError, SceneError
 from renderer.jobs import Job, Result, select_frames
 
@@ -101,7 +108,6 @@ def render_chunked(
 ) -> dict:
     """One render split into contiguous chunks run by workers; MP4 chunks are joined losslessly.
     Finished chunks stay (with manifests) until the join succeeds, so `--resume` reuses them."""
-    from cli.progress import Progress
     from renderer.concat import concat
     from renderer.executors import dask_client, run_dask, run_local
 
@@ -127,7 +133,7 @@ def render_chunked(
 
         def report(_, result: Result) -> None:
             if result.status == "failed" or (not quiet and client):
-                click.echo(f"{result.label}: {result.status} {_detail(result)}", err=True)
+                progress.note(f"{result.label}: {result.status} {_detail(result)}")
 
         if client:
             results = run_dask(parts, client, on_result=report)
@@ -245,14 +251,18 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
         for v in planned
     ]
     count = len(work)
+    warn_unused_scheduler(executor, scheduler)
+    progress = Progress(_total_frames(scene, planned, axes), quiet or as_json)
 
     def report(i: int, result: Result) -> None:
         if not quiet or result.status == "failed":
-            click.echo(f"[{i + 1}/{count}] {result.status}: {result.label} {_detail(result)}",
-                       err=True)  # fmt: skip
+            progress.note(f"[{i + 1}/{count}] {result.status}: {result.label} {_detail(result)}")
 
     started = time.perf_counter()
-    results = run_jobs(work, executor, jobs or 1, scheduler, keep_going, report)
+    try:
+        results = run_jobs(work, executor, jobs or 1, scheduler, keep_going, report, progress)
+    finally:
+        progress.close()
     wall = time.perf_counter() - started
     if contact_sheet:
         from renderer.contact_sheet import contact_sheet as make_sheet
@@ -265,6 +275,13 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
     failed = [r for r in results if r.status in ("failed", "cancelled")]
     if failed:
         sys.exit(max((r.exit_code for r in failed), default=1) or 1)
+
+
+def _total_frames(scene, planned, axes) -> int:
+    """Frames all variants render together (each loads again only if the sweep varies them)."""
+    if any(axis.partition("=")[0].strip() == "output.frames" for axis in axes):
+        return sum(v.source.load().output.frames for v in planned)
+    return scene.output.frames * len(planned)
 
 
 def _print_table(results: list[Result], wall: float, as_json: bool) -> None:

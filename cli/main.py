@@ -23,9 +23,12 @@ from cli.options import (
     pass_option,
     pick_frame,
     scene_arguments,
+    warn,
+    warn_unused_scheduler,
 )
 from renderer import __version__
 from renderer.errors import CappaError, SceneError
+from renderer.scene import Output
 
 
 class CappaGroup(click.Group):
@@ -50,7 +53,9 @@ class CappaGroup(click.Group):
             sys.exit(130)
 
 
-@click.group(cls=CappaGroup)
+@click.group(
+    cls=CappaGroup, context_settings={"help_option_names": ["-h", "--help"], "show_default": True}
+)
 @click.version_option(__version__, prog_name="cappa")
 def main():
     """Render the hot-air balloons of Cappadocia at sunset, headless and offline."""
@@ -64,7 +69,11 @@ def main():
     type=click.Path(),
     help="out.mp4, out.gif, frames/f_####.png or a folder; default out/<scene name>.mp4",
 )
-@click.option("--frame-range", metavar="A-B", help="Render only frames A..B (inclusive).")
+@click.option(
+    "--frame-range",
+    metavar="K|A-|A-B",
+    help="Render only frame K, frames A to the last, or frames A..B (inclusive).",
+)
 @click.option("--shard", metavar="I/N", help="Only the I-th (1-based) of N contiguous chunks.")
 @click.option(
     "--shard-index-env", metavar="VAR", help="Read the shard index (0-based) from $VAR instead."
@@ -75,8 +84,15 @@ def main():
 )
 @batch_options
 @pass_option
-@click.option("--crf", type=click.IntRange(0, 51), help="H.264 quality (lower is better).")
-@click.option("--preset", help="x264 preset (ultrafast … veryslow).")
+@click.option(
+    "--crf",
+    type=click.IntRange(0, 51),
+    help=f"H.264 quality, lower is better (MP4 only) [default: output.crf, {Output.crf}]",
+)
+@click.option(
+    "--preset",
+    help=f"x264 preset, ultrafast … veryslow (MP4 only) [default: output.preset, {Output.preset}]",
+)
 @device_option
 @click.option("--quiet", is_flag=True, help="No progress output.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
@@ -93,6 +109,11 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
     span = parse_frame_range(frame_range, scene.output.frames)
     part = batch.parse_shard(shard, shard_index_env, shard_count)
     path = Path(output) if output else OUT_DIR / f"{scene.name}.mp4"
+    if path.suffix.lower() != ".mp4":
+        for flag, value in (("--crf", crf), ("--preset", preset)):
+            if value is not None:
+                warn(f"{flag} {value}: ignored, only an MP4 output is H.264 (-o {path})")
+    warn_unused_scheduler(executor, scheduler)
     if part is not None:
         path = batch.shard_output(path, *part)
     job = batch.Job(source, str(path), span, part, pass_name, device, resume)
@@ -109,7 +130,10 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
         from renderer.jobs import execute, select_frames
 
         progress = Progress(len(select_frames(scene.output.frames, span, part)), quiet or as_json)
-        summary = batch.summary(execute(job, progress, started))
+        try:
+            summary = batch.summary(execute(job, progress, started))
+        finally:
+            progress.close()
     summary.update(size=f"{scene.output.width}x{scene.output.height}", **{"pass": pass_name})
     if as_json:
         click.echo(json.dumps(summary))
@@ -123,7 +147,9 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
 @main.command()
 @scene_arguments
 @click.option("--time", "time_s", type=float, help="Scene time in seconds.")
-@click.option("--frame", type=int, help="Frame number (t = output.start + K / fps).")
+@click.option(
+    "--frame", type=int, help="Frame number (t = output.start + K / fps) [default: 0, or --time]"
+)
 @click.option("-o", "--output", type=click.Path(), required=True, help="Where to write the PNG.")
 @pass_option
 @device_option
@@ -159,6 +185,31 @@ def validate(scene_path, overrides, seed, size, fps, frames):
 
 
 @main.command()
+@scene_arguments
+def config(scene_path, overrides, seed, size, fps, frames):
+    """Print the resolved scene as YAML: defaults filled in, overrides applied, assets found.
+
+    The output is itself a scene file that loads to the same scene."""
+    import yaml
+
+    from renderer.manifest import scene_dict
+
+    _, scene = load(scene_path, overrides, seed, size, fps, frames)
+    click.echo(yaml.safe_dump(scene_dict(scene), sort_keys=False, allow_unicode=True), nl=False)
+
+
+@main.command()
+def scenes():
+    """List the scenes that come with cappa: `cappa render NAME` finds them from any folder."""
+    from renderer.resources import bundled_scenes
+
+    for name, path in bundled_scenes().items():
+        lines = path.read_text(encoding="utf-8").splitlines()
+        about = lines[0].lstrip("# ").strip() if lines and lines[0].startswith("#") else ""
+        click.echo(f"{name:<16} {about}".rstrip())
+
+
+@main.command()
 def schema():
     """Print the scene file's JSON schema (for editors)."""
     from renderer.load import json_schema
@@ -169,7 +220,9 @@ def schema():
 @main.command()
 @scene_arguments
 @click.option("--time", "time_s", type=float, help="Scene time in seconds.")
-@click.option("--frame", type=int, help="Frame number.")
+@click.option(
+    "--frame", type=int, help="Frame number (t = output.start + K / fps) [default: 0, or --time]"
+)
 def state(scene_path, overrides, seed, size, fps, frames, time_s, frame):
     """Print the state of one frame as JSON (the same numbers the renderer draws)."""
     from renderer.motion import frame_state
@@ -190,20 +243,20 @@ def info(as_json, device):
     from renderer.gl.context import context_info, create_context, egl_devices
 
     report: dict = {"cappa": __version__}
+    failure = None
     try:
         ctx = create_context(device)
         report["gl"] = context_info(ctx)
         ctx.release()
     except CappaError as exc:
+        failure = exc
         report["gl"] = {"error": str(exc)}
+    if failure and not as_json:
+        raise failure  # one line and a non-zero exit: `cappa info` serves as a health check
     report["egl_devices"] = egl_devices()
     exe = imageio_ffmpeg.get_ffmpeg_exe()
     listing = subprocess.run([exe, "-hide_banner", "-encoders"], capture_output=True, text=True)
-    encoders = [
-        line.split()[1]
-        for line in listing.stdout.splitlines()
-        if line.startswith(" V") and len(line.split()) > 1
-    ]
+    encoders = video_encoders(listing.stdout)
     report["ffmpeg"] = {
         "path": exe,
         "version": imageio_ffmpeg.get_ffmpeg_version(),
@@ -211,21 +264,26 @@ def info(as_json, device):
     }
     if as_json:
         click.echo(json.dumps(report, indent=2))
+        if failure:
+            sys.exit(failure.exit_code)
         return
     gl = report["gl"]
-    if "error" in gl:
-        click.echo(f"GL:       {gl['error']}")
-    else:
-        click.echo(
-            f"GL:       {gl['renderer']} ({gl['vendor']}), {gl['version']}, "
-            f"MSAA up to {gl['max_samples']}x"
-        )
+    click.echo(
+        f"GL:       {gl['renderer']} ({gl['vendor']}), {gl['version']}, "
+        f"MSAA up to {gl['max_samples']}x"
+    )
     for d in report["egl_devices"]:
         kind = "software" if d.get("software") else (d.get("drm") or "device")
         click.echo(f"EGL:      device {d['index']}: {kind}")
     click.echo(f"ffmpeg:   {report['ffmpeg']['version']} ({exe})")
     wanted = [e for e in ("libx264", "libx265", "h264_nvenc", "gif", "png") if e in encoders]
     click.echo(f"encoders: {', '.join(wanted)} (+{len(encoders) - len(wanted)} more)")
+
+
+def video_encoders(listing: str) -> list[str]:
+    """The video encoders' names in `ffmpeg -encoders` output: the rows below its legend's rule."""
+    rows = listing.split("------", 1)[-1].splitlines() if "------" in listing else []
+    return [row.split()[1] for row in rows if row.startswith(" V") and len(row.split()) > 1]
 
 
 main.add_command(batch.variants)

@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from renderer.errors import SceneError
+from renderer.notices import warn
 
 OUT_DIR = Path("out")
 
@@ -27,10 +28,25 @@ def scene_arguments(func):
     return func
 
 
+def find_scene(name: str) -> Path:
+    """A scene file by path, else by the name of a bundled scene (`cappa scenes` lists them)."""
+    from renderer.resources import bundled_scenes
+
+    path = Path(name)
+    if path.exists():
+        return path
+    bundled = bundled_scenes()
+    if name in bundled:
+        return bundled[name]
+    names = ", ".join(bundled) or "none"
+    raise SceneError(f"{name}: no such scene file, nor a bundled scene (bundled: {names})")
+
+
 def load(scene_path, overrides, seed=None, size=None, fps=None, frames=None):
     """The scene's source (text + overrides, what jobs carry) and the scene it loads to."""
     from renderer.jobs import SceneSource
 
+    scene_path = find_scene(scene_path)
     extra = list(overrides)
     if seed is not None:
         extra.append(f"seed={seed}")
@@ -48,20 +64,25 @@ def load(scene_path, overrides, seed=None, size=None, fps=None, frames=None):
 
 
 def parse_frame_range(text: str | None, total: int) -> tuple[int, int] | None:
+    """`K` (one frame), `A-` (A to the last) or `A-B` (inclusive), as (A, B)."""
     if text is None:
         return None
-    match = re.fullmatch(r"\s*(\d+)\s*-\s*(\d+)\s*", text)
+    match = re.fullmatch(r"\s*(\d+)\s*(?:(-)\s*(\d+)?\s*)?", text)
     if not match:
-        raise SceneError(f"--frame-range {text}: expected A-B, e.g. 0-99")
-    a, b = int(match.group(1)), int(match.group(2))
+        raise SceneError(f"--frame-range {text}: expected K, A- or A-B, e.g. 0-99")
+    a = int(match.group(1))
+    b = a if not match.group(2) else total - 1 if match.group(3) is None else int(match.group(3))
     if not a <= b < total:
         raise SceneError(f"--frame-range {text}: needs 0 <= A <= B < {total} (the frame count)")
     return a, b
 
 
 def pick_frame(scene, time_s: float | None, frame: int | None) -> tuple[float, int | None]:
-    if (time_s is None) == (frame is None):
-        raise SceneError("give exactly one of --time T or --frame K")
+    """(t, k) from --time or --frame; neither: frame 0, at t = output.start."""
+    if time_s is not None and frame is not None:
+        raise SceneError("give one of --time T or --frame K, not both")
+    if time_s is None and frame is None:
+        frame = 0
     if frame is not None:
         if frame < 0:
             raise SceneError(f"--frame {frame}: frames are numbered from 0")
@@ -91,12 +112,34 @@ def device_option(func):
     )(func)
 
 
+MAX_JOBS = 256
+
+
+class Jobs(click.ParamType):
+    """A count of local worker processes, or `auto` (None: the command chooses)."""
+
+    name = "N|auto"
+
+    def convert(self, value, param, ctx):
+        if value is None or value == "auto":
+            return None
+        if isinstance(value, int) or str(value).strip().isdigit():
+            if 1 <= int(value) <= MAX_JOBS:
+                return int(value)
+        self.fail(f"{value!r}: expected a count from 1 to {MAX_JOBS} or 'auto'", param, ctx)
+
+
+def warn_unused_scheduler(executor: str, scheduler: str | None) -> None:
+    if scheduler and executor != "dask":
+        warn(f"--scheduler {scheduler}: ignored without --executor dask")
+
+
 def batch_options(func):
     """How work is spread: local processes or a Dask cluster, and what a failure does."""
     options = [
-        click.option("--jobs", type=click.IntRange(1, 256), default=None,
-                     help="Local worker processes, each with its own EGL context "
-                          "[render: auto, 2 on a 2-core CPU; variants: 1]."),
+        click.option("--jobs", type=Jobs(), default="auto", show_default=True, metavar="N|auto",
+                     help="Local worker processes, each with its own EGL context; auto: render "
+                          "picks by the machine (2 on a 2-core CPU), variants runs 1."),
         click.option("--executor", type=click.Choice(["local", "dask"]), default="local",
                      show_default=True, help="Where the work runs."),
         click.option("--scheduler", metavar="ADDRESS",

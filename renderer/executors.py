@@ -146,6 +146,7 @@ def run_jobs(
     scheduler: str | None = None,
     keep_going: bool = False,
     on_result: OnResult | None = None,
+    on_frames: OnFrames | None = None,
 ) -> list[Result]:
     if executor == "dask":
         client = dask_client(scheduler)
@@ -153,4 +154,4 @@ def run_jobs(
             return run_dask(jobs, client, keep_going, on_result)
         finally:
             client.close()
-    return run_local(jobs, workers, keep_going, on_result)
+    return run_local(jobs, workers, keep_going, on_result, on_frames)

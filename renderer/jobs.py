@@ -159,6 +159,7 @@ def execute(job: Job, on_frame=None, started: float | None = None) -> Result:
             record = manifest.new_manifest(
                 scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
             )
+            record["used"] = renderer.used  # where the GL could not do what the scene asks
             sink = open_sink(output, o.width, o.height, o.fps, o.crf, o.preset)
             if not is_video:  # PNGs land one by one: say what they belong to from the start
                 manifest.write(manifest_file, record)

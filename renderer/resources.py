@@ -13,6 +13,11 @@ ASSETS_DIR = _ROOT / "assets"
 DEFAULT_SCENE = SCENES_DIR / "cappadocia.yaml"
 
 
+def bundled_scenes() -> dict[str, Path]:
+    """The scenes that come with cappa, by name (a file's stem): `cappa render NAME` finds them."""
+    return {path.stem: path for path in sorted(SCENES_DIR.glob("*.yaml"))}
+
+
 def find_asset(name: str, base_dir: Path | None) -> Path | None:
     """Resolve an asset path: absolute, else beside the scene file, else in the bundled assets."""
     path = Path(name).expanduser()

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import io
 import json
+import re
 import signal
 import subprocess
 import time
 from pathlib import Path
 
 import imageio.v3 as iio
+import pytest
 
+from cli.progress import Progress
 from renderer.resources import DEFAULT_SCENE
 from tests.conftest import SMALL, cappa, long_cappa
 
@@ -124,3 +128,159 @@ def test_still_state_info_and_schema(tmp_path):
     assert "renderer" in info["gl"] and "libx264" in info["ffmpeg"]["video_encoders"]
     schema = json.loads(cappa("schema").stdout)
     assert "balloons" in schema["properties"]
+
+
+def test_help_is_h_too_and_shows_the_defaults():
+    assert cappa("-h").returncode == 0
+    result = cappa("render", "-h")
+    assert result.returncode == 0, result.stderr
+    text = " ".join(result.stdout.split())  # click wraps help text
+    assert "[default: output.crf, 20]" in text and "[default: output.preset, veryfast]" in text
+    assert "--jobs N|auto" in text and "[default: auto]" in text
+    assert "[default: beauty]" in text
+
+
+def test_jobs_takes_a_count_or_auto(tmp_path):
+    auto = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 1, "--jobs", "auto", "-o", tmp_path)
+    assert auto.returncode == 0, auto.stderr
+    for bad in ("0", "many", "-1"):
+        result = cappa("render", DEFAULT_SCENE, "--jobs", bad)
+        assert result.returncode == 2 and "'auto'" in result.stderr, bad
+
+
+def test_frame_range_takes_one_frame_an_open_end_or_both_ends():
+    from cli.options import parse_frame_range
+    from renderer.errors import SceneError
+
+    assert parse_frame_range("7", 10) == (7, 7)
+    assert parse_frame_range("3-", 10) == (3, 9)
+    assert parse_frame_range(" 2 - 4 ", 10) == (2, 4)
+    assert parse_frame_range(None, 10) is None
+    for bad in ("4-2", "10", "10-", "-3", "1-2-3", "x", ""):
+        with pytest.raises(SceneError, match="--frame-range"):
+            parse_frame_range(bad, 10)
+
+
+def test_state_and_still_default_to_frame_0_at_the_scenes_start(tmp_path):
+    state = json.loads(cappa("state", DEFAULT_SCENE, "output.start=2.5").stdout)
+    assert state["frame"] == 0 and state["time"] == 2.5
+    both = cappa("state", DEFAULT_SCENE, "--time", 1, "--frame", 1)
+    assert both.returncode == 2 and "not both" in both.stderr
+    result = cappa("still", DEFAULT_SCENE, *SMALL, "-o", tmp_path / "s.png")
+    assert result.returncode == 0 and "t=0s" in result.stdout
+
+
+def test_info_fails_in_one_line_for_a_device_that_is_not_there():
+    result = cappa("info", "--device", 99)
+    assert result.returncode == 1 and result.stdout == ""
+    assert len(result.stderr.strip().splitlines()) == 1 and "device" in result.stderr
+    as_json = cappa("info", "--json", "--device", 99)
+    assert as_json.returncode == 1 and "error" in json.loads(as_json.stdout)["gl"]
+
+
+def test_info_lists_encoders_by_name_without_the_legend():
+    from cli.main import video_encoders
+
+    listing = (
+        "Encoders:\n V..... = Video\n A..... = Audio\n ------\n"
+        " V....D libx264              libx264 H.264\n A....D aac                  AAC\n"
+        " V....D gif                  GIF (Graphics Interchange Format)\n"
+    )
+    assert video_encoders(listing) == ["libx264", "gif"]
+    encoders = json.loads(cappa("info", "--json").stdout)["ffmpeg"]["video_encoders"]
+    assert "libx264" in encoders and all(re.fullmatch(r"[\w-]+", e) for e in encoders)
+
+
+def test_bundled_scenes_are_found_by_name_from_any_folder(tmp_path):
+    listed = cappa("scenes", cwd=tmp_path)
+    assert listed.returncode == 0 and listed.stdout.split()[0] == "cappadocia"
+    result = cappa("validate", "cappadocia", "balloons.count=3", cwd=tmp_path)
+    assert result.returncode == 0 and "3 balloons" in result.stdout, result.stderr
+    (tmp_path / "cappadocia").mkdir()  # a path that exists wins over a bundled name
+    assert cappa("validate", "cappadocia", cwd=tmp_path).returncode == 2
+    missing = cappa("validate", "nowhere", cwd=tmp_path)
+    assert missing.returncode == 2 and "bundled: cappadocia" in missing.stderr
+
+
+def test_config_prints_a_scene_file_that_loads_to_the_same_scene(tmp_path):
+    from renderer.jobs import SceneSource
+    from renderer.manifest import scene_hash
+
+    result = cappa("config", "cappadocia", "balloons.count=3", "--seed", 11, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    resolved = tmp_path / "resolved.yaml"
+    resolved.write_text(result.stdout)
+    expected = SceneSource.from_path(DEFAULT_SCENE, ["balloons.count=3", "seed=11"]).load()
+    again = SceneSource.from_path(resolved).load()
+    assert again.balloons.count == 3 and again.seed == 11
+    assert scene_hash(again) == scene_hash(expected)
+
+
+def test_settings_that_would_be_ignored_are_warned_about(tmp_path):
+    result = cappa(
+        "render", DEFAULT_SCENE, *SMALL, "--frames", 2, "--crf", 30, "--preset", "slow",
+        "--scheduler", "tcp://nowhere:8786", "-o", tmp_path / "f" / "f_#.png", "--quiet",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    warnings = [line for line in result.stderr.splitlines() if "warning" in line]
+    assert len(warnings) == 3 and "--crf 30" in warnings[0] and "--preset slow" in warnings[1]
+    assert "--executor dask" in warnings[2]
+
+
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_ci_false_is_a_person_at_a_terminal(monkeypatch):
+    for value, bar in (("true", False), ("1", False), ("false", True), ("0", True), ("", True)):
+        monkeypatch.setenv("CI", value)
+        assert Progress(10, stream=Terminal()).bar is bar, value
+    monkeypatch.delenv("CI")
+    assert Progress(10, stream=Terminal()).bar and not Progress(10, stream=io.StringIO()).bar
+
+
+def test_progress_says_nothing_false_before_the_first_frame_and_ends_once(monkeypatch):
+    monkeypatch.delenv("CI", raising=False)
+    log = io.StringIO()
+    progress = Progress(4, stream=log, every_s=0)
+    progress(0)  # workers still starting: no speed, no ETA
+    progress(1)
+    progress(3)
+    for _ in range(3):  # an executor polls on while its workers finish
+        progress(4)
+    lines = log.getvalue().splitlines()
+    assert lines[0] == "frame 0/4  starting…"
+    assert lines[1] == "frame 1/4"  # one measurement: nothing to say about speed yet
+    assert re.fullmatch(r"frame 3/4  [\d.]+ fps  ETA \d+s", lines[2])
+    assert re.fullmatch(r"frame 4/4  [\d.]+ fps", lines[3]) and len(lines) == 4
+
+
+def test_a_note_keeps_the_bar_on_its_own_line(monkeypatch):
+    monkeypatch.delenv("CI", raising=False)
+    screen = Terminal()
+    progress = Progress(2, stream=screen)
+    progress(1)
+    half = progress.shown
+    progress.note("[1/2] ok: seed=1")
+    progress(2)
+    # the bar is wiped, the note gets a line, the bar is drawn again below it, then finishes
+    assert screen.getvalue().startswith(f"\r{half}\r\x1b[K[1/2] ok: seed=1\n{half}\r[###")
+    assert screen.getvalue().endswith("2/2 " + progress.shown.split("2/2 ")[1] + "\n")
+
+
+def test_msaa_beyond_the_gl_is_warned_about_and_the_manifest_records_what_was_used(ctx, tmp_path):
+    result = cappa("render", DEFAULT_SCENE, "--size", "96x54", "--frames", 1, "output.samples=8",
+                   "-o", tmp_path, "--quiet")  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    record = json.loads((tmp_path / "frame_####.png.json").read_text())
+    used = min(8, ctx.max_samples)
+    assert record["scene"]["output"]["samples"] == 8 and record["used"]["samples"] == used
+    assert ("output.samples=8: the GL allows at most" in result.stderr) == (used < 8)
+
+
+def test_variants_show_frame_progress_over_all_variants(tmp_path):
+    result = cappa("variants", DEFAULT_SCENE, *SMALL, "--frames", 2, "--matrix", "seed=1,2",
+                   "-o", tmp_path / "s{seed}" / "f_#.png")  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert re.search(r"^frame 4/4  [\d.]+ fps$", result.stderr, re.M), result.stderr

@@ -15,6 +15,7 @@ from ..errors import GpuError, SceneError
 from ..lights import bin_lights, cluster_grid
 from ..lod import ENVELOPE_LODS, draw_order, envelope_lod
 from ..motion import FrameState, srgb_to_linear
+from ..notices import warn
 from ..scene import Scene
 from ..terrain_data import height_field
 from .shaders import PASSES, build_program, set_uniforms
@@ -122,8 +123,12 @@ class Renderer:
 
     def _build_framebuffers(self) -> None:
         ctx, size = self.ctx, (self.width, self.height)
-        self.samples = min(self.scene.output.samples, ctx.max_samples or 1)
+        wanted = self.scene.output.samples
+        self.samples = min(wanted, ctx.max_samples or 1)
+        if self.samples < wanted:
+            warn(f"output.samples={wanted}: the GL allows at most {self.samples}; using that")
         self.fxaa = self.scene.output.fxaa and self.pass_index == 0  # debug passes stay exact
+        self.used = {"samples": self.samples, "fxaa": self.fxaa}  # what the manifest records
         try:
             depth = ctx.depth_renderbuffer(size)
             if self.fxaa:  # the picture lands in a texture, and FXAA draws it into `final`
