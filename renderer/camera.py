@@ -1,4 +1,5 @@
-"""Camera math (numpy): view and projection matrices, and fitting a camera around points."""
+"""Camera math (numpy): view and projection matrices, fitting a camera around points, and a
+framing that keeps the sun (a direction: it is at infinity) in frame for any elevation."""
 
 from __future__ import annotations
 
@@ -30,6 +31,12 @@ class CameraState:
         x = (ndc[:, 0] + 1) / 2 * width
         y = (1 - ndc[:, 1]) / 2 * height
         return np.stack([x, y, clip[:, 3]], axis=1)
+
+
+def direction_from_angles(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
+    """Unit vector at an azimuth around +Y (from +Z towards +X) and an elevation above XZ."""
+    az, el = np.radians(azimuth_deg), np.radians(elevation_deg)
+    return np.array([np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)])
 
 
 def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
@@ -97,3 +104,69 @@ def fit_camera(
     position = origin + a * right + b * up - d * forward
     far = float(np.max(np.linalg.norm(points - position, axis=1))) * 1.5
     return make_camera(position, position + forward * d, fov, aspect, far)
+
+
+def disc_in_frame(
+    towards: np.ndarray, angular_radius: float, forward: np.ndarray, fov: float, aspect, margin
+) -> bool:
+    """Whether a disc (a cone of `angular_radius` radians around the unit vector `towards`) lies
+    inside the frame of a camera looking along `forward`, clear of the margin: inside each of
+    the frustum's four side planes by at least its radius."""
+    right = np.cross(forward, [0.0, 1.0, 0.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    x, y, z = towards @ right, towards @ up, towards @ forward
+    ty = np.tan(np.radians(fov) / 2) * (1 - margin)
+    half_y, half_x = np.arctan(ty), np.arctan(ty * aspect)
+    inside = [
+        z * np.sin(half_y) - y * np.cos(half_y),  # below the top plane, …
+        z * np.sin(half_y) + y * np.cos(half_y),
+        z * np.sin(half_x) - x * np.cos(half_x),
+        z * np.sin(half_x) + x * np.cos(half_x),
+    ]
+    return min(inside) >= np.sin(angular_radius)
+
+
+def sun_framing(
+    towards_sun: np.ndarray,
+    angular_radius: float,
+    azimuth: float,
+    pitch: float,
+    fov: float,
+    aspect: float,
+    margin: float,
+    horizon: float = 0.4,
+    widest: float = 140.0,
+) -> tuple[np.ndarray, float]:
+    """The view direction and vertical fov that keep the sun's disc in frame with the scene the
+    subject: the framing's own pitch and fov while the sun fits; for a higher sun the camera
+    first tilts up, but only until the horizon is `horizon` of the frame's height above its
+    bottom (the ground below it, the balloons above), and only then widens its view just enough,
+    tilting with it, the sun at the frame's top edge. Backing off instead (the old fit of a drawn
+    sun 400 units away) shrank the valley to a strip at the bottom of a frame of haze; widening
+    alone, at the framing's pitch, needs a 146° view for a sun at 60°, tilting alone loses the
+    ground. Returns (forward, fov); a sun too high for `widest` gets the widest view."""
+
+    def highest_pitch(f: float) -> float:
+        """The pitch that puts the horizon at `horizon` of the frame's height."""
+        return float(np.degrees(np.arctan((1 - 2 * horizon) * np.tan(np.radians(f) / 2))))
+
+    def fits(p: float, f: float) -> bool:
+        forward = direction_from_angles(azimuth, p)
+        return disc_in_frame(towards_sun, angular_radius, forward, f, aspect, margin)
+
+    def lowest(lo: float, hi: float, ok) -> float:
+        """The smallest x in [lo, hi] with ok(x), given ok(hi) (bisection: ok is monotone)."""
+        for _ in range(40):
+            mid = (lo + hi) / 2
+            lo, hi = (lo, mid) if ok(mid) else (mid, hi)
+        return hi
+
+    tilt = max(pitch, highest_pitch(fov))
+    if fits(pitch, fov):
+        return direction_from_angles(azimuth, pitch), fov
+    if fits(tilt, fov):
+        return direction_from_angles(azimuth, lowest(pitch, tilt, lambda p: fits(p, fov))), fov
+    widened = lambda f: fits(max(pitch, highest_pitch(f)), f)  # noqa: E731
+    f = lowest(fov, widest, widened) if widened(widest) else widest
+    return direction_from_angles(azimuth, max(pitch, highest_pitch(f))), f

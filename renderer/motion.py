@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import CameraState, fit_camera, make_camera
+from .camera import CameraState, direction_from_angles, fit_camera, make_camera, sun_framing
 from .geometry import mouth_y
 from .scene import Scene
 from .terrain_data import HeightField, height_field
@@ -34,11 +34,6 @@ MAX_RESPONSE = 1.25
 def srgb_to_linear(c) -> np.ndarray:
     c = np.asarray(c, dtype=np.float64)
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
-def direction_from_angles(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
-    az, el = np.radians(azimuth_deg), np.radians(elevation_deg)
-    return np.array([np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)])
 
 
 # --- the static part of the fleet ----------------------------------------------------------------
@@ -320,9 +315,10 @@ def _waypoint_path(scene: Scene, index: int) -> WaypointPath:
 
 @dataclass(frozen=True)
 class SunState:
-    direction: np.ndarray  # the light's incident vector L: from the drawn sun towards the scene
-    position: np.ndarray
+    direction: np.ndarray  # the light's incident vector L, from the sun towards the scene
+    position: np.ndarray  # where the disc is drawn: `sun.distance` from the camera, towards the sun
     radius: float
+    angular_radius: float  # the disc's radius seen from the camera, radians
     color: np.ndarray  # display colour
     intensity: float
 
@@ -360,12 +356,25 @@ def balloon_positions(scene: Scene, t: float) -> np.ndarray:
     return pos
 
 
-def sun_state(scene: Scene) -> SunState:
+def sun_state(scene: Scene, camera: CameraState) -> SunState:
+    """The sun is at infinity: its light arrives along one direction everywhere, so its disc is
+    drawn in that direction from the camera, wherever the camera is; disc, sky glow and shading
+    agree for every elevation and azimuth."""
     s = scene.sun
     towards_sun = direction_from_angles(s.azimuth, s.elevation)
-    centre = np.array([scene.balloons.center[0], 0.0, scene.balloons.center[1]])
-    position = centre + towards_sun * s.distance
-    return SunState(-towards_sun, position, s.radius, np.asarray(s.color, float), s.intensity)
+    position = camera.position + towards_sun * s.distance
+    return SunState(
+        -towards_sun,
+        position,
+        s.radius,
+        sun_angular_radius(scene),
+        np.asarray(s.color, float),
+        s.intensity,
+    )
+
+
+def sun_angular_radius(scene: Scene) -> float:
+    return float(np.arcsin(min(scene.sun.radius / scene.sun.distance, 1.0)))
 
 
 def scene_camera(scene: Scene, aspect: float) -> CameraState:
@@ -376,7 +385,8 @@ def scene_camera(scene: Scene, aspect: float) -> CameraState:
 
 def points_of_interest(scene: Scene) -> np.ndarray:
     """What the automatic camera keeps in frame: the terrain, every balloon's whole path (not its
-    position now, so the camera does not depend on time), and the sun's disc."""
+    position now, so the camera does not depend on time). The sun, a direction, is kept in
+    frame by the view's direction and width (camera.sun_framing)."""
     f, b = fleet(scene), scene.balloons
     field = height_field(scene.terrain, scene.seed)
     angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
@@ -413,16 +423,25 @@ def points_of_interest(scene: Scene) -> np.ndarray:
             )
             lift = 0.0
         pts += [ring + [0, top + lift, 0], ring - [0, bottom + lift, 0]]
-    sun = sun_state(scene)
-    pts.append(sun.position + np.array([[0, sun.radius, 0], [0, -sun.radius, 0]]))
     return np.concatenate(pts)
 
 
 @functools.lru_cache(maxsize=16)
 def auto_camera(scene: Scene, aspect: float) -> CameraState:
-    fr = scene.framing
-    forward = direction_from_angles(scene.sun.azimuth + fr.azimuth, fr.pitch)  # towards the sunset
-    return fit_camera(points_of_interest(scene), forward, fr.fov, aspect, fr.margin)
+    fr, sun = scene.framing, scene.sun
+    forward, fov = sun_framing(
+        direction_from_angles(sun.azimuth, sun.elevation),
+        sun_angular_radius(scene),
+        sun.azimuth + fr.azimuth,  # towards the sunset, a little aside
+        fr.pitch,
+        fr.fov,
+        aspect,
+        fr.margin,
+    )
+    camera = fit_camera(points_of_interest(scene), forward, fov, aspect, fr.margin)
+    # The far plane behind the sun's disc, whose distance is from the camera.
+    far = max(camera.far, 1.05 * (sun.distance + sun.radius))
+    return make_camera(camera.position, camera.target, fov, aspect, far)
 
 
 def light_reach(scene: Scene, intensity: np.ndarray) -> np.ndarray:
@@ -453,7 +472,7 @@ def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
         time=t,
         frame=frame,
         camera=camera,
-        sun=sun_state(scene),
+        sun=sun_state(scene, camera),
         kinds=f.kinds,
         positions=positions,
         yaw=yaw,

@@ -119,7 +119,7 @@ class Sun:
     intensity: Annotated[float, Field(ge=0, le=100)] = 2.2
     azimuth: float = 0.0  # degrees around +Y from +Z towards +X; the sun is at -Z when 180
     elevation: Annotated[float, Field(ge=-10, le=90)] = 7.0
-    distance: Annotated[float, Field(gt=0)] = 260.0
+    distance: Annotated[float, Field(gt=0)] = 260.0  # of the drawn disc from the camera
     radius: Annotated[float, Field(gt=0)] = 9.0
     disc_brightness: Annotated[float, Field(ge=0, le=100)] = 2.0  # the disc against the sky
 

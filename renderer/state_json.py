@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from .motion import CIRCLE, FrameState, fleet
 from .scene import Scene
 
@@ -46,6 +48,7 @@ def state_to_dict(scene: Scene, state: FrameState) -> dict:
             "color": _v(sun.color),
             "position": _v(sun.position),
             "radius": sun.radius,
+            "angular_radius_deg": round(float(np.degrees(sun.angular_radius)), 6),
             "intensity": sun.intensity,
         },
         "balloons": balloons,

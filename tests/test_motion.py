@@ -15,6 +15,7 @@ from renderer.motion import (
     frame_state,
     motion_kind,
 )
+from renderer.state_json import state_to_dict
 from renderer.tonemap import display
 from tests.conftest import tiny
 
@@ -183,10 +184,42 @@ def test_auto_camera_frames_balloons_and_sun():
         assert 0 < sun[0] < w and 0 < sun[1] < h and sun[2] > 0
 
 
-def test_sun_direction_points_from_the_drawn_sun_to_the_scene():
-    scene = tiny()
-    s = frame_state(scene, 0.0)
-    centre = np.array([scene.balloons.center[0], 0, scene.balloons.center[1]])
-    towards = centre - s.sun.position
-    assert np.allclose(s.sun.direction, towards / np.linalg.norm(towards))
-    assert s.sun.position[1] > 0  # above the horizon, low: a sunset
+def test_sun_disc_is_drawn_where_its_light_comes_from_for_any_sun():
+    # From `cappa state`'s data: the disc's centre seen from the camera within a quarter of its
+    # angular radius of the direction the light arrives from, wherever the camera is.
+    for elevation in (1, 4.5, 10, 25, 40, 60):
+        for azimuth in (0, 75, 180, 290):
+            for camera in ([], ["camera={position: [30, 12, -50], target: [0, 20, 0]}"]):
+                sun = f"sun={{elevation: {elevation}, azimuth: {azimuth}}}"
+                scene = tiny(sun, *camera)
+                data = state_to_dict(scene, frame_state(scene, 3.0))
+                seen = np.subtract(data["sun"]["position"], data["camera"]["position"])
+                seen /= np.linalg.norm(seen)
+                light = -np.asarray(data["sun"]["direction"])
+                angle = np.degrees(np.arccos(np.clip(seen @ light, -1, 1)))
+                assert angle < data["sun"]["angular_radius_deg"] / 4, (elevation, azimuth, camera)
+                assert np.isclose(np.degrees(np.arcsin(light[1])), elevation, atol=1e-4)
+
+
+def test_framing_keeps_the_sun_and_the_ground_for_sun_elevations_up_to_60():
+    for elevation in (0, 7, 20, 35, 50, 60):
+        scene = tiny(f"sun.elevation={elevation}", "sun.azimuth=40")
+        s = frame_state(scene, 0.0)
+        w, h, cam = scene.output.width, scene.output.height, s.camera
+        # the whole disc inside the frame
+        up = np.cross(np.cross(-s.sun.direction, [0, 1, 0]), -s.sun.direction)
+        up /= np.linalg.norm(up)
+        rim = s.sun.position + s.sun.radius * np.array([up, -up, [0, 0, 0]])
+        px = cam.project(rim, w, h)
+        assert np.all((px[:, 0] > 0) & (px[:, 0] < w) & (px[:, 1] > 0) & (px[:, 1] < h)), elevation
+        # the horizon no lower than 40% of the frame's height above its bottom (the ground below
+        # it), and every balloon in frame
+        forward = cam.target - cam.position
+        level = cam.position + 1e4 * np.array([forward[0], 0, forward[2]]) / np.hypot(
+            *forward[[0, 2]]
+        )
+        assert cam.project(level[None], w, h)[0, 1] <= 0.6 * h + 0.5, elevation
+        balloons = cam.project(s.positions, w, h)
+        assert np.all((balloons[:, 0] > 0) & (balloons[:, 0] < w) & (balloons[:, 1] < h))
+    low = frame_state(tiny("sun.elevation=7"), 0.0).camera
+    assert low.fov == tiny().framing.fov  # a low sun keeps the framing's own view
