@@ -3,7 +3,7 @@ uniform mat4 u_view_projection;
 uniform vec3 u_camera_position;
 uniform vec3 u_sun_direction;   // incident L: from the sun towards the scene
 uniform vec3 u_sun_color;       // linear, times intensity
-uniform vec3 u_ambient;         // linear, times intensity
+uniform vec3 u_ambient;         // the sky's light from above: linear, times intensity
 uniform float u_exposure;
 uniform int u_pass;             // one of PASS_* (generated from PASSES in gl/shaders.py)
 

@@ -19,6 +19,8 @@ uniform float u_slice_scale;  // slices / log(far / near)
 uniform vec3 u_camera_forward;
 
 #include "phong.glsl"
+#include "shadows.glsl"
+#include "sky_light.glsl"
 
 // One point light's colour at P, times its (diffuse, specular) terms: the material is applied
 // once to the sums, not once per light.
@@ -51,9 +53,9 @@ vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {
 vec3 shade(vec3 P, vec3 N, Material m) {
     vec3 V = normalize(u_camera_position - P);
     vec3 color = vec3(0.0);
-    if (u_pass == PASS_BEAUTY) color += u_ambient * m.albedo;
+    if (u_pass == PASS_BEAUTY) color += sky_light(P, N) * m.albedo;
     if (u_pass == PASS_BEAUTY || u_pass == PASS_SUN_ONLY)
-        color += phong(N, V, u_sun_direction, u_sun_color, m);
+        color += sun_visibility(P, N) * phong(N, V, u_sun_direction, u_sun_color, m);
     if (u_pass == PASS_BEAUTY || u_pass == PASS_POINTS_ONLY) color += point_lights(P, N, V, m);
     return color;
 }

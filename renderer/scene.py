@@ -129,10 +129,22 @@ class Sky:
     zenith: Color = (0.16, 0.20, 0.38)
     horizon: Color = (0.95, 0.56, 0.36)
     glow: Color = (1.0, 0.55, 0.25)  # around the sun
-    ambient: Color = (0.36, 0.42, 0.62)
+    ambient: Color = (0.36, 0.42, 0.62)  # the sky's light from above
+    ground: Color = (0.62, 0.40, 0.26)  # the sunlit land's bounce from below (ambient's intensity)
     ambient_intensity: Annotated[float, Field(ge=0, le=10)] = 0.24
     haze: Annotated[float, Field(ge=0, le=1)] = 0.006  # extinction per world unit
     exposure: Annotated[float, Field(gt=0, le=100)] = 1.0
+
+
+@scene_type
+class Look:
+    """The picture's costlier parts, one key each so a draft turns off what it does not need
+    (what each costs: benchmarks/README.md)."""
+
+    terrain_shadows: bool = True  # ridges and chimneys shadow the land (baked once per scene)
+    balloon_shadows: bool = True  # balloons shadow the land and each other (a map each frame)
+    shadow_map: Annotated[int, Field(ge=256, le=8192)] = 2048  # the balloons' map, texels a side
+    occlusion: bool = True  # valleys and ledges see less of the sky (baked once per scene)
 
 
 @scene_type
@@ -215,6 +227,7 @@ class Scene:
     sun: Sun = field(default_factory=Sun)
     sky: Sky = field(default_factory=Sky)
     balloons: Balloons = field(default_factory=Balloons)
+    look: Look = field(default_factory=Look)
 
     def frame_time(self, frame: int) -> float:
         """Scene time of a frame: time is an input, never a clock."""

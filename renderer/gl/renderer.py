@@ -11,15 +11,17 @@ import moderngl
 import numpy as np
 
 from .. import geometry
+from ..bakes import terrain_light
 from ..errors import GpuError, SceneError
 from ..lights import bin_lights, cluster_grid
 from ..lod import ENVELOPE_LODS, draw_order, envelope_lod
-from ..motion import FrameState, srgb_to_linear
+from ..motion import FrameState, direction_from_angles, srgb_to_linear, sun_angular_radius
 from ..notices import warn
 from ..scene import Scene
+from ..sun_view import balloon_spheres, fit_sun_view, terrain_corners
 from ..terrain_data import height_field
 from .shaders import PASSES, build_program, set_uniforms
-from .textures import color_texture, color_texture_array, height_texture
+from .textures import color_texture, color_texture_array, data_texture, height_texture
 
 # Rendering upside down (y flipped in clip space) makes GL's first row the image's top row, so
 # readback needs no flip. Winding flips with it.
@@ -28,6 +30,9 @@ _INSTANCE = "4f 3f/i"  # per balloon: centre + radius; yaw, texture layer, light
 _PER_BALLOON = ("in_placement", "in_look")
 _INSTANCE_BYTES = 7 * 4
 _UNIT = {"height": 0, "low": 1, "high": 2, "envelopes": 3, "basket": 4, "image": 5}
+_UNIT.update(terrain_light=6, shadow_map=7, shadow_depths=8)
+# Clip space (x, y, z in [-1, 1]) → texture coordinates and depth in [0, 1].
+_TO_UNIT = np.array([[0.5, 0, 0, 0.5], [0, 0.5, 0, 0.5], [0, 0, 0.5, 0.5], [0, 0, 0, 1.0]])
 
 
 def _mat(m: np.ndarray) -> bytes:
@@ -46,6 +51,7 @@ class Renderer:
         self._build_textures()
         self._build_geometry()
         self._build_framebuffers()
+        self._build_shadow_map()
         self.pixels = np.empty((self.height, self.width, 4), dtype=np.uint8)
         self._static_uniforms()
 
@@ -55,9 +61,11 @@ class Renderer:
         ctx = self.ctx
         self.sky = build_program(ctx, "sky.vert", "sky.frag")
         self.sun = build_program(ctx, "sun.vert", "sun.frag")
-        self.terrain = build_program(ctx, "terrain.vert", "terrain.frag")
+        self.terrain = build_program(ctx, "terrain.vert", "terrain.frag", {"TERRAIN_SURFACE": None})
         self.envelope = build_program(ctx, "balloon.vert", "balloon.frag", {"ENVELOPE": None})
         self.rigging = build_program(ctx, "balloon.vert", "balloon.frag")
+        self.envelope_depth = build_program(ctx, "balloon.vert", "depth.frag", {"ENVELOPE": None})
+        self.rigging_depth = build_program(ctx, "balloon.vert", "depth.frag")
         self.fxaa_program = build_program(ctx, "sky.vert", "fxaa.frag")
         self.programs = (self.sky, self.sun, self.terrain, self.envelope, self.rigging)
 
@@ -65,12 +73,22 @@ class Renderer:
         ctx, t, b = self.ctx, self.scene.terrain, self.scene.balloons
         field = height_field(t, self.scene.seed)
         self.field = field
+        look, sun = self.scene.look, self.scene.sun
+        baked = terrain_light(
+            t,
+            self.scene.seed,
+            tuple(direction_from_angles(sun.azimuth, sun.elevation)),
+            sun_angular_radius(self.scene),
+            look.terrain_shadows,
+            look.occlusion,
+        )
         self.textures = {
             "height": height_texture(ctx, field.heights),
             "low": color_texture(ctx, t.textures[0]),
             "high": color_texture(ctx, t.textures[1]),
             "envelopes": color_texture_array(ctx, b.envelope_textures),
             "basket": color_texture(ctx, b.basket_texture),
+            "terrain_light": data_texture(ctx, baked),
         }
 
     def _build_geometry(self) -> None:
@@ -85,7 +103,7 @@ class Renderer:
         )
         # One instance buffer for all baskets, one for each envelope mesh (LOD) in use.
         self.instances = ctx.buffer(reserve=n * _INSTANCE_BYTES)
-        self.envelopes = []
+        self.envelopes, self.envelope_depths = [], []
         for longitudes, latitudes in ENVELOPE_LODS:
             ball = geometry.sphere(longitudes, latitudes)
             vbo, ibo = ctx.buffer(ball.vertices.tobytes()), ctx.buffer(ball.indices.tobytes())
@@ -96,22 +114,29 @@ class Renderer:
                 ibo,
                 index_element_size=4,
             )
+            depth_vao = ctx.vertex_array(
+                self.envelope_depth,
+                [(vbo, "3f 2f", "in_position", "in_uv"), (placements, _INSTANCE, *_PER_BALLOON)],
+                ibo,
+                index_element_size=4,
+                skip_errors=True,  # the depth pass reads positions only
+            )
             if not self.envelopes:  # the sun is drawn with the finest sphere, shared
                 sphere_vbo, sphere_ibo = vbo, ibo
             self.envelopes.append((vao, placements))
+            self.envelope_depths.append(depth_vao)
         rig = geometry.basket_and_rigging(self.scene.balloons.stretch)
-        self.rigging_vao = ctx.vertex_array(
-            self.rigging,
-            [
-                (
-                    ctx.buffer(rig.vertices.tobytes()),
-                    "3f 3f 2f",
-                    "in_position",
-                    "in_normal",
-                    "in_uv",
-                ),
-                (self.instances, _INSTANCE, *_PER_BALLOON),
-            ],
+        rig_vbo = ctx.buffer(rig.vertices.tobytes())
+        self.rigging_vao, self.rigging_depth_vao = (
+            ctx.vertex_array(
+                program,
+                [
+                    (rig_vbo, "3f 3f 2f", "in_position", "in_normal", "in_uv"),
+                    (self.instances, _INSTANCE, *_PER_BALLOON),
+                ],
+                skip_errors=True,
+            )
+            for program in (self.rigging, self.rigging_depth)
         )
         self.sun_vao = ctx.vertex_array(
             self.sun, [(sphere_vbo, "3f 2x4", "in_position")], sphere_ibo, index_element_size=4
@@ -150,6 +175,28 @@ class Renderer:
         except moderngl.Error as exc:
             raise GpuError(f"cannot allocate a {size[0]}x{size[1]} framebuffer: {exc}") from None
 
+    def _build_shadow_map(self) -> None:
+        """The balloons' shadow map: a depth texture read twice, compared (PCF) and raw."""
+        look, ctx = self.scene.look, self.ctx
+        self.shadows = look.balloon_shadows and self.pass_index in (0, 1)  # beauty, sun-only
+        side = look.shadow_map if self.shadows else 1
+        try:
+            self.shadow_depth = ctx.depth_texture((side, side))
+        except moderngl.Error as exc:
+            raise GpuError(f"cannot allocate a {side}x{side} shadow map: {exc}") from None
+        self.shadow_depth.compare_func = "<="
+        self.shadow_depth.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self.shadow_depth.repeat_x = self.shadow_depth.repeat_y = False
+        self.shadow_raw = ctx.sampler(
+            texture=self.shadow_depth,
+            filter=(moderngl.NEAREST, moderngl.NEAREST),
+            compare_func="",
+            repeat_x=False,
+            repeat_y=False,
+        )
+        self.shadow_target = ctx.framebuffer(depth_attachment=self.shadow_depth)
+        self.ground_box = terrain_corners(self.scene.terrain.size, self.field.top)
+
     def _static_uniforms(self) -> None:
         s = self.scene
         t, sky, sun, light = s.terrain, s.sky, s.sun, s.balloons.light
@@ -161,6 +208,13 @@ class Renderer:
             "u_sun_display": tuple(sun.color),
             "u_sun_disc_gain": sun.disc_brightness,
             "u_ambient": tuple(srgb_to_linear(sky.ambient) * sky.ambient_intensity),
+            "u_ground_bounce": tuple(srgb_to_linear(sky.ground) * sky.ambient_intensity),
+            "u_balloon_shadows": int(self.shadows),
+            "u_sun_spread": float(np.tan(sun_angular_radius(s))),
+            "u_terrain_size": t.size,
+            "u_terrain_light": _UNIT["terrain_light"],
+            "u_shadow_map": _UNIT["shadow_map"],
+            "u_shadow_depths": _UNIT["shadow_depths"],
             "u_sky_zenith": tuple(srgb_to_linear(sky.zenith)),
             "u_sky_horizon": tuple(srgb_to_linear(sky.horizon)),
             "u_sky_glow": tuple(srgb_to_linear(sky.glow) * sun.intensity),
@@ -181,6 +235,8 @@ class Renderer:
             "u_basket_texture": _UNIT["basket"],
         }
         set_uniforms(self.programs, values)  # a name no program uses fails here, at construction
+        depth_programs = [self.envelope_depth, self.rigging_depth]
+        set_uniforms(depth_programs, {"u_stretch": s.balloons.stretch})
         set_uniforms([self.fxaa_program], {"u_image": _UNIT["image"]})
 
     # --- per frame -------------------------------------------------------------------------------
@@ -240,15 +296,48 @@ class Renderer:
             self.tiles.orphan(int(tiles.nbytes * 1.5))
         self.tiles.write(tiles.tobytes())
 
+    def _draw_shadow_map(self, state: FrameState) -> None:
+        """Balloons' depth from the sun, into a map fitted around them this frame."""
+        centres, radii = balloon_spheres(state.positions, state.size, self.scene.balloons.stretch)
+        view = fit_sun_view(
+            -state.sun.direction, centres, radii, self.ground_box, self.shadow_depth.width
+        )
+        # Flipped like the camera's (the winding stays the one the context expects).
+        clip = _FLIP_Y @ view.matrix
+        set_uniforms([self.envelope_depth, self.rigging_depth], {"u_view_projection": _mat(clip)})
+        lookup = {
+            "u_shadow_matrix": _mat(_TO_UNIT @ clip),
+            "u_shadow_texel": view.texel,
+            "u_shadow_depth": view.depth,
+        }
+        set_uniforms(self.programs, lookup)
+        ctx = self.ctx
+        self.shadow_target.use()
+        ctx.clear(depth=1.0)
+        ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        ctx.depth_func = "<"
+        # The faces turned away from the sun: a lit surface is then far in front of its own
+        # depth in the map and never shadows itself, and what lies behind a balloon still does.
+        ctx.cull_face = "front"
+        for vao, count in zip(self.envelope_depths, self.envelope_counts, strict=True):
+            if count:
+                vao.render(instances=count)
+        self.rigging_depth_vao.render(instances=len(state.positions))
+        ctx.cull_face = "back"
+
     def draw(self, state: FrameState) -> None:
         """Draw a frame into the framebuffer (no readback)."""
         ctx = self.ctx
         self._frame_uniforms(state)
         self._upload_balloons(state)
+        if self.shadows:
+            self._draw_shadow_map(state)
         self.target.use()
         ctx.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
         for name, texture in self.textures.items():
             texture.use(location=_UNIT[name])
+        self.shadow_depth.use(location=_UNIT["shadow_map"])
+        self.shadow_raw.use(location=_UNIT["shadow_depths"])
         self.lights.bind_to_storage_buffer(1)
         self.tiles.bind_to_storage_buffer(2)
         # Front to back, so the depth test rejects hidden fragments before they are shaded:

@@ -57,9 +57,15 @@ def height_texture(ctx: moderngl.Context, heights: np.ndarray) -> moderngl.Textu
     rows, cols = heights.shape
     shift_u = heights[:, np.minimum(np.arange(cols) + NORMAL_STEP, cols - 1)]
     shift_v = heights[np.minimum(np.arange(rows) + NORMAL_STEP, rows - 1), :]
-    packed = np.stack([heights, shift_u, shift_v], axis=-1)
+    return data_texture(ctx, np.stack([heights, shift_u, shift_v], axis=-1))
+
+
+def data_texture(ctx: moderngl.Context, values: np.ndarray) -> moderngl.Texture:
+    """rows×cols×channels float32 (values, not colours), linearly filtered, clamped at the edges:
+    texel centres at (i + 0.5) / dim, as the height map's."""
+    rows, cols, channels = values.shape
     texture = ctx.texture(
-        (cols, rows), 3, np.ascontiguousarray(packed, dtype="f4").tobytes(), dtype="f4"
+        (cols, rows), channels, np.ascontiguousarray(values, dtype="f4").tobytes(), dtype="f4"
     )
     texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
     texture.repeat_x = texture.repeat_y = False

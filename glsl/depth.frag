@@ -1,0 +1,2 @@
+// The balloons' shadow map: depth only.
+void main() {}

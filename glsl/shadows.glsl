@@ -1,0 +1,61 @@
+// Shadows from the sun. Terrain fragments (TERRAIN_SURFACE) read the ridges' shadows baked once
+// per scene (renderer/bakes.py); every fragment reads the balloons' shadow map, rendered from the
+// sun each frame (renderer/sun_view.py), filtered as the sun's disc would soften it: the farther
+// behind its caster a point lies, the wider its penumbra (a blocker search, then PCF).
+uniform sampler2DShadow u_shadow_map;  // depth compared in hardware, bilinear
+uniform sampler2D u_shadow_depths;     // the same depths, read raw for the blocker search
+uniform mat4 u_shadow_matrix;          // world → (u, v, depth) of the map, each in [0, 1]
+uniform float u_shadow_texel;          // a texel of the map, world units
+uniform float u_shadow_depth;          // world units from depth 0 to depth 1
+uniform float u_sun_spread;            // tan of the sun's angular radius
+uniform int u_balloon_shadows;
+#ifdef TERRAIN_SURFACE
+uniform sampler2D u_terrain_light;     // r: the sun's visible fraction, g: the sky's (baked)
+uniform float u_terrain_size;
+#endif
+
+#define SHADOW_TAPS 12
+#define MAX_PENUMBRA 24.0  // texels: the widest filter (a caster far above the ground)
+
+// Tap i of a Vogel (sunflower) disk of unit radius, turned by `angle`: even cover, no rings.
+vec2 vogel(int i, float angle) {
+    float r = sqrt((float(i) + 0.5) / float(SHADOW_TAPS));
+    float a = float(i) * 2.39996323 + angle;
+    return r * vec2(cos(a), sin(a));
+}
+
+float balloon_shadow(vec3 P, vec3 N) {
+    if (u_balloon_shadows == 0) return 1.0;
+    // Looked up a texel and a half off the surface (normal offset): no surface shadows itself.
+    vec3 s = (u_shadow_matrix * vec4(P + N * (1.5 * u_shadow_texel), 1.0)).xyz;
+    if (any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0)))) return 1.0;
+    // A per-pixel turn of the disk (interleaved gradient noise): the taps' pattern becomes a
+    // fine grain instead of copies of the shadow's edge.
+    float angle = 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056,
+                                                                               0.00583715))));
+    vec2 texel = vec2(1.0 / float(textureSize(u_shadow_map, 0).x));
+    // Blocker search within the widest penumbra: the mean depth of what lies towards the sun.
+    float blockers = 0.0, found = 0.0;
+    for (int i = 0; i < SHADOW_TAPS; ++i) {
+        float d = texture(u_shadow_depths, s.xy + vogel(i, angle) * MAX_PENUMBRA * texel).r;
+        float nearer = float(d < s.z);
+        blockers += d * nearer;
+        found += nearer;
+    }
+    if (found == 0.0) return 1.0;
+    float behind = (s.z - blockers / found) * u_shadow_depth;  // world units past the blockers
+    float radius = clamp(behind * u_sun_spread / u_shadow_texel, 1.0, MAX_PENUMBRA);
+    float lit = 0.0;
+    for (int i = 0; i < SHADOW_TAPS; ++i)
+        lit += texture(u_shadow_map, vec3(s.xy + vogel(i, angle) * radius * texel, s.z));
+    return lit / float(SHADOW_TAPS);
+}
+
+// How much of the sun reaches P: the ridges' shadow (terrain only) times the balloons'.
+float sun_visibility(vec3 P, vec3 N) {
+    float v = balloon_shadow(P, N);
+#ifdef TERRAIN_SURFACE
+    v *= texture(u_terrain_light, P.xz / u_terrain_size + 0.5).r;
+#endif
+    return v;
+}

@@ -1,0 +1,146 @@
+"""Light baked once per scene from the height field (numpy): where the fixed sun is hidden behind
+ridges, and how much sky each point of the terrain sees.
+
+Both march the height field along straight lines and keep the steepest rise seen (a horizon
+angle); the sun's shadow marches towards the sun, the occlusion in a ring of directions. Values
+sit at the height map's texel centres, so the terrain samples them at its own uv.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from .scene import Terrain
+from .terrain_data import HeightField, height_field
+
+OUTSIDE = -1e9  # the height beyond the map's edge: nothing there rises above anything
+MAX_BAKE = 512  # texels per side: a finer map is averaged down (the penumbrae are wider)
+OCCLUSION_DIRECTIONS = 12
+OCCLUSION_REACH = 0.12  # of the terrain's width: how far a valley wall can hide the sky
+
+
+def _steps(limit: float) -> np.ndarray:
+    """Distances in texels: every texel close by, then growing by 4% (a horizon far away needs
+    less detail than one at hand; a 2-texel chimney is still met at 50 texels)."""
+    near = np.arange(1.0, 33.0)
+    far = 32.0 * 1.04 ** np.arange(1, 200)
+    steps = np.concatenate([near, far])
+    return steps[steps <= limit]
+
+
+def _shift(padded: np.ndarray, pad: int, dim: int, dy: float, dx: float) -> np.ndarray:
+    """The map sampled (bilinear) at every texel + (dy, dx) texels; OUTSIDE beyond the edges."""
+    iy, ix = int(np.floor(dy)), int(np.floor(dx))
+    fy, fx = np.float32(dy - iy), np.float32(dx - ix)
+    r, c = pad + iy, pad + ix
+    a = padded[r : r + dim, c : c + dim]
+    b = padded[r : r + dim, c + 1 : c + 1 + dim]
+    top = a + (b - a) * fx
+    a = padded[r + 1 : r + 1 + dim, c : c + dim]
+    b = padded[r + 1 : r + 1 + dim, c + 1 : c + 1 + dim]
+    bottom = a + (b - a) * fx
+    return top + (bottom - top) * fy
+
+
+def max_rise(
+    heights: np.ndarray,
+    cell: float,
+    direction: tuple[float, float],
+    steps: np.ndarray,
+    stop_below: float = -np.inf,
+) -> np.ndarray:
+    """The steepest tan(angle) from each texel to the height field along `direction` (dx, dz,
+    unit, in texels), over the given distances; -inf where the line leaves the map at once.
+
+    `stop_below`: the march ends once no point further on could rise more steeply than this.
+    """
+    dim = heights.shape[0]
+    pad = int(np.ceil(steps.max() if len(steps) else 1)) + 2
+    padded = np.full((dim + 2 * pad, dim + 2 * pad), OUTSIDE, dtype=np.float32)
+    padded[pad : pad + dim, pad : pad + dim] = heights
+    span = float(heights.max() - heights.min())
+    best = np.full(heights.shape, -np.inf, dtype=np.float32)
+    dx, dz = direction
+    for s in steps:
+        if span / (s * cell) < stop_below:
+            break
+        rise = (_shift(padded, pad, dim, s * dz, s * dx) - heights) / np.float32(s * cell)
+        np.maximum(best, rise, out=best)
+    return best
+
+
+def disc_above(elevation: np.ndarray, radius: float) -> np.ndarray:
+    """The visible fraction of a disc of angular `radius` whose centre is `elevation` above a
+    straight horizon (radians): 0 set, 1/2 halfway, 1 risen; smooth, the penumbra's profile."""
+    t = np.clip(elevation / max(radius, 1e-6), -1.0, 1.0)
+    return 0.5 + (t * np.sqrt(1.0 - t * t) + np.arcsin(t)) / np.pi
+
+
+def _world_heights(field: HeightField) -> tuple[np.ndarray, float]:
+    heights = field.heights.astype(np.float32) * np.float32(field.size * field.y_offset)
+    dim = heights.shape[0]
+    factor = int(np.ceil(dim / MAX_BAKE))
+    if factor > 1:
+        dim -= dim % factor
+        heights = heights[:dim, :dim].reshape(dim // factor, factor, dim // factor, factor)
+        heights = heights.mean(axis=(1, 3))
+    return np.ascontiguousarray(heights), field.size / heights.shape[0]
+
+
+def sun_visibility(
+    field: HeightField, towards_sun: np.ndarray, angular_radius: float
+) -> np.ndarray:
+    """The fraction of the sun's disc each texel sees above the ridges between them (0..1)."""
+    heights, cell = _world_heights(field)
+    towards_sun = np.asarray(towards_sun, dtype=np.float64)
+    across = float(np.hypot(towards_sun[0], towards_sun[2]))
+    elevation = float(np.arctan2(towards_sun[1], across))
+    if across < 1e-9:  # the sun overhead: no ridge hides it
+        return np.ones_like(heights)
+    direction = (towards_sun[0] / across, towards_sun[2] / across)
+    lowest = np.tan(max(elevation - angular_radius, -1.5))
+    rise = max_rise(heights, cell, direction, _steps(1.5 * heights.shape[0]), lowest)
+    return disc_above(elevation - np.arctan(rise), angular_radius).astype(np.float32)
+
+
+def sky_visibility(field: HeightField) -> np.ndarray:
+    """The cosine-weighted share of the sky each texel sees past its neighbouring ridges (0..1):
+    per direction cos²(horizon angle above the local slope), averaged around the circle."""
+    heights, cell = _world_heights(field)
+    dim = heights.shape[0]
+    # Every texel for the first few, then 25% further each: occlusion is a soft, broad shade.
+    steps = np.unique(np.round(1.25 ** np.arange(30), 1))
+    steps = steps[steps <= max(2.0, OCCLUSION_REACH * dim)]
+    grad_z, grad_x = np.gradient(heights, cell)
+    total = np.zeros_like(heights)
+    for k in range(OCCLUSION_DIRECTIONS):
+        angle = 2 * np.pi * (k + 0.5) / OCCLUSION_DIRECTIONS
+        dx, dz = np.cos(angle), np.sin(angle)
+        rise = max_rise(heights, cell, (dx, dz), steps)
+        slope = grad_x * dx + grad_z * dz  # the tangent plane's own rise that way
+        above = np.maximum(np.arctan(rise) - np.arctan(slope), 0.0)
+        total += np.cos(above) ** 2
+    return (total / OCCLUSION_DIRECTIONS).astype(np.float32)
+
+
+@functools.lru_cache(maxsize=4)
+def terrain_light(
+    terrain: Terrain,
+    seed: int,
+    towards_sun: tuple[float, float, float],
+    angular_radius: float,
+    shadows: bool,
+    occlusion: bool,
+) -> np.ndarray:
+    """dim×dim×2 float32: the sun's visible fraction and the sky's (1 where a bake is off);
+    cached by the scene's terrain, seed and sun (a process renders many frames of one scene)."""
+    field = height_field(terrain, seed)
+    heights, _ = _world_heights(field)
+    sun = sun_visibility(field, np.array(towards_sun), angular_radius) if shadows else None
+    sky = sky_visibility(field) if occlusion else None
+    ones = np.ones_like(heights)
+    baked = np.stack([ones if sun is None else sun, ones if sky is None else sky], axis=-1)
+    baked.setflags(write=False)
+    return baked
