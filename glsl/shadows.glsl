@@ -9,10 +9,7 @@ uniform float u_shadow_texel;          // a texel of the map, world units
 uniform float u_shadow_depth;          // world units from depth 0 to depth 1
 uniform float u_sun_spread;            // tan of the sun's angular radius
 uniform int u_balloon_shadows;
-#ifdef TERRAIN_SURFACE
-uniform sampler2D u_terrain_light;     // r: the sun's visible fraction, g: the sky's (baked)
-uniform float u_terrain_size;
-#endif
+#include "terrain_light.glsl"
 
 #define SHADOW_TAPS 12
 #define MAX_PENUMBRA 24.0  // texels: the widest filter (a caster far above the ground)
@@ -55,7 +52,7 @@ float balloon_shadow(vec3 P, vec3 N) {
 float sun_visibility(vec3 P, vec3 N) {
     float v = balloon_shadow(P, N);
 #ifdef TERRAIN_SURFACE
-    v *= texture(u_terrain_light, P.xz / u_terrain_size + 0.5).r;
+    v *= baked_terrain_light(P).x;
 #endif
     return v;
 }
