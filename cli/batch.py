@@ -21,7 +21,7 @@ from cli.options import (
 from cli.options import load as load_scene_args
 from cli.progress import Progress
 from renderer.errors import CappaError, SceneError
-from renderer.jobs import Job, Result, select_frames
+from renderer.jobs import Job, Result, select_frames, split
 
 SHEET_WIDTH = 320
 MIN_FRAMES_PER_PROCESS = 30  # below this, starting another render process costs more than it gives
@@ -51,11 +51,13 @@ def parse_shard(shard: str | None, index_env: str | None, count: int | None):
 
 
 def shard_output(path: Path, i: int, n: int) -> Path:
-    """A video shard gets its own file: `{shard}` in the name, else NAME.partIofN.mp4. PNG
+    """A video shard gets its own file: `{shard}` in the name, else NAME.partIofN.mp4. Sequence
     shards write into the same numbered pattern as a full run."""
+    from renderer.formats import format_of, resolve_output
+
     width = len(str(n))
     name = path.name.replace("{shard}", f"{i:0{width}d}").replace("{shards}", str(n))
-    if name != path.name or path.suffix.lower() not in (".mp4", ".gif"):
+    if name != path.name or format_of(resolve_output(path)).sequence:
         return path.with_name(name)
     return path.with_name(f"{path.stem}.part{i:0{width}d}of{n}{path.suffix}")
 
@@ -92,66 +94,86 @@ def auto_jobs(scene, job: Job, executor: str) -> tuple[int, int | None]:
     from renderer.jobs import context_for
 
     cores = os.cpu_count() or 1
-    frames = len(select_frames(scene.output.frames, job.frame_range, job.shard))
-    if executor != "local" or cores < 2 or Path(job.output).suffix.lower() == ".gif":
+    kind = _format(job.output)
+    align = kind.segment(scene.output.segment)
+    frames = select_frames(scene.output.frames, job.frame_range, job.shard, align)
+    if executor != "local" or cores < 2 or not kind.splittable:
         return 1, None
-    if frames < 2 * MIN_FRAMES_PER_PROCESS:
+    if len(frames) < 2 * MIN_FRAMES_PER_PROCESS:
         return 1, None
     if "llvmpipe" not in context_info(context_for(job.device))["renderer"].lower():
         return 1, None
-    processes = min(cores, 4, frames // MIN_FRAMES_PER_PROCESS)
-    return processes, max(1, cores // processes)
+    processes = min(cores, 4, len(frames) // MIN_FRAMES_PER_PROCESS)
+    # Chunks are whole segments: fewer processes where one would get most of the frames anyway.
+    while processes > 1 and max(map(len, split(frames, processes, align))) > 0.75 * len(frames):
+        processes -= 1
+    return processes, (max(1, cores // processes) if processes > 1 else None)
+
+
+def _format(output: str | Path):
+    from renderer.formats import format_of, resolve_output
+
+    return format_of(resolve_output(Path(output)))
 
 
 def render_chunked(
     scene, job: Job, jobs: int, executor: str, scheduler, chunks, quiet, render_threads=None
 ) -> dict:
-    """One render split into contiguous chunks run by workers; MP4 chunks are joined losslessly.
-    Finished chunks stay (with manifests) until the join succeeds, so `--resume` reuses them."""
-    from renderer.concat import concat
+    """One render split into contiguous chunks of whole segments run by workers; MP4 chunks are
+    joined losslessly into the same bytes as one process makes. Finished chunks stay (with
+    manifests) until the join succeeds, so `--resume` reuses them."""
+    from renderer import manifest
+    from renderer.commit import claim
+    from renderer.concat import join_parts
     from renderer.executors import dask_client, run_dask, run_local
+    from renderer.formats import check_not_inputs, manifest_path, resolve_output
 
     started = time.perf_counter()
-    output = Path(job.output)
-    if output.suffix.lower() == ".gif":
-        raise SceneError(f"-o {output}: a GIF cannot be split into chunks; use .mp4 or PNGs")
-    client = dask_client(scheduler) if executor == "dask" else None
+    output = resolve_output(Path(job.output))
+    kind = _format(output)
+    if not kind.splittable:
+        raise SceneError(f"-o {output}: a {kind.name.upper()} cannot be split into chunks")
+    total, align = scene.output.frames, kind.segment(scene.output.segment)
+    frames = select_frames(total, job.frame_range, job.shard, align)
+    record_file = manifest_path(output, frames, total)
+    check_not_inputs(output, record_file, [job.scene.source, *manifest.input_files(scene)])
     parts_dir = output.with_name(f".{output.name}.parts")
-    try:
-        workers = sum(client.nthreads().values()) if client else jobs
-        frames = select_frames(scene.output.frames, job.frame_range, job.shard)
-        count = min(chunks or workers, len(frames))
-        span = (frames[0], frames[-1])
-        video = output.suffix.lower() == ".mp4"
-        parts = [
-            Job(job.scene, str(parts_dir / f"part-{i:04d}.mp4") if video else job.output, span,
-                (i, count), job.pass_name, job.device, job.resume, f"chunk {i}/{count}")
-            for i in range(1, count + 1)
-        ]  # fmt: skip
-
-        progress = Progress(len(frames), quiet=quiet)
-
-        def report(_, result: Result) -> None:
-            if result.status == "failed" or (not quiet and client):
-                progress.note(f"{result.label}: {result.status} {_detail(result)}")
-
-        if client:
-            results = run_dask(parts, client, on_result=report)
-        else:
-            results = run_local(parts, jobs, False, report, progress, render_threads)
-    finally:
-        if client:
-            client.close()
+    with claim(record_file if kind.sequence else output, stale=[output.name, record_file.name]):
+        client = dask_client(scheduler) if executor == "dask" else None
         try:
-            parts_dir.rmdir()  # only if no finished part is left for --resume
-        except OSError:
-            pass
-    _raise_first_failure(results)
-    if video:
-        concat([Path(p.output) for p in parts], output)
-        shutil.rmtree(parts_dir, ignore_errors=True)
-    else:
-        _merge_png_manifests(scene, output, frames, count, span)
+            workers = sum(client.nthreads().values()) if client else jobs
+            spans = split(frames, chunks or workers, align)
+            parts = [
+                Job(job.scene,
+                    str(parts_dir / f"part-{c[0]:07d}-{c[-1]:07d}{kind.suffix}") if kind.joinable
+                    else str(output),
+                    (c[0], c[-1]), None, job.pass_name, job.device, job.resume,
+                    f"chunk {n}/{len(spans)}")
+                for n, c in enumerate(spans, start=1)
+            ]  # fmt: skip
+            progress = Progress(len(frames), quiet=quiet)
+
+            def report(_, result: Result) -> None:
+                if result.status == "failed" or (not quiet and client):
+                    progress.note(f"{result.label}: {result.status} {_detail(result)}")
+
+            if client:
+                results = run_dask(parts, client, on_result=report)
+            else:
+                results = run_local(parts, jobs, False, report, progress, render_threads)
+        finally:
+            if client:
+                client.close()
+            try:
+                parts_dir.rmdir()  # only if no finished part is left for --resume
+            except OSError:
+                pass
+        _raise_first_failure(results)
+        if kind.joinable:
+            join_parts([Path(p.output) for p in parts], output)
+            shutil.rmtree(parts_dir, ignore_errors=True)
+        else:
+            _merge_sequence_manifests(output, spans, frames, total)
     done = sum(r.frames for r in results)
     wall = time.perf_counter() - started
     status = "ok" if done else "skipped"
@@ -162,24 +184,20 @@ def render_chunked(
         "fps": round(done / wall, 3) if wall > 0 else 0.0,
         "first_frame_s": round(min((r.first_frame_s for r in results if r.frames), default=0), 3),
         "output": str(output),
-        "chunks": count,
+        "chunks": len(spans),
     }
 
 
-def _merge_png_manifests(scene, output: Path, frames: range, count: int, span) -> None:
-    """Chunks of a PNG sequence each wrote PATTERN.A-B.json; leave one manifest for the whole."""
+def _merge_sequence_manifests(pattern: Path, spans: list[range], frames: range, total: int):
+    """Chunks of a sequence each wrote PATTERN.A-B.json; leave one manifest for the whole."""
     from renderer import manifest
-    from renderer.sinks import resolve_output
+    from renderer.formats import manifest_path
 
-    pattern, total = resolve_output(output), scene.output.frames
-    files = [
-        manifest.manifest_path(pattern, select_frames(total, span, (i, count)), total)
-        for i in range(1, count + 1)
-    ]
+    files = [manifest_path(pattern, span, total) for span in spans]
     records = [manifest.read(f) for f in files]
     if not all(records):
         return
-    target = manifest.manifest_path(pattern, frames, total)
+    target = manifest_path(pattern, frames, total)
     manifest.write(target, manifest.merge(records, pattern))
     for f in files:
         if f != target:
@@ -226,12 +244,14 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
              device, quiet):  # fmt: skip
     """Render the cartesian product of --matrix axes, one output per variant."""
     from renderer.executors import run_jobs
+    from renderer.formats import FORMATS, PNG
     from renderer.variants import parse_axis, plan
 
-    if contact_sheet and not contact_sheet.lower().endswith(".png"):
+    if contact_sheet and FORMATS.get(Path(contact_sheet).suffix.lower()) is not PNG:
         raise SceneError(f"--contact-sheet {contact_sheet}: the sheet is a .png file")
     source, scene = load_scene_args(scene_path, overrides, seed, size, fps, frames)
     planned = plan(source, [parse_axis(a) for a in axes], template)
+    _check_variant_outputs(planned, template, contact_sheet)
     if list_only:
         if as_json:
             listing = [
@@ -282,6 +302,20 @@ def _total_frames(scene, planned, axes) -> int:
     if any(axis.partition("=")[0].strip() == "output.frames" for axis in axes):
         return sum(v.source.load().output.frames for v in planned)
     return scene.output.frames * len(planned)
+
+
+def _check_variant_outputs(planned, template: str, contact_sheet: str | None) -> None:
+    """Every variant's output stays in the template's folder, and no two outputs (or a variant
+    and the contact sheet) are one file, even where case does not count."""
+    from renderer.formats import check_distinct, inside, resolve_output, template_folder
+
+    base = template_folder(template)
+    for v in planned:
+        inside(v.output, base, f"variant {v.index} ({v.label})")
+    outputs = [(f"variant {v.index} ({v.label})", resolve_output(v.output)) for v in planned]
+    if contact_sheet:
+        outputs.append(("--contact-sheet", Path(contact_sheet)))
+    check_distinct(outputs)
 
 
 def _print_table(results: list[Result], wall: float, as_json: bool) -> None:

@@ -6,6 +6,7 @@ Exit codes: 0 ok, 1 render or runtime failure, 2 bad usage or bad scene, 130 int
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 import time
@@ -28,6 +29,7 @@ from cli.options import (
 )
 from renderer import __version__
 from renderer.errors import CappaError, SceneError
+from renderer.formats import MP4, default_output, format_of, resolve_output
 from renderer.scene import Output
 
 
@@ -35,6 +37,10 @@ class CappaGroup(click.Group):
     """Prints cappa's errors as one clear message (no traceback) with the right exit code."""
 
     def main(self, *args, **kwargs):
+        from renderer.commit import cause, remove_temporaries
+        from renderer.errors import raise_interrupted
+
+        signal.signal(signal.SIGTERM, raise_interrupted)  # like Ctrl-C, in every command
         try:
             return super().main(*args, standalone_mode=False, **kwargs)
         except click.exceptions.Exit as exc:
@@ -51,6 +57,12 @@ class CappaGroup(click.Group):
         except KeyboardInterrupt:
             click.echo("cappa: interrupted", err=True)
             sys.exit(130)
+        except OSError as exc:  # a path no layer below named: still one line, never a traceback
+            where = f"{exc.filename}: " if exc.filename else ""
+            click.echo(f"cappa: error: {where}{cause(exc)}", err=True)
+            sys.exit(1)
+        finally:
+            remove_temporaries()  # whatever an interrupt caught half-made
 
 
 @click.group(
@@ -108,8 +120,8 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
     source, scene = load(scene_path, overrides, seed, size, fps, frames)
     span = parse_frame_range(frame_range, scene.output.frames)
     part = batch.parse_shard(shard, shard_index_env, shard_count)
-    path = Path(output) if output else OUT_DIR / f"{scene.name}.mp4"
-    if path.suffix.lower() != ".mp4":
+    path = Path(output) if output else default_output(scene.name, OUT_DIR)
+    if format_of(resolve_output(path)) is not MP4:
         for flag, value in (("--crf", crf), ("--preset", preset)):
             if value is not None:
                 warn(f"{flag} {value}: ignored, only an MP4 output is H.264 (-o {path})")
@@ -155,20 +167,24 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
 @device_option
 def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output, pass_name, device):
     """Render one frame to a PNG."""
+    from renderer.commit import claim
+    from renderer.formats import FORMATS, PNG, check_not_inputs
     from renderer.gl.context import create_context
     from renderer.gl.renderer import Renderer
+    from renderer.manifest import input_files
     from renderer.motion import frame_state
     from renderer.sinks import write_png
 
-    _, scene = load(scene_path, overrides, seed, size, fps, frames)
+    source, scene = load(scene_path, overrides, seed, size, fps, frames)
     t, k = pick_frame(scene, time_s, frame)
     path = Path(output)
-    if path.suffix.lower() != ".png":
+    if FORMATS.get(path.suffix.lower()) is not PNG:
         raise SceneError(f"-o {output}: a still is a .png file")
-    renderer = Renderer(create_context(device), scene, pass_name)
-    pixels = renderer.render(frame_state(scene, t, k))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_png(path, pixels, compress_level=6)
+    check_not_inputs(path, path, [source.source, *input_files(scene)])
+    with claim(path):
+        renderer = Renderer(create_context(device), scene, pass_name)
+        pixels = renderer.render(frame_state(scene, t, k))
+        write_png(path, pixels, compress_level=6)
     click.echo(f"wrote {path} ({scene.output.width}x{scene.output.height}, t={t:g}s)")
 
 

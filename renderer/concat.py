@@ -1,22 +1,20 @@
 """Join MP4 parts (shards) into one file without re-encoding: ffmpeg's concat demuxer, stream copy.
 
 Parts must agree on codec, size, frame rate and pixel format; where they carry manifests, they
-must also be the same work (scene hash, pass, cappa version) and follow each other frame by frame
-in the order given. The joined file gets a manifest of its own covering all their frames.
+must also be the same work (scene hash, pass, cappa version), hold the content their manifest's
+sha256 says, and follow each other frame by frame in the order given. The joined file and its
+manifest are committed together, like every output.
 """
 
 from __future__ import annotations
 
 import itertools
-import os
-import re
-import subprocess
-import tempfile
 from pathlib import Path
 
-from . import manifest
+from . import ffmpeg, manifest
+from .commit import claim, commit, discard, temporary_beside
 from .errors import EncoderError, SceneError
-from .sinks import temporary_beside
+from .formats import check_not_inputs, format_of, manifest_path
 
 _STREAM_KEYS = ("codec", "size", "fps", "pix_fmt")
 
@@ -30,26 +28,13 @@ def stream_info(path: Path) -> dict:
     try:
         meta = next(reader)
     except (RuntimeError, OSError, StopIteration) as exc:
-        raise SceneError(f"{path}: not a readable video: {exc}") from None
+        raise SceneError(f"{path}: not a readable video: {ffmpeg.reason(str(exc), 0)}") from None
     finally:
         reader.close()
     return {k: meta.get(k) for k in _STREAM_KEYS}
 
 
-def count_frames(path: Path) -> int:
-    """The video frames in an MP4, counted by copying its packets to the null muxer: no decoding
-    (imageio_ffmpeg.count_frames_and_secs decodes every frame, 10× slower)."""
-    import imageio_ffmpeg
-
-    command = [
-        imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path),
-        "-map", "0:v:0", "-c", "copy", "-f", "null", "-",
-    ]  # fmt: skip
-    done = subprocess.run(command, capture_output=True, text=True)
-    found = re.findall(r"frame=\s*(\d+)", done.stderr)
-    if done.returncode != 0 or not found:
-        raise EncoderError(f"{path}: ffmpeg could not count its frames: {done.stderr[-300:]}")
-    return int(found[-1])
+count_frames = ffmpeg.count_frames
 
 
 def check_parts(parts: list[Path]) -> list[dict | None]:
@@ -57,7 +42,7 @@ def check_parts(parts: list[Path]) -> list[dict | None]:
     if len(parts) < 1:
         raise SceneError("concat: give at least one part")
     for part in parts:
-        if part.suffix.lower() != ".mp4":
+        if not format_of(part).joinable:
             raise SceneError(f"{part}: concat joins .mp4 parts")
     first = stream_info(parts[0])
     for part in parts[1:]:
@@ -68,8 +53,14 @@ def check_parts(parts: list[Path]) -> list[dict | None]:
                     f"{part}: {key} {info[key]} differs from {parts[0]}'s {first[key]}; "
                     "parts must come from the same scene and settings"
                 )
-    manifests = [manifest.read(manifest.manifest_path(p)) for p in parts]
+    manifests = [manifest.read(manifest_path(p), strict=True) for p in parts]
     known = [(p, m) for p, m in zip(parts, manifests, strict=True) if m is not None]
+    for p, m in known:
+        if m.get("sha256") and manifest.content_digest(p) != m["sha256"]:
+            raise SceneError(
+                f"{p}: not the file its manifest describes (sha256 differs: truncated or changed "
+                "since it was rendered)"
+            )
     for (p, m), (q, n) in itertools.pairwise(known):
         if not manifest.same_work(n, m):
             raise SceneError(f"{q}: its manifest is for other work than {p}'s (scene, pass, cappa)")
@@ -85,48 +76,54 @@ def check_parts(parts: list[Path]) -> list[dict | None]:
 
 def concat(parts: list[Path], output: Path) -> dict:
     """Join `parts` into `output` atomically; returns the joined file's manifest data."""
-    import imageio_ffmpeg
-
-    parts = [Path(p) for p in parts]
-    if output.suffix.lower() != ".mp4":
+    parts, output = [Path(p) for p in parts], Path(output)
+    if not format_of(output).joinable:
         raise SceneError(f"-o {output}: concat writes an .mp4")
-    if any(output.resolve() == p.resolve() for p in parts):
-        raise SceneError(f"-o {output}: the output cannot be one of the parts")
+    record_file = manifest_path(output)
+    check_not_inputs(output, record_file, [*parts, *(manifest_path(p) for p in parts)])
+    with claim(output, stale=[output.name, record_file.name]):
+        return join_parts(parts, output)
+
+
+def join_parts(parts: list[Path], output: Path) -> dict:
+    """`concat` for a caller that has claimed `output` already."""
+    record_file = manifest_path(output)
     manifests = check_parts(parts)
+    counts = []
+    for part, record in zip(parts, manifests, strict=True):
+        counts.append(count_frames(part))
+        if record is not None and counts[-1] != record["frames"]["count"]:
+            raise SceneError(
+                f"{part}: holds {counts[-1]} frames, its manifest says "
+                f"{record['frames']['count']} (truncated?)"
+            )
     temp = temporary_beside(output)
-    with tempfile.NamedTemporaryFile("w", suffix=".txt", delete=False) as listing:
-        for part in parts:
-            quoted = str(part.resolve()).replace("'", "'\\''")
-            listing.write(f"file '{quoted}'\n")
-    command = [
-        imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-loglevel", "error", "-y",
-        "-f", "concat", "-safe", "0", "-i", listing.name,
-        "-map", "0:v", "-c", "copy", "-movflags", "+faststart", "-f", "mp4", str(temp),
-    ]  # fmt: skip
+    listing = temporary_beside(output, suffix=".txt")
     try:
-        done = subprocess.run(command, capture_output=True, text=True)
-        if done.returncode != 0:
-            raise EncoderError(f"ffmpeg could not join the parts: {done.stderr.strip()[-400:]}")
-        counts = [count_frames(p) for p in parts]
+        ffmpeg.join(parts, temp, listing)
         joined = count_frames(temp)
         if joined != sum(counts):
-            raise EncoderError(f"joined file has {joined} frames, the parts {sum(counts)}")
-        os.replace(temp, output)
+            raise EncoderError(
+                f"{output}: the join has {joined} frames, the parts {sum(counts)} "
+                f"({', '.join(f'{p}: {c}' for p, c in zip(parts, counts, strict=True))})"
+            )
+        record = _joined_manifest(parts, manifests, output, counts, temp)
+        record_temp = manifest.write_temporary(record_file, record)
     except BaseException:
-        temp.unlink(missing_ok=True)
+        discard(temp)
         raise
     finally:
-        os.unlink(listing.name)
-    record = _joined_manifest(parts, manifests, output, counts)
-    manifest.write(manifest.manifest_path(output), record)
+        discard(listing)
+    commit([(temp, output), (record_temp, record_file)])
     return record
 
 
-def _joined_manifest(parts, manifests, output: Path, counts: list[int]) -> dict:
+def _joined_manifest(parts, manifests, output: Path, counts: list[int], content: Path) -> dict:
     if all(m is not None for m in manifests):
-        record = manifest.merge(manifests, output)
+        record = manifest.merge(manifests, output, content)
     else:  # parts from elsewhere: what is known is what the file holds
-        record = {"output": str(output), "complete": True, "frames": {"count": sum(counts)}}
-        record["size_bytes"] = output.stat().st_size
+        total = sum(counts)
+        record = {"output": str(output), "complete": True, **manifest.describe_content(content)}
+        record["frames"] = {"first": 0, "last": total - 1, "count": total}
     record["parts"] = [str(p) for p in parts]
     return record

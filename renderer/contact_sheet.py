@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from .commit import claim
 from .sinks import write_png
 
 LABEL_HEIGHT = 22
@@ -50,5 +51,6 @@ def contact_sheet(
         while text and draw.textlength(text, font=font) > cell_w - 6:
             text = text[:-2] + "…" if len(text) > 2 else ""
         draw.text((x + 3, y + cell_h + 4), text, fill=(230, 230, 230), font=font)
-    write_png(Path(path), np.asarray(sheet), compress_level=6)
+    with claim(Path(path)):
+        write_png(Path(path), np.asarray(sheet), compress_level=6)
     return columns, rows

@@ -21,8 +21,16 @@ class GpuError(CappaError):
     """No usable OpenGL context, or the GPU reported an error."""
 
 
-class EncoderError(CappaError):
-    """An output could not be written (ffmpeg failed, disk full, …)."""
+class OutputError(CappaError):
+    """An output could not be written (disk full, read-only folder, file-size limit, …)."""
+
+
+class EncoderError(OutputError):
+    """The encoder (ffmpeg) failed."""
+
+
+class OutputBusy(OutputError):
+    """Another process is writing the same output."""
 
 
 class Interrupted(CappaError):

@@ -20,10 +20,12 @@ from pathlib import Path
 import numpy as np
 
 from . import manifest
+from .commit import claim, commit, discard, remove_temporaries
 from .errors import CappaError, Interrupted, SceneError, raise_interrupted
+from .formats import check_not_inputs, files_of, format_of, manifest_path, resolve_output
 from .load import load_scene_text
 from .scene import Scene
-from .sinks import open_sink, resolve_output
+from .sinks import MIN_SEGMENT
 
 
 @dataclass(frozen=True)
@@ -54,9 +56,14 @@ class SceneSource:
 
 
 def select_frames(
-    total: int, frame_range: tuple[int, int] | None = None, shard: tuple[int, int] | None = None
+    total: int,
+    frame_range: tuple[int, int] | None = None,
+    shard: tuple[int, int] | None = None,
+    align: int = 1,
 ) -> range:
-    """Frames A..B (inclusive) of the run, then the i-th (1-based) of n contiguous chunks."""
+    """Frames A..B (inclusive) of the run, then the i-th (1-based) of n contiguous chunks, each
+    made of whole units of `align` frames (MP4 segments: [m·align, (m+1)·align), clipped to the
+    range), so that every split of the work encodes the same segments."""
     frames = range(total)
     if frame_range is not None:
         a, b = frame_range
@@ -67,11 +74,38 @@ def select_frames(
         i, n = shard
         if not 1 <= i <= n:
             raise SceneError(f"--shard {i}/{n}: needs 1 <= i <= n")
-        if n > len(frames):
-            raise SceneError(f"--shard {i}/{n}: only {len(frames)} frames to split into {n} shards")
-        size = len(frames)
-        frames = frames[size * (i - 1) // n : size * i // n]
+        units = len(unit_bounds(frames, align)) - 1
+        if n > units:
+            what = f"{units} frames" if align == 1 else f"{units} segments of {align} frames"
+            raise SceneError(f"--shard {i}/{n}: only {what} to split into {n} shards")
+        frames = split(frames, n, align)[i - 1]
     return frames
+
+
+def unit_bounds(frames: range, align: int) -> list[int]:
+    """Where the units of `align` frames in `frames` start, and where the last one ends. No unit
+    at either end is shorter than MIN_SEGMENT frames (it joins its neighbour): x264 delays the
+    timestamps of a stream by its B-frame depth only once it has that many frames, and segments
+    joined with different delays would not play at an even pace."""
+    start, stop = frames.start, frames.stop
+    inner = list(range((start // align + 1) * align, stop, align))
+    if align > 1:
+        while inner and inner[0] - start < MIN_SEGMENT:
+            inner.pop(0)
+        while inner and stop - inner[-1] < MIN_SEGMENT:
+            inner.pop()
+    return [start, *inner, stop]
+
+
+def split(frames: range, count: int, align: int = 1) -> list[range]:
+    """`frames` as `count` contiguous chunks of whole units, balanced by units (fewer chunks
+    where there are fewer units)."""
+    bounds = unit_bounds(frames, align)
+    units = len(bounds) - 1
+    count = min(count, units)
+    return [
+        range(bounds[units * c // count], bounds[units * (c + 1) // count]) for c in range(count)
+    ]
 
 
 @dataclass(frozen=True)
@@ -122,29 +156,36 @@ def context_for(device: int | None):
 
 def execute(job: Job, on_frame=None, started: float | None = None) -> Result:
     """Render a job here and now; CappaErrors propagate (the CLI turns them into exit codes)."""
+    started = time.perf_counter() if started is None else started
+    scene = job.scene.load()
+    o = scene.output
+    output = resolve_output(Path(job.output))
+    kind = format_of(output)
+    if job.shard is not None and not kind.splittable:
+        raise SceneError(f"-o {output}: a {kind.name.upper()} cannot be split into shards")
+    frames = select_frames(o.frames, job.frame_range, job.shard, kind.segment(o.segment))
+    manifest_file = manifest_path(output, frames, o.frames)
+    check_not_inputs(output, manifest_file, [job.scene.source, *manifest.input_files(scene)])
+    # A sequence is claimed by its manifest (shards of one pattern run side by side), a file
+    # by itself; either way the lock covers the files and the manifest.
+    owned = files_of(output, frames) + [manifest_file]
+    with claim(manifest_file if kind.sequence else output, stale=[p.name for p in owned]):
+        return _render_claimed(job, scene, output, frames, manifest_file, on_frame, started)
+
+
+def _render_claimed(job, scene, output, frames, manifest_file, on_frame, started) -> Result:
     from .gl.context import context_info
     from .gl.renderer import Renderer
     from .pipeline import render_to_sink
 
-    started = time.perf_counter() if started is None else started
-    scene = job.scene.load()
-    o = scene.output
-    frames = select_frames(o.frames, job.frame_range, job.shard)
-    output = resolve_output(Path(job.output))
-    manifest_file = manifest.manifest_path(output, frames, o.frames)
+    o, kind = scene.output, format_of(output)
     expected = manifest.work(scene, frames, job.pass_name)
-    is_video = output.suffix.lower() != ".png"
     todo = frames
-    if (
-        job.resume
-        and is_video
-        and manifest.is_complete_output(manifest.read(manifest_file), expected, output)
-    ):
-        todo = range(0)
-    if job.resume and not is_video:
-        from .sinks import PngSequence
-
-        done = manifest.frames_done(output, expected, PngSequence(output).frame_path)
+    if job.resume and not kind.sequence:
+        if manifest.is_complete_output(manifest.read(manifest_file), expected, output):
+            todo = range(0)
+    if job.resume and kind.sequence:
+        done = manifest.frames_done(output, expected, lambda k: files_of(output, [k])[0])
         todo = [k for k in frames if k not in done]
 
     result = Result(job.label, str(output), "skipped", host=f"{platform.node()}:{os.getpid()}")
@@ -160,13 +201,19 @@ def execute(job: Job, on_frame=None, started: float | None = None) -> Result:
                 scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
             )
             record["used"] = renderer.used  # where the GL could not do what the scene asks
-            sink = open_sink(output, o.width, o.height, o.fps, o.crf, o.preset)
-            if not is_video:  # PNGs land one by one: say what they belong to from the start
+            starts = unit_bounds(frames, kind.segment(o.segment))[:-1]
+            sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts)
+            if kind.sequence:  # PNGs land one by one: say what they belong to from the start
                 manifest.write(manifest_file, record)
             stats = render_to_sink(scene, renderer, todo, sink, on_frame, started)
-            manifest.write(
-                manifest_file, manifest.finish(record, output, stats.wall_s, stats.first_frame_s)
-            )
+            content = stats.files[0][0] if stats.files else None
+            try:
+                final = manifest.finish(record, output, stats.wall_s, stats.first_frame_s, content)
+                manifest_temp = manifest.write_temporary(manifest_file, final)
+            except BaseException:
+                discard(*(temp for temp, _ in stats.files))
+                raise
+            commit([*stats.files, (manifest_temp, manifest_file)])
             result.status, result.frames = "ok", stats.frames
             result.first_frame_s = stats.first_frame_s
         if job.thumbnail is not None:
@@ -239,6 +286,8 @@ def run_job(job: Job, in_worker: bool = True, on_frame=None) -> Result:
         if not in_worker:
             raise
         _stopping = True
+        if _frames_done is not None:  # a local worker process: its one job made them all
+            remove_temporaries()
         error = exc if isinstance(exc, Interrupted) else Interrupted("interrupted by SIGINT")
         return failed(job, str(error), error.exit_code, started)
     except CappaError as exc:

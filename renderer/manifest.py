@@ -2,7 +2,9 @@
 
 `--resume` trusts an output only when its manifest says it is complete, for the same resolved scene
 (hashed with the assets' contents, not their paths, so two checkouts agree), the same frames, the
-same pass and the same cappa version, and the file on disk is the size the manifest recorded.
+same pass and the same cappa version, and the file on disk has the sha256 the manifest recorded.
+A manifest is read through a schema: one that does not fit it (hand-edited, truncated, another
+tool's) is no manifest at all, so it can never make cappa skip work or do unbounded work.
 """
 
 from __future__ import annotations
@@ -16,9 +18,14 @@ import platform
 from datetime import UTC, datetime
 from pathlib import Path
 
+import pydantic
+
 from . import __version__
-from .scene import Scene
-from .sinks import temporary_beside
+from .commit import commit, temporary_beside, writing
+from .errors import SceneError
+from .scene import MAX_FRAMES, Scene
+
+MAX_BYTES = 4 << 20  # a manifest is a few KB; a bigger file is not one of ours
 
 
 def scene_dict(scene: Scene) -> dict:
@@ -40,6 +47,17 @@ def file_digest(path: str | Path) -> str:
     return _file_digest(str(path), st.st_mtime_ns, st.st_size)
 
 
+def content_digest(path: str | Path) -> str:
+    """sha256 of a file as it is now (never cached: this is what --resume trusts)."""
+    return _file_digest.__wrapped__(str(path), 0, 0)
+
+
+def input_files(scene: Scene) -> list[str]:
+    """The asset files a scene reads (an output must never replace one)."""
+    t, b = scene.terrain, scene.balloons
+    return [t.heightmap, *t.textures, b.basket_texture, *b.envelope_textures]
+
+
 def scene_hash(scene: Scene) -> str:
     """sha256 of the resolved scene, assets by content (not path); the name draws nothing."""
     data = scene_dict(scene)
@@ -54,13 +72,9 @@ def scene_hash(scene: Scene) -> str:
 
 
 def manifest_path(output: Path, frames: range | None = None, total: int | None = None) -> Path:
-    """OUT.json; a PNG sequence rendered in part has one per part (OUT.A-B.json), so shards
-    writing into the same numbered pattern never overwrite each other's manifest."""
-    output = Path(output)
-    partial = frames is not None and total is not None and len(frames) != total
-    if output.suffix.lower() == ".png" and partial:
-        return output.with_name(f"{output.name}.{frames[0]}-{frames[-1]}.json")
-    return output.with_name(output.name + ".json")
+    from .formats import manifest_path as path_of
+
+    return path_of(output, frames, total)
 
 
 def frames_entry(frames: range) -> dict:
@@ -94,7 +108,11 @@ def new_manifest(scene: Scene, source: str, overrides, output: Path, key: dict, 
     }
 
 
-def finish(manifest: dict, output: Path, wall_s: float, first_frame_s: float) -> dict:
+def finish(
+    manifest: dict, output: Path, wall_s: float, first_frame_s: float, content: Path | None = None
+) -> dict:
+    """The complete manifest; `content`: the finished file of a single-file output (still under
+    its temporary name), whose size and sha256 it records."""
     frames = manifest["frames"]["count"]
     manifest = dict(manifest, complete=True, finished=_now())
     manifest["timings"] = {
@@ -102,12 +120,16 @@ def finish(manifest: dict, output: Path, wall_s: float, first_frame_s: float) ->
         "fps": round(frames / wall_s, 3) if wall_s > 0 else None,
         "first_frame_s": round(first_frame_s, 3),
     }
-    if output.suffix.lower() != ".png":
-        manifest["size_bytes"] = output.stat().st_size
+    if content is not None:
+        manifest.update(describe_content(content))
     return manifest
 
 
-def merge(parts: list[dict], output: Path) -> dict:
+def describe_content(content: Path) -> dict:
+    return {"size_bytes": content.stat().st_size, "sha256": content_digest(content)}
+
+
+def merge(parts: list[dict], output: Path, content: Path | None = None) -> dict:
     """One manifest for consecutive parts of the same work (a join, or a chunked render)."""
     head, tail = parts[0], parts[-1]
     record = dict(head, output=str(output), complete=all(p.get("complete") for p in parts))
@@ -120,28 +142,85 @@ def merge(parts: list[dict], output: Path) -> dict:
     wall = sum((p.get("timings") or {}).get("wall_s") or 0 for p in parts)
     record["timings"] = {"wall_s": round(wall, 3), "parts": [p.get("timings") for p in parts]}
     record.pop("size_bytes", None)
-    if output.suffix.lower() != ".png":
-        record["size_bytes"] = output.stat().st_size
+    record.pop("sha256", None)
+    if content is not None:
+        record.update(describe_content(content))
     return record
+
+
+def write_temporary(path: Path, manifest: dict) -> Path:
+    """The manifest, complete, in a temporary file beside `path` (committed with its output)."""
+    temp = temporary_beside(path)
+    try:
+        with writing(path):
+            temp.write_text(json.dumps(manifest, indent=2) + "\n")
+    except BaseException:
+        temp.unlink(missing_ok=True)
+        raise
+    return temp
 
 
 def write(path: Path, manifest: dict) -> None:
     """Atomically, like every output."""
-    temp = temporary_beside(path)
-    try:
-        temp.write_text(json.dumps(manifest, indent=2) + "\n")
-        os.replace(temp, path)
-    except BaseException:
-        temp.unlink(missing_ok=True)
-        raise
+    commit([(write_temporary(path, manifest), path)])
 
 
-def read(path: Path) -> dict | None:
+class _Frames(pydantic.BaseModel):
+    model_config = pydantic.ConfigDict(strict=True, extra="forbid")
+    first: int = pydantic.Field(ge=0, lt=MAX_FRAMES)
+    last: int = pydantic.Field(ge=0, lt=MAX_FRAMES)
+    count: int = pydantic.Field(ge=1, le=MAX_FRAMES)
+
+    @pydantic.model_validator(mode="after")
+    def _consistent(self):
+        if self.count != self.last - self.first + 1:
+            raise ValueError("count is not last - first + 1")
+        return self
+
+
+class _Manifest(pydantic.BaseModel):
+    """What cappa reads back from a manifest (the rest is for people)."""
+
+    model_config = pydantic.ConfigDict(strict=True, extra="allow")
+    complete: bool
+    frames: _Frames
+    cappa: str | None = None
+    scene_hash: str | None = None
+    pass_: str | None = pydantic.Field(None, alias="pass")
+    size_bytes: int | None = pydantic.Field(None, ge=0)
+    sha256: str | None = pydantic.Field(None, pattern="^[0-9a-f]{64}$")
+
+
+def check(data) -> str | None:
+    """None if `data` is a manifest cappa can trust the shape of, else the first problem."""
     try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, ValueError):
+        _Manifest.model_validate(data)
+    except pydantic.ValidationError as exc:
+        error = exc.errors()[0]
+        where = ".".join(str(p) for p in error["loc"]) or "the top level"
+        return f"{where}: {error['msg']}"
+    return None
+
+
+def read(path: Path, strict: bool = False) -> dict | None:
+    """The manifest at `path`, or None if there is none or (unless `strict`: a SceneError) it is
+    not a valid one."""
+    problem = None
+    try:
+        if Path(path).stat().st_size > MAX_BYTES:
+            problem = f"larger than {MAX_BYTES >> 20} MB"
+        else:
+            data = json.loads(Path(path).read_bytes())
+            problem = check(data)
+    except FileNotFoundError:
         return None
-    return data if isinstance(data, dict) else None
+    except (OSError, ValueError, RecursionError) as exc:
+        problem = f"unreadable ({exc.strerror if isinstance(exc, OSError) else 'not JSON'})"
+    if problem is None:
+        return data
+    if strict:
+        raise SceneError(f"{path}: not a valid cappa manifest: {problem}")
+    return None
 
 
 def same_work(manifest: dict | None, expected: dict) -> bool:
@@ -155,17 +234,20 @@ def is_complete_output(manifest: dict | None, expected: dict, output: Path) -> b
     """A finished video/GIF of exactly the expected work and frames, intact on disk."""
     if not same_work(manifest, expected) or not manifest.get("complete"):
         return False
-    if manifest.get("frames") != expected["frames"]:
+    if manifest.get("frames") != expected["frames"] or manifest.get("sha256") is None:
         return False
     try:
-        return output.stat().st_size == manifest.get("size_bytes")
+        if output.stat().st_size != manifest.get("size_bytes"):
+            return False  # cheap to see; the hash below is what decides
+        return content_digest(output) == manifest["sha256"]
     except OSError:
         return False
 
 
 def frames_done(output: Path, expected: dict, frame_path) -> set[int]:
     """Frames of a PNG sequence already on disk from the same work: any manifest of this pattern
-    (complete or not; each PNG is renamed into place only when whole) that covers them."""
+    (complete or not; each PNG is renamed into place only when whole) that covers them. Only the
+    expected frames are looked at, whatever a manifest claims."""
     folder, prefix = output.parent, output.name + "."
     done: set[int] = set()
     if not folder.is_dir():
@@ -176,10 +258,8 @@ def frames_done(output: Path, expected: dict, frame_path) -> set[int]:
         manifest = read(entry)
         if not same_work(manifest, expected):
             continue
-        span = manifest.get("frames") or {}
-        first, last = span.get("first"), span.get("last")
-        if not (isinstance(first, int) and isinstance(last, int)):
-            continue
+        span, wanted = manifest["frames"], expected["frames"]
+        first, last = max(span["first"], wanted["first"]), min(span["last"], wanted["last"])
         done.update(k for k in range(first, last + 1) if frame_path(k).is_file())
     return done
 

@@ -19,7 +19,7 @@ import numpy as np
 from .errors import Interrupted, raise_interrupted
 from .motion import frame_state
 from .scene import Scene
-from .sinks import FrameSink
+from .sinks import FrameSink, Pairs
 
 _STOP = None
 
@@ -29,6 +29,7 @@ class RenderStats:
     frames: int
     wall_s: float
     first_frame_s: float
+    files: Pairs  # the sink's finished temporary files and their targets, to commit
 
     @property
     def fps(self) -> float:
@@ -90,7 +91,8 @@ def render_to_sink(
     on_frame: Callable[[int], None] | None = None,
     started: float | None = None,
 ) -> RenderStats:
-    """Render `frames` (indices into the full run) into `sink`; commit it only if all succeed."""
+    """Render `frames` (indices into the full run) into `sink` and finish it; the caller commits
+    the finished files (with their manifest), or the sink is aborted if anything fails."""
     started = time.perf_counter() if started is None else started
     frames = list(frames)
     depth = 2 * sink.workers + 1
@@ -114,7 +116,7 @@ def render_to_sink(
             if on_frame:
                 on_frame(done)
         writers.join()
-        sink.close()
+        files = sink.finish()
     except KeyboardInterrupt:
         _abort(writers, sink)
         raise Interrupted("interrupted by SIGINT") from None
@@ -124,7 +126,7 @@ def render_to_sink(
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    return RenderStats(len(frames), time.perf_counter() - started, first_frame_s)
+    return RenderStats(len(frames), time.perf_counter() - started, first_frame_s, files)
 
 
 def _abort(writers: _Writers, sink: FrameSink) -> None:

@@ -56,6 +56,9 @@ class Output:
     fxaa: bool = True  # FXAA on the final picture (the beauty pass only)
     crf: Annotated[int, Field(ge=0, le=51)] = 20
     preset: Preset = "veryfast"
+    # MP4: frames per independently encoded segment (closed GOP; a split falls on their bounds);
+    # 60 costs ~N% in size against one continuous encode (benchmarks/README.md)
+    segment: Annotated[int, Field(ge=3, le=MAX_FRAMES)] = 60
 
     def __post_init__(self) -> None:
         if self.width * self.height > MAX_PIXELS:

@@ -1,14 +1,22 @@
 """Where frames go: an MP4 or GIF through ffmpeg, or a PNG sequence. Scene-agnostic.
 
-Nothing is lost: every file is written under a temporary name beside its target and renamed only
-when complete, so a failure or an interrupt never leaves a truncated file at the output path nor
-replaces an earlier good one.
+Nothing is lost: a sink writes under temporary names beside its target; `finish` completes them
+and hands back (temporary, target) pairs that the caller commits together with the manifest
+(commit.py), `abort` removes them. A PNG sequence commits each frame as it lands.
+
+An MP4 is a run of fixed segments: frames [m·S, (m+1)·S) (absolute frame numbers, S frames a
+segment; jobs.unit_bounds says where a clip's first and last ones end) are encoded by an encoder
+of their own, so each segment starts with an IDR frame and its
+bytes depend only on its frames and settings (x264 with a fixed thread count is deterministic).
+The segments are joined by stream copy, bit-exactly, so any split of the work into parts whose
+bounds fall on segment bounds gives the same file, byte for byte.
 """
 
 from __future__ import annotations
 
-import os
+import bisect
 import re
+import shutil
 import subprocess
 import tempfile
 from pathlib import Path
@@ -16,40 +24,39 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from . import ffmpeg
+from .commit import commit, temporary_beside, writing
 from .errors import EncoderError, SceneError
 
 PNG_COMPRESSION = 1  # ~3× faster than Pillow's default 6 for ~20% larger files (benchmarks/)
+MIN_SEGMENT = 3  # frames: x264's largest B-frame delay (b-pyramid) + 1
+X264_THREADS = 4  # fixed, so every machine makes the same bytes (x264 is deterministic per count)
 _PADDING = re.compile(r"#+")
-_UMASK = os.umask(0)
-os.umask(_UMASK)
+Pairs = list[tuple[Path, Path]]
 
 
-def temporary_beside(target: Path) -> Path:
-    """A fresh hidden name in the target's folder (same file system, so the rename is atomic)."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(
-        prefix=f".{target.stem}.", suffix=f".partial{target.suffix}", dir=target.parent
-    )
-    os.close(fd)
-    os.chmod(name, 0o666 & ~_UMASK)  # what a plain open() would have made, not mkstemp's 0600
-    return Path(name)
+def encode_png(path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESSION) -> Path:
+    """One RGB(A) frame to a complete, fsynced temporary PNG beside `path`; returns its name."""
+    temp = temporary_beside(path)
+    try:
+        with writing(path):
+            Image.fromarray(np.ascontiguousarray(frame[..., :3])).save(
+                temp, format="PNG", compress_level=compress_level
+            )
+    except BaseException:
+        temp.unlink(missing_ok=True)
+        raise
+    return temp
 
 
 def write_png(path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESSION) -> None:
     """One RGB(A) frame to a PNG, atomically."""
-    temp = temporary_beside(path)
-    try:
-        Image.fromarray(np.ascontiguousarray(frame[..., :3])).save(
-            temp, format="PNG", compress_level=compress_level
-        )
-        os.replace(temp, path)
-    except BaseException:
-        temp.unlink(missing_ok=True)
-        raise
+    commit([(encode_png(path, frame, compress_level), path)])
 
 
 class FrameSink:
-    """Receives frames (H×W×4 uint8, top row first) by index; `close` commits, `abort` undoes."""
+    """Receives frames (H×W×4 uint8, top row first) by index. `finish` completes the temporary
+    files and returns what to commit; `abort` undoes; `close` is `finish` + commit."""
 
     workers = 1  # how many threads may call write() at once (1: in index order)
     path: Path
@@ -57,11 +64,14 @@ class FrameSink:
     def write(self, index: int, frame: np.ndarray) -> None:
         raise NotImplementedError
 
-    def close(self) -> None:
-        pass
+    def finish(self) -> Pairs:
+        return []
 
     def abort(self) -> None:
         pass
+
+    def close(self) -> None:
+        commit(self.finish())
 
 
 class PngSequence(FrameSink):
@@ -77,47 +87,32 @@ class PngSequence(FrameSink):
             )
         self.path = pattern
         self.compress_level = compress_level
-        pattern.parent.mkdir(parents=True, exist_ok=True)
+        with writing(pattern):
+            pattern.parent.mkdir(parents=True, exist_ok=True)
 
     def frame_path(self, index: int) -> Path:
-        name = _PADDING.sub(lambda m: f"{index:0{len(m.group(0))}d}", self.path.name, count=1)
-        return self.path.parent / name
+        return self.path.parent / frame_name(self.path.name, index)
 
     def write(self, index: int, frame: np.ndarray) -> None:
         write_png(self.frame_path(index), frame, self.compress_level)
 
 
-class FfmpegSink(FrameSink):
-    """Raw RGBA frames into an ffmpeg process (imageio-ffmpeg's bundled binary)."""
+def frame_name(pattern: str, index: int) -> str:
+    return _PADDING.sub(lambda m: f"{index:0{len(m.group(0))}d}", pattern, count=1)
 
-    def __init__(self, path: Path, width: int, height: int, fps: float, codec_args: list[str]):
-        import imageio_ffmpeg
 
-        self.path = path
-        self.temp = temporary_beside(path)
+class _Encoder:
+    """One ffmpeg process turning raw RGBA frames on its stdin into `output`."""
+
+    def __init__(self, output: Path, target: Path, width: int, height: int, fps: float,
+                 codec_args: list[str], container: str):  # fmt: skip
+        self.output, self.target = output, target
         self.log = tempfile.TemporaryFile()
         command = [
-            imageio_ffmpeg.get_ffmpeg_exe(),
-            "-hide_banner",
-            "-loglevel",
-            "error",
-            "-y",
-            "-f",
-            "rawvideo",
-            "-pix_fmt",
-            "rgba",
-            "-s",
-            f"{width}x{height}",
-            "-r",
-            f"{fps}",
-            "-i",
-            "pipe:0",
-            "-an",
-            *codec_args,
-            "-f",
-            self.container,
-            str(self.temp),
-        ]
+            ffmpeg.exe(), "-hide_banner", "-loglevel", "error", "-y",
+            "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-r", f"{fps}",
+            "-i", "pipe:0", "-an", *codec_args, "-f", container, str(output),
+        ]  # fmt: skip
         try:
             # Its own session: a Ctrl-C in the terminal reaches cappa, which stops ffmpeg itself
             # after removing the partial file, instead of ffmpeg dying half-way on its own.
@@ -129,129 +124,134 @@ class FfmpegSink(FrameSink):
                 start_new_session=True,
             )
         except OSError as exc:
-            self.temp.unlink(missing_ok=True)
-            raise EncoderError(f"cannot start ffmpeg: {exc}") from None
+            self.log.close()
+            raise EncoderError(f"cannot start ffmpeg for {target}: {exc}") from None
 
-    container = "mp4"
-
-    def _ffmpeg_said(self) -> str:
+    def _failure(self) -> EncoderError:
         self.log.seek(0)
-        lines = self.log.read().decode(errors="replace").strip().splitlines()
-        return "; ".join(lines[-5:]) or f"exit status {self.process.returncode}"
+        said = ffmpeg.reason(self.log.read().decode(errors="replace"), self.process.returncode)
+        return EncoderError(f"ffmpeg failed writing {self.target}: {said}")
 
-    def write(self, index: int, frame: np.ndarray) -> None:
+    def write(self, frame: np.ndarray) -> None:
         try:
             self.process.stdin.write(memoryview(frame).cast("B"))
-        except (BrokenPipeError, OSError):
+        except OSError:
             self.process.wait()
-            raise EncoderError(
-                f"ffmpeg failed writing {self.path}: {self._ffmpeg_said()}"
-            ) from None
+            raise self._failure() from None
 
-    def close(self) -> None:
+    def end_input(self) -> None:
         try:
             self.process.stdin.close()
         except OSError:
             pass
+
+    def wait(self) -> None:
+        """Until the file is complete; an EncoderError if ffmpeg failed."""
+        self.end_input()
         if self.process.wait() != 0:
-            message = self._ffmpeg_said()
-            self.temp.unlink(missing_ok=True)
-            raise EncoderError(f"ffmpeg failed writing {self.path}: {message}")
-        os.replace(self.temp, self.path)
+            raise self._failure()
         self.log.close()
 
-    def abort(self) -> None:
+    def kill(self) -> None:
         if self.process.poll() is None:
             self.process.kill()
-        try:
-            self.process.stdin.close()
-        except OSError:
-            pass
+        self.end_input()
         self.process.wait()
-        self.temp.unlink(missing_ok=True)
         self.log.close()
 
 
-class Mp4Sink(FfmpegSink):
-    """H.264, yuv420p, moov atom first (+faststart) so it plays while downloading. Converted with
-    BT.709's matrix and tagged BT.709, as players assume for HD video: untagged, swscale's BT.601
-    default would shift reds and greens in every HD player."""
+class GifSink(FrameSink):
+    """An animated GIF with one palette made for the whole clip."""
 
-    def __init__(self, path: Path, width: int, height: int, fps: float, crf: int, preset: str):
+    def __init__(self, path: Path, width: int, height: int, fps: float):
+        self.path = path
+        self.temp = temporary_beside(path)
+        palette = "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer"
+        try:
+            self.encoder = _Encoder(
+                self.temp, path, width, height, fps, ["-vf", palette, "-loop", "0"], "gif"
+            )
+        except BaseException:
+            self.temp.unlink(missing_ok=True)
+            raise
+
+    def write(self, index: int, frame: np.ndarray) -> None:
+        self.encoder.write(frame)
+
+    def finish(self) -> Pairs:
+        try:
+            self.encoder.wait()
+        except BaseException:
+            self.abort()
+            raise
+        return [(self.temp, self.path)]
+
+    def abort(self) -> None:
+        self.encoder.kill()
+        self.temp.unlink(missing_ok=True)
+
+
+def h264_args(crf: int, preset: str) -> list[str]:
+    """H.264, yuv420p, converted with BT.709's matrix and tagged BT.709, as players assume for HD
+    video (untagged, swscale's BT.601 default would shift reds and greens in every HD player).
+    A fixed thread count and bit-exact flags: the same frames give the same bytes anywhere."""
+    return [
+        "-c:v", "libx264", "-preset", preset, "-crf", str(crf), "-threads", str(X264_THREADS),
+        "-vf", "scale=out_color_matrix=bt709:out_range=tv,"
+               "setparams=colorspace=bt709:color_primaries=bt709:color_trc=bt709:range=tv",
+        "-pix_fmt", "yuv420p", *ffmpeg.BITEXACT,
+    ]  # fmt: skip
+
+
+class Mp4Sink(FrameSink):
+    """H.264 in segments, the n-th starting at frame `starts[n]`, joined with the moov atom first
+    (+faststart) so it plays while downloading. Frames must come in index order."""
+
+    def __init__(self, path: Path, width: int, height: int, fps: float, crf: int, preset: str,
+                 starts: list[int] | tuple[int, ...] = (0,)):  # fmt: skip
         if width % 2 or height % 2:
             raise SceneError(
                 f"-o {path}: H.264 (yuv420p) needs even dimensions, got "
                 f"{width}x{height}; set output.width/height (or --size) to even values"
             )
-        super().__init__(
-            path,
-            width,
-            height,
-            fps,
-            [
-                "-c:v",
-                "libx264",
-                "-preset",
-                preset,
-                "-crf",
-                str(crf),
-                "-vf",
-                "scale=out_color_matrix=bt709:out_range=tv,"
-                "setparams=colorspace=bt709:color_primaries=bt709:color_trc=bt709:range=tv",
-                "-pix_fmt",
-                "yuv420p",
-                "-movflags",
-                "+faststart",
-            ],
-        )
+        self.path, self.starts = path, list(starts)
+        self.settings = (width, height, fps, h264_args(crf, preset))
+        self.folder = temporary_beside(path, suffix=".d", folder=True)
+        self.encoders: dict[int, _Encoder] = {}  # by segment number, in order
+        self.temp: Path | None = None
 
+    def segment_path(self, number: int) -> Path:
+        return self.folder / f"segment-{number:07d}.mp4"
 
-class GifSink(FfmpegSink):
-    """An animated GIF with one palette made for the whole clip."""
+    def write(self, index: int, frame: np.ndarray) -> None:
+        number = max(0, bisect.bisect_right(self.starts, index) - 1)
+        if number not in self.encoders:
+            for earlier in self.encoders.values():
+                earlier.end_input()  # it finishes while the next segment encodes
+            width, height, fps, args = self.settings
+            self.encoders[number] = _Encoder(
+                self.segment_path(number), self.path, width, height, fps, args, "mp4"
+            )
+        self.encoders[number].write(frame)
 
-    container = "gif"
+    def finish(self) -> Pairs:
+        try:
+            for encoder in self.encoders.values():
+                encoder.wait()
+            if not self.encoders:
+                raise EncoderError(f"{self.path}: no frames to encode")
+            self.temp = temporary_beside(self.path)
+            segments = [self.segment_path(n) for n in self.encoders]
+            ffmpeg.join(segments, self.temp, self.folder / "segments.txt")
+        except BaseException:
+            self.abort()
+            raise
+        shutil.rmtree(self.folder, ignore_errors=True)
+        return [(self.temp, self.path)]
 
-    def __init__(self, path: Path, width: int, height: int, fps: float):
-        super().__init__(
-            path,
-            width,
-            height,
-            fps,
-            [
-                "-vf",
-                "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer",
-                "-loop",
-                "0",
-            ],
-        )
-
-
-def resolve_output(path: Path) -> Path:
-    """A folder (an existing one, or a name without a suffix) means frame_####.png inside it."""
-    if path.suffix.lower() in (".mp4", ".gif", ".png"):
-        return path
-    if path.is_dir() or not path.suffix:
-        return path / "frame_####.png"
-    raise SceneError(
-        f"-o {path}: unknown output type '{path.suffix}' (use .mp4, .gif, "
-        "frames/frame_####.png or a folder)"
-    )
-
-
-def open_sink(
-    path: Path,
-    width: int,
-    height: int,
-    fps: float,
-    crf: int = 20,
-    preset: str = "veryfast",
-    png_compression: int = PNG_COMPRESSION,
-) -> FrameSink:
-    """The sink a path asks for: *.mp4, *.gif, a '#' pattern *.png, or a folder of PNGs."""
-    path = resolve_output(path)
-    suffix = path.suffix.lower()
-    if suffix == ".mp4":
-        return Mp4Sink(path, width, height, fps, crf, preset)
-    if suffix == ".gif":
-        return GifSink(path, width, height, fps)
-    return PngSequence(path, png_compression)
+    def abort(self) -> None:
+        for encoder in self.encoders.values():
+            encoder.kill()
+        shutil.rmtree(self.folder, ignore_errors=True)
+        if self.temp is not None:
+            self.temp.unlink(missing_ok=True)

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import signal
 import time
+from pathlib import Path
 
 import imageio.v3 as iio
 import numpy as np
@@ -19,11 +21,15 @@ from renderer.resources import DEFAULT_SCENE
 from renderer.variants import parse_axis, plan
 from tests.conftest import SMALL, cappa, long_cappa, tiny
 
-LOSSLESS = [*SMALL, "output.crf=0"]  # x264 lossless: decoded frames compare exactly
+SEGMENTS = [*SMALL, "output.segment=3"]  # MP4 segments of 3 frames: tiny clips split in several
 
 
 def decoded(path) -> np.ndarray:
     return np.stack(list(iio.imiter(path)))
+
+
+def sha256(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 # --- pure planning -------------------------------------------------------------------------------
@@ -105,7 +111,7 @@ def test_frame_range_shard_and_full_run_give_byte_identical_pngs(tmp_path):
 
 
 def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
-    common = [DEFAULT_SCENE, *LOSSLESS, "--frames", 7]
+    common = [DEFAULT_SCENE, *SEGMENTS, "--frames", 7]
     assert cappa("render", *common, "-o", tmp_path / "full.mp4").returncode == 0
     for i in (1, 2):
         result = cappa("render", *common, "--shard", f"{i}/2", "-o", tmp_path / "v.mp4")
@@ -118,9 +124,8 @@ def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
         count_frames(tmp_path / "junk.mp4")
     joined = cappa("concat", *parts, "-o", tmp_path / "joined.mp4")
     assert joined.returncode == 0, joined.stderr
-    full, join = decoded(tmp_path / "full.mp4"), decoded(tmp_path / "joined.mp4")
-    assert join.shape == full.shape == (7, 54, 96, 3)
-    assert np.array_equal(join, full)
+    assert decoded(tmp_path / "joined.mp4").shape == (7, 54, 96, 3)
+    assert sha256(tmp_path / "joined.mp4") == sha256(tmp_path / "full.mp4")  # the same bytes
     record = json.loads((tmp_path / "joined.mp4.json").read_text())
     assert record["frames"] == {"first": 0, "last": 6, "count": 7} and record["complete"]
 
@@ -137,12 +142,12 @@ def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
 
 
 def test_chunked_render_in_two_processes_equals_the_single_process_run(tmp_path):
-    common = [DEFAULT_SCENE, *LOSSLESS, "--frames", 6]
+    common = [DEFAULT_SCENE, *SEGMENTS, "--frames", 6]
     assert cappa("render", *common, "-o", tmp_path / "one.mp4").returncode == 0
     result = cappa("render", *common, "--jobs", 2, "-o", tmp_path / "two.mp4", "--json")
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["chunks"] == 2
-    assert np.array_equal(decoded(tmp_path / "two.mp4"), decoded(tmp_path / "one.mp4"))
+    assert sha256(tmp_path / "two.mp4") == sha256(tmp_path / "one.mp4")
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "one.mp4", "one.mp4.json", "two.mp4", "two.mp4.json",  # the parts are gone
     ]  # fmt: skip
@@ -172,6 +177,11 @@ def test_manifest_says_what_was_rendered_and_resume_trusts_only_a_matching_whole
     assert status("--seed", 8) == "skipped"
     out.write_bytes(out.read_bytes()[:-10])  # damaged: size no longer matches
     assert status("--seed", 8) == "ok"
+    data = bytearray(out.read_bytes())
+    data[len(data) // 2] ^= 0xFF  # damaged, same size: only the sha256 sees it
+    out.write_bytes(bytes(data))
+    assert status("--seed", 8) == "ok"
+    assert json.loads((tmp_path / "v.mp4.json").read_text())["sha256"] == sha256(out)
 
 
 def test_resume_of_a_png_sequence_renders_only_the_missing_frames(tmp_path):
@@ -186,6 +196,61 @@ def test_resume_of_a_png_sequence_renders_only_the_missing_frames(tmp_path):
     after = {p.name: p.stat().st_mtime_ns for p in pattern.parent.glob("*.png")}
     assert after.keys() == before.keys()
     assert sorted(n for n in after if after[n] != before[n]) == ["f_02.png", "f_05.png"]
+
+
+def test_a_second_render_to_the_same_output_is_refused_and_the_first_finishes_intact(tmp_path):
+    out = tmp_path / "v.mp4"
+    first = long_cappa(
+        "render", DEFAULT_SCENE, *SMALL, "--frames", 90, "--jobs", 1, "-o", out,
+        started=lambda: (tmp_path / ".v.mp4.lock").exists(),
+    )  # fmt: skip
+    for extra in ([], ["--jobs", 2], ["--resume"]):
+        second = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 4, *extra, "-o", out)
+        assert second.returncode == 1, second.stderr
+        assert "another cappa process is writing it" in second.stderr
+        assert len(second.stderr.strip().splitlines()) == 1
+    concat = cappa("concat", out, "-o", out)
+    assert concat.returncode == 2  # the output cannot be one of the parts
+    _, stderr = first.communicate(timeout=300)
+    assert first.returncode == 0, stderr
+    assert len(decoded(out)) == 90
+    assert json.loads((tmp_path / "v.mp4.json").read_text())["sha256"] == sha256(out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4", "v.mp4.json"]
+
+
+def test_default_outputs_stay_in_out_and_never_replace_an_input(tmp_path):
+    work = tmp_path / "work"
+    work.mkdir()
+    scene = work / "s.yaml"
+    for name, made in [("../../escaped", "escaped"), ("/tmp/abs", "tmp_abs"), ("", "scene")]:
+        scene.write_text(f'name: "{name}"\n')
+        result = cappa("render", scene, *SMALL, "--frames", 1, cwd=work)
+        assert result.returncode == 0, (name, result.stderr)
+        assert (work / "out" / f"{made}.mp4").is_file() and (work / "out" / f"{made}.mp4.json")
+    written = [p for p in tmp_path.rglob("*") if p.is_file() and p != scene]
+    assert all(p.parent == work / "out" for p in written), written
+    for scene_file, out in [("clip.mp4", "clip.mp4"), ("v.mp4.json", "v.mp4")]:
+        (work / scene_file).write_text("seed: 3\n")  # a YAML scene with an unlucky name
+        result = cappa("render", work / scene_file, *SMALL, "--frames", 1, "-o", work / out)
+        assert result.returncode == 2 and "would overwrite the input" in result.stderr
+        assert (work / scene_file).read_text() == "seed: 3\n"
+    asset = DEFAULT_SCENE.parent.parent / "assets" / "terrain_high.png"
+    before = asset.read_bytes()
+    still = cappa("still", DEFAULT_SCENE, *SMALL, "--frame", 0, "-o", asset)
+    assert still.returncode == 2 and "would overwrite the input" in still.stderr
+    assert asset.read_bytes() == before
+
+
+def test_variant_outputs_cannot_escape_their_folder_or_collide_by_case(tmp_path):
+    common = ["variants", DEFAULT_SCENE, *SMALL, "--frames", 1, "--list"]
+    escape = cappa(*common, "--matrix", "name=..,a", "-o", tmp_path / "out" / "{name}" / "v.mp4")
+    assert escape.returncode == 2 and "outside" in escape.stderr, escape.stderr
+    case = cappa(*common, "--matrix", "name=Foo,foo", "-o", tmp_path / "{name}.mp4")
+    assert case.returncode == 2 and "differ only in case" in case.stderr, case.stderr
+    sheet = cappa(*common, "--matrix", "seed=1,2", "-o", tmp_path / "s{seed}.png",
+                  "--contact-sheet", tmp_path / "S1.png")  # fmt: skip
+    assert sheet.returncode == 2 and "--contact-sheet" in sheet.stderr
+    assert not list(tmp_path.iterdir())
 
 
 # --- variants ------------------------------------------------------------------------------------
@@ -272,7 +337,7 @@ def test_interrupting_parallel_variants_leaves_no_partial_file(tmp_path, how):
 
 def test_dask_cluster_renders_the_same_frames_as_the_local_path(tmp_path):
     distributed = pytest.importorskip("distributed")
-    common = [DEFAULT_SCENE, *LOSSLESS, "--frames", 6]
+    common = [DEFAULT_SCENE, *SEGMENTS, "--frames", 6]
     assert cappa("render", *common, "-o", tmp_path / "local.mp4").returncode == 0
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
@@ -285,7 +350,7 @@ def test_dask_cluster_renders_the_same_frames_as_the_local_path(tmp_path):
         )  # fmt: skip
     assert render.returncode == 0, render.stderr
     assert "chunk 1/2: ok" in render.stderr and "chunk 2/2: ok" in render.stderr
-    assert np.array_equal(decoded(tmp_path / "d.mp4"), decoded(tmp_path / "local.mp4"))
+    assert sha256(tmp_path / "d.mp4") == sha256(tmp_path / "local.mp4")
     assert sweep.returncode == 0, sweep.stderr
     assert [r["status"] for r in json.loads(sweep.stdout)["variants"]] == ["ok", "ok"]
     assert np.array_equal(decoded(tmp_path / "v7.mp4"), decoded(tmp_path / "local.mp4"))  # seed 7
@@ -294,7 +359,8 @@ def test_dask_cluster_renders_the_same_frames_as_the_local_path(tmp_path):
 
 def test_a_long_render_on_a_cpu_splits_itself_across_the_cores(tmp_path):
     out = tmp_path / "v.mp4"
-    result = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 64, "-o", out, "--json")
+    args = [DEFAULT_SCENE, *SMALL, "output.segment=32", "--frames", 64, "-o", out, "--json"]
+    result = cappa("render", *args)
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
     cores = os.cpu_count() or 1

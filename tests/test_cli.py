@@ -101,7 +101,7 @@ def test_interrupt_leaves_no_partial_file_and_keeps_the_old_one(tmp_path):
 
 def test_sigterm_is_an_interrupt_too(tmp_path):
     out = tmp_path / "f" / "frame_####.png"
-    process = long_render(out, lambda: out.parent.exists() and any(out.parent.iterdir()))
+    process = long_render(out, lambda: out.parent.exists() and any(out.parent.glob("f*.png")))
     process.send_signal(signal.SIGTERM)
     process.communicate(timeout=60)
     assert process.returncode == 130

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import errno
+import shutil
+
 import imageio.v3 as iio
 import numpy as np
 import pytest
 
 from renderer.errors import EncoderError, SceneError
-from renderer.sinks import GifSink, Mp4Sink, PngSequence, open_sink
+from renderer.formats import open_sink
+from renderer.sinks import GifSink, Mp4Sink, PngSequence
 
 
 def frames(n: int, w: int = 64, h: int = 48):
@@ -80,10 +84,9 @@ def test_ffmpeg_failure_reports_ffmpeg_own_words(tmp_path):
     sink = Mp4Sink(path, 64, 48, 24, crf=18, preset="ultrafast")
     wrong = np.zeros((10, 10, 4), dtype=np.uint8)  # too short for a frame: ffmpeg sees a stub
     sink.write(0, wrong)
-    sink.process.stdin.close()
-    sink.process.wait()
-    with pytest.raises(EncoderError, match="ffmpeg"):
+    with pytest.raises(EncoderError, match="ffmpeg failed writing .*v.mp4") as failure:
         sink.close()
+    assert "\n" not in str(failure.value) and "version" not in str(failure.value)
     assert not path.exists()
     assert not list(tmp_path.iterdir())
 
@@ -117,3 +120,203 @@ def test_mp4_colours_survive_the_trip_and_are_tagged_bt709(tmp_path):
         text=True,
     )
     assert "yuv420p(tv, bt709" in probe.stderr
+
+
+# --- the commit step -----------------------------------------------------------------------------
+
+
+def _failing(real, on_call: int, calls: list):
+    """`real`, except that its `on_call`-th call fails as a full disk would."""
+
+    def wrapper(*args, **kwargs):
+        calls.append(args)
+        if len(calls) == on_call:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(*args, **kwargs)
+
+    return wrapper
+
+
+def _tiny_job(out, *extra):
+    from renderer.jobs import Job, SceneSource
+    from renderer.resources import DEFAULT_SCENE
+
+    small = ["output.width=64", "output.height=36", "output.frames=3", "output.segment=3", *extra]
+    return Job(SceneSource.from_path(DEFAULT_SCENE, small), str(out))
+
+
+def _snapshot(folder):
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.mark.parametrize(
+    "step", ["fsync 1", "fsync 2", "fsync 3", "replace 1", "replace 2", "backup", "manifest"]
+)
+def test_a_failure_at_any_step_of_the_commit_keeps_the_earlier_pair_byte_identical(
+    tmp_path, monkeypatch, step
+):
+    import os
+    from pathlib import Path
+
+    from renderer import manifest
+    from renderer.errors import OutputError
+    from renderer.jobs import execute
+
+    out = tmp_path / "v.mp4"
+    execute(_tiny_job(out))  # the earlier good video and its manifest
+    before = _snapshot(tmp_path)
+    assert sorted(before) == ["v.mp4", "v.mp4.json"]
+    name, _, n = step.partition(" ")
+    calls: list = []
+    if name == "manifest":
+        monkeypatch.setattr(Path, "write_text", _failing(Path.write_text, 1, calls))
+    elif name == "backup":  # no hard link, and no room for a copy either
+        monkeypatch.setattr(os, "link", _failing(os.link, 1, calls))
+        monkeypatch.setattr(shutil, "copy2", _failing(shutil.copy2, 1, []))
+    else:
+        monkeypatch.setattr(os, name, _failing(getattr(os, name), int(n), calls))
+    with pytest.raises(OutputError, match=r"cannot write .*No space left on device") as failure:
+        execute(_tiny_job(out, "seed=9"))  # another scene: other bytes
+    assert calls and "\n" not in str(failure.value)
+    monkeypatch.undo()
+    assert _snapshot(tmp_path) == before  # nothing replaced, nothing left behind
+    record = manifest.read(tmp_path / "v.mp4.json")
+    assert record["sha256"] == manifest.content_digest(out)
+
+
+def test_a_commit_interrupted_by_a_signal_still_completes_both_renames(tmp_path, monkeypatch):
+    import os
+    import signal
+
+    from renderer.commit import commit
+
+    pairs = []
+    for name in ("a.mp4", "a.mp4.json"):
+        (tmp_path / name).write_text("old")
+        (tmp_path / f".{name}.tmp").write_text("new")
+        pairs.append((tmp_path / f".{name}.tmp", tmp_path / name))
+    real, seen = os.replace, []
+
+    def replace_then_signal(src, dst):
+        real(src, dst)
+        if not seen:
+            seen.append(dst)
+            os.kill(os.getpid(), signal.SIGINT)  # held until both renames are done
+
+    monkeypatch.setattr(os, "replace", replace_then_signal)
+    with pytest.raises(KeyboardInterrupt):
+        commit(pairs)
+    assert [p.read_text() for _, p in pairs] == ["new", "new"]
+
+
+def test_stale_temporaries_of_a_killed_run_are_removed_and_others_kept(tmp_path):
+    from renderer.commit import claim, temporary_beside
+
+    out = tmp_path / "v.mp4"
+    stale = [temporary_beside(out), temporary_beside(out, suffix=".d", folder=True),
+             temporary_beside(tmp_path / "v.mp4.json")]  # fmt: skip
+    other = temporary_beside(tmp_path / "w.mp4")  # another output's: not ours to remove
+    (tmp_path / ".v.mp4.mine").write_text("a user's hidden file")
+    with claim(out, stale=["v.mp4.json"]):
+        assert not any(p.exists() for p in stale)
+    assert other.exists() and (tmp_path / ".v.mp4.mine").exists()
+    assert not (tmp_path / ".v.mp4.lock").exists()
+
+
+def test_a_second_claim_of_one_output_is_refused_in_one_line(tmp_path):
+    from renderer.commit import claim
+    from renderer.errors import OutputBusy
+
+    with claim(tmp_path / "v.mp4"):
+        with pytest.raises(OutputBusy, match="another cappa process is writing it"):
+            with claim(tmp_path / "v.mp4"):
+                pass
+    with claim(tmp_path / "v.mp4"):  # free again once released
+        pass
+
+
+# --- manifests through a schema ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "{}",
+        "[]",
+        "not json",
+        '{"complete": true, "frames": "0-3"}',
+        '{"complete": "yes", "frames": {"first": 0, "last": 3, "count": 4}}',
+        '{"complete": true, "frames": {"first": 0, "last": 1000000000000, "count": 4}}',
+        '{"complete": true, "frames": {"first": 0, "last": 3, "count": 9}}',
+        '{"complete": true, "frames": {"first": 0.0, "last": 3, "count": 4}}',
+        '{"complete": true, "frames": {"first": 0, "last": 3, "count": 4}, "sha256": 5}',
+        "[" * 100000,
+    ],
+)
+def test_a_malformed_manifest_is_no_manifest(tmp_path, text):
+    import time
+
+    from renderer import manifest
+    from renderer.errors import SceneError
+
+    path = tmp_path / "f_##.png.json"
+    path.write_text(text)
+    assert manifest.read(path) is None
+    with pytest.raises(SceneError, match="f_##.png.json: not a valid cappa manifest"):
+        manifest.read(path, strict=True)
+    expected = {"cappa": "x", "scene_hash": "h", "pass": "beauty",
+                "frames": {"first": 0, "last": 3, "count": 4}}  # fmt: skip
+    started = time.perf_counter()
+    assert manifest.frames_done(tmp_path / "f_##.png", expected, lambda k: tmp_path / "x") == set()
+    assert time.perf_counter() - started < 5  # never walks a range the manifest claims
+    assert not manifest.is_complete_output(manifest.read(path), expected, tmp_path / "v.mp4")
+
+
+# --- formats and where outputs go ----------------------------------------------------------------
+
+
+def test_every_format_is_one_entry_that_the_rest_reads(tmp_path):
+    from renderer.formats import FORMATS, format_of, manifest_path, resolve_output
+
+    assert set(FORMATS) == {".mp4", ".gif", ".png"}
+    assert format_of("a/B.MP4").joinable and not format_of("x.gif").splittable
+    assert format_of(resolve_output(tmp_path)).sequence
+    pattern = tmp_path / "f_##.png"
+    assert manifest_path(pattern, range(2, 4), 10).name == "f_##.png.2-3.json"
+    assert manifest_path(tmp_path / "v.mp4", range(2, 4), 10).name == "v.mp4.json"
+
+
+@pytest.mark.parametrize(
+    "name,expected",
+    [("cappadocia", "cappadocia"), ("../../x", "x"), ("/etc/passwd", "etc_passwd"), ("", "scene"),
+     ("..", "scene"), ("a\0b", "a_b"), (".hidden", "hidden"), ("x" * 300, "x" * 100),
+     ("Göreme köy", "Göreme_köy"), ("a/../../b", "a_.._.._b"), ("C:\\win\\x", "C_win_x")],
+)  # fmt: skip
+def test_a_scene_name_is_a_file_name_inside_the_output_folder(tmp_path, name, expected):
+    from renderer.formats import default_output, safe_name
+
+    assert safe_name(name) == expected
+    out = default_output(name, tmp_path / "out")
+    assert out.parent == tmp_path / "out" and out.name == expected + ".mp4"
+
+
+def test_outputs_that_are_one_file_where_case_does_not_count_are_refused(tmp_path):
+    from renderer.formats import check_distinct, check_not_inputs, inside, template_folder
+
+    with pytest.raises(SceneError, match="differ only in case"):
+        check_distinct([("a", tmp_path / "Foo.mp4"), ("b", tmp_path / "foo.mp4")])
+    with pytest.raises(SceneError, match="would both write"):
+        check_distinct([("a", tmp_path / "x" / ".." / "v.mp4"), ("b", tmp_path / "v.mp4")])
+    check_distinct([("a", tmp_path / "a.mp4"), ("b", tmp_path / "b.mp4")])
+    assert template_folder("out/{seed}/v.mp4") == "out" and template_folder("{{x}}/{a}") == "{{x}}"
+    with pytest.raises(SceneError, match="outside out"):
+        inside("out/../v.mp4", "out", "a value")
+    scene = tmp_path / "s.mp4"
+    with pytest.raises(SceneError, match="would overwrite the input"):
+        check_not_inputs(scene, tmp_path / "s.mp4.json", [scene])
+    with pytest.raises(SceneError, match="would overwrite the input"):
+        check_not_inputs(tmp_path / "v.mp4", tmp_path / "v.mp4.json", [tmp_path / "v.mp4.json"])
+    with pytest.raises(SceneError, match="would overwrite the input"):
+        check_not_inputs(
+            tmp_path / "t_###.png", tmp_path / "t_###.png.json", [tmp_path / "t_007.png"]
+        )

@@ -1,0 +1,179 @@
+"""The output formats, each described once: what the CLI, jobs, manifests, joins and chunking read.
+
+A format is one entry in FORMATS: its suffix, whether it is one file or a sequence of frame files,
+whether parts of it join losslessly (so a render may be split into chunks joined afterwards),
+whether it can be split at all, its encoder, and how to open a sink for it. Where outputs may go
+is decided here too: names from a scene are file names, never paths; an output never replaces an
+input; two outputs of one batch never share a file, even on a case-insensitive file system.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import unicodedata
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import SceneError
+from .sinks import PNG_COMPRESSION, FrameSink, GifSink, Mp4Sink, PngSequence, frame_name
+
+
+@dataclass(frozen=True)
+class Format:
+    name: str
+    suffix: str
+    sequence: bool  # one file per frame, named by a '#' pattern
+    joinable: bool  # parts join losslessly into one file (stream copy, fixed segments)
+    splittable: bool  # may be rendered in parts: shards, chunks in several processes
+    encoder: str
+    open: Callable[..., FrameSink]  # (path, width, height, fps, crf, preset, segment starts)
+
+    def segment(self, segment_frames: int) -> int:
+        """Frames per independently encoded unit: parts must start on a multiple of it."""
+        return segment_frames if self.joinable else 1
+
+
+MP4 = Format(
+    "mp4", ".mp4", sequence=False, joinable=True, splittable=True, encoder="libx264",
+    open=lambda path, w, h, fps, crf, preset, starts: Mp4Sink(path, w, h, fps, crf, preset, starts),
+)  # fmt: skip
+GIF = Format(
+    "gif", ".gif", sequence=False, joinable=False, splittable=False, encoder="gif",
+    open=lambda path, w, h, fps, crf, preset, starts: GifSink(path, w, h, fps),
+)  # fmt: skip
+PNG = Format(
+    "png", ".png", sequence=True, joinable=False, splittable=True, encoder="png (zlib)",
+    open=lambda path, w, h, fps, crf, preset, starts: PngSequence(path, PNG_COMPRESSION),
+)  # fmt: skip
+FORMATS = {f.suffix: f for f in (MP4, GIF, PNG)}
+DEFAULT_NAME = "scene"
+_UNSAFE_NAME = re.compile(r"[^\w.+=-]+")
+
+
+def format_of(path: Path | str) -> Format:
+    """The format an output path asks for (after `resolve_output`)."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in FORMATS:
+        kinds = ", ".join(f"*{s}" for s in FORMATS)
+        raise SceneError(
+            f"-o {path}: unknown output type '{suffix}' (use {kinds}: "
+            "frames/frame_####.png or a folder for a PNG sequence)"
+        )
+    return FORMATS[suffix]
+
+
+def resolve_output(path: Path | str) -> Path:
+    """A folder (an existing one, or a name without a suffix) means frame_####.png inside it."""
+    path = Path(path)
+    if "\0" in str(path):
+        raise SceneError(f"-o {str(path)!r}: a path cannot contain a NUL byte")
+    if path.suffix.lower() in FORMATS:
+        return path
+    if path.is_dir() or not path.suffix:
+        return path / "frame_####.png"
+    format_of(path)  # raises, naming the formats there are
+    return path
+
+
+def open_sink(path: Path, width: int, height: int, fps: float, crf: int = 20,
+              preset: str = "veryfast", starts=(0,)) -> FrameSink:  # fmt: skip
+    """The sink a path asks for: *.mp4, *.gif, a '#' pattern *.png, or a folder of PNGs."""
+    path = resolve_output(path)
+    return format_of(path).open(path, width, height, fps, crf, preset, starts)
+
+
+def manifest_path(output: Path, frames: range | None = None, total: int | None = None) -> Path:
+    """OUT.json; a sequence rendered in part has one per part (OUT.A-B.json), so shards writing
+    into the same numbered pattern never overwrite each other's manifest."""
+    output = Path(output)
+    partial = frames is not None and total is not None and len(frames) != total
+    if format_of(output).sequence and partial:
+        return output.with_name(f"{output.name}.{frames[0]}-{frames[-1]}.json")
+    return output.with_name(output.name + ".json")
+
+
+def files_of(output: Path, frames: Iterable[int]) -> list[Path]:
+    """The files an output is made of: itself, or one per frame of a sequence."""
+    if format_of(output).sequence:
+        return [output.with_name(frame_name(output.name, k)) for k in frames]
+    return [output]
+
+
+def safe_name(name: str) -> str:
+    """A scene's name as a file name: no folders, no '..', no control characters, not hidden,
+    at most 100 characters; nothing usable left gives 'scene'."""
+    text = unicodedata.normalize("NFC", str(name))
+    text = _UNSAFE_NAME.sub("_", text).strip("._ ")[:100].rstrip("._ ")
+    return text or DEFAULT_NAME
+
+
+def default_output(name: str, folder: Path) -> Path:
+    """`folder/<name>.mp4`, always inside `folder`."""
+    path = folder / f"{safe_name(name)}.mp4"
+    inside(path, folder, f"the scene name {name!r}")
+    return path
+
+
+def inside(path: Path | str, folder: Path | str, what: str) -> None:
+    """Refuse a path that leaves `folder` (by '..' or an absolute part)."""
+    base = os.path.normpath(os.path.abspath(folder))
+    full = os.path.normpath(os.path.abspath(path))
+    if os.path.commonpath([base, full]) != base:
+        raise SceneError(f"-o {path}: {what} puts the output outside {folder}")
+
+
+def template_folder(template: str) -> str:
+    """The literal folder of an output template, before its first placeholder."""
+    literal = re.split(r"(?<!\{)\{(?!\{)", template, maxsplit=1)[0]
+    return os.path.dirname(literal) or "."
+
+
+def _key(path: Path | str) -> str:
+    """One spelling per file on any file system: absolute, normalised, Unicode NFC, case folded."""
+    full = os.path.normpath(os.path.abspath(path))
+    return unicodedata.normalize("NFC", full).casefold()
+
+
+def check_distinct(outputs: Iterable[tuple[str, Path | str]]) -> None:
+    """Refuse two outputs (or their manifests) that are one file where case does not count."""
+    seen: dict[str, str] = {}
+    for label, path in outputs:
+        for file in (Path(path), manifest_path(Path(path))):
+            key = _key(file)
+            if key in seen and seen[key] != label:
+                raise SceneError(
+                    f"{seen[key]} and {label} would both write {file} (names that differ only "
+                    "in case are one file on macOS and Windows)"
+                )
+            seen[key] = label
+
+
+def check_not_inputs(output: Path, manifest: Path, inputs: Iterable[Path | str]) -> None:
+    """Refuse an output whose files or manifest would replace one of `inputs` (the scene file,
+    its assets, the parts of a join)."""
+    sequence = format_of(output).sequence
+    for item in map(Path, inputs):
+        hit = _is(item, manifest) or (
+            _is(item.parent, output.parent) and _in_sequence(item.name, output.name)
+            if sequence
+            else _is(item, output)
+        )
+        if hit:
+            raise SceneError(f"-o {output}: would overwrite the input {item}")
+
+
+def _in_sequence(name: str, pattern: str) -> bool:
+    head, _, tail = pattern.partition("#")
+    return re.fullmatch(re.escape(head) + r"\d+" + re.escape(tail.lstrip("#")), name) is not None
+
+
+def _is(a: Path, b: Path) -> bool:
+    """The same file: the same normalised path, or (where both exist) the same inode."""
+    if os.path.normpath(os.path.abspath(a)) == os.path.normpath(os.path.abspath(b)):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
