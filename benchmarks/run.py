@@ -4,7 +4,9 @@
 
 Keys: gl_renderer, render_fps, encode (per preset: fps, MB, PSNR), encode_fps, e2e_fps,
 e2e_fps_one_process, e2e_efficiency, e2e_over_render, e2e_over_encode (the GPU criterion),
-first_frame_s, fps_by_balloons (8/100/1000), peak_rss_mb (60/600 frames). Everything at the
+first_frame_s, fps_by_balloons (8/100/1000), frame_time_vs_8, culled_vs_exact_max_steps (the
+largest 8-bit difference between a frame as rendered and one summing every light at every
+fragment, 100/1000 balloons), peak_rss_mb (60/600 frames). Everything at the
 default scene's settings (1280×720, its 300 frames, its encoder) unless a key says otherwise.
 Render-only and end-to-end runs are interleaved so that a slow minute of a shared machine hits
 both alike. --quick: 320×180 and fewer frames, a smoke test of the benchmark itself.
@@ -56,6 +58,16 @@ def render_seconds(ctx, scene, frames: int, keep: bool = False):
     del renderer
     ctx.gc()
     return elapsed, kept
+
+
+def culled_vs_exact_steps(ctx, size, count: int, t: float = 4.0) -> int:
+    """The largest difference, in 8-bit steps, between a frame as rendered (lights culled) and
+    the same frame summing every light at every fragment."""
+    scene = scene_at(size, f"balloons.count={count}")
+    state = frame_state(scene, t, 0)
+    culled, exact = (Renderer(ctx, scene, cull=c).render(state).astype(int) for c in (True, False))
+    ctx.gc()
+    return int(np.abs(culled - exact).max())
 
 
 def encode_seconds(frames: list[np.ndarray], fps: float, preset: str, crf: int, keep: Path = None):
@@ -191,6 +203,10 @@ def main() -> None:
         say(f"  {count} balloons: {by_count[str(count)]:.3f} fps")
     results["fps_by_balloons"] = by_count
     results["frame_time_vs_8"] = {k: by_count["8"] / v for k, v in by_count.items()}
+    results["culled_vs_exact_max_steps"] = {
+        str(n): culled_vs_exact_steps(ctx, size, n) for n in (100, 1000)
+    }
+    say(f"  culled vs exact, steps: {results['culled_vs_exact_max_steps']}")
     short, long = (30, 300) if args.quick else (60, 600)
     results["peak_rss_mb"] = {
         str(short): peak_rss_mb(size, short),

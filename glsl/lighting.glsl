@@ -9,7 +9,8 @@ struct PointLight {
 };
 
 layout(std430, binding = 1) readonly buffer Lights { PointLight u_lights[]; };
-layout(std430, binding = 2) readonly buffer Clusters { uint u_tiles[]; };  // (offset, count)…, ids
+// (offset, count) per cluster, then (offset, count) of the lights every fragment sees, then ids
+layout(std430, binding = 2) readonly buffer Clusters { uint u_tiles[]; };
 uniform int u_tile_size;
 uniform int u_tiles_x;
 uniform int u_tiles_y;
@@ -41,9 +42,13 @@ vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {
     int slice = clamp(int(floor(log(max(depth, 1e-6) / u_cluster_near) * u_slice_scale)), 0,
                       u_slices - 1);
     uint header = uint((slice * u_tiles_y + tile.y) * u_tiles_x + tile.x) * 2u;
-    uint first = u_tiles[header];
-    uint count = u_tiles[header + 1u];
+    uint everywhere = uint(u_tiles_x * u_tiles_y * u_slices) * 2u;
     vec3 diffuse = vec3(0.0), specular = vec3(0.0);
+    uint first = u_tiles[header], count = u_tiles[header + 1u];
+    for (uint i = 0u; i < count; ++i)
+        add_point_light(u_tiles[first + i], P, N, V, m, diffuse, specular);
+    first = u_tiles[everywhere];
+    count = u_tiles[everywhere + 1u];
     for (uint i = 0u; i < count; ++i)
         add_point_light(u_tiles[first + i], P, N, V, m, diffuse, specular);
     return m.albedo * diffuse + m.specular * specular;

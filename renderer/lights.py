@@ -9,6 +9,10 @@ tile of a dense fleet would list nearly every light, though at any depth only a 
 64-px tiles × 64 slices: smaller clusters list fewer lights that miss (1.33× the lights that
 reach, against 1.41× for 32 px × 32) but cost more to bin on the CPU than they save on the GPU
 (at 100 balloons 32 ms against 100 ms a frame; benchmarks/README.md).
+A light whose range holds everything it can light (the terrain and the balloons) would be in
+every cluster: such lights go in one shared list that every fragment reads instead. The default
+ranges (where a light stops mattering to the picture) are longer than the valley, so there every
+light is shared, and the frame is the exact sum over all lights by construction.
 """
 
 from __future__ import annotations
@@ -126,14 +130,29 @@ def _expand(starts: list[np.ndarray], stops: list[np.ndarray]):
     return light[point_row], [c[point_row] for c in row_coords[::-1]] + [last]
 
 
-def bin_lights(positions: np.ndarray, reach, camera: CameraState, grid: ClusterGrid) -> np.ndarray:
-    """The cluster buffer: (offset, count) per cluster, then light ids.
-    Cluster index = (slice · tiles_y + tile_y) · tiles_x + tile_x, tile rows from the top."""
+def reaches_everything(positions: np.ndarray, reach, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Per light, whether its range sphere holds the whole box [lo, hi] (all that it can light):
+    such a light is in every cluster's list, so it goes in one shared list instead."""
+    farthest = np.maximum(np.abs(positions - lo), np.abs(positions - hi))
+    return np.linalg.norm(farthest, axis=1) < np.broadcast_to(reach, len(positions))
+
+
+def bin_lights(
+    positions: np.ndarray, reach, camera: CameraState, grid: ClusterGrid, everywhere=None
+) -> np.ndarray:
+    """The cluster buffer: (offset, count) per cluster, then one more (offset, count) for the
+    lights listed `everywhere` (every fragment loops over those too), then the light ids.
+    Cluster index = (slice · tiles_y + tile_y) · tiles_x + tile_x, tile rows from the top.
+    When every light reaches every fragment (lights whose range is the whole scene), the
+    clusters are empty and binning costs nothing: at 1,000 such lights the clusters would hold
+    61 MB of ids, and binning them took 16 s a frame."""
     positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     reach = np.broadcast_to(np.asarray(reach, dtype=np.float64), len(positions))
-    reach = reach * (1 + 1e-4) + 1e-3  # the shader picks clusters in float32: stay conservative
-    view = camera.to_view(positions)
-    x0, x1, y0, y1, s0, s1 = _boxes(positions, -view[:, 2], reach, camera, grid)
+    shared = np.zeros(len(positions), bool) if everywhere is None else np.asarray(everywhere)
+    binned = np.flatnonzero(~shared)
+    reach = reach[binned] * (1 + 1e-4) + 1e-3  # the shader picks clusters in float32
+    view = camera.to_view(positions[binned])
+    x0, x1, y0, y1, s0, s1 = _boxes(positions[binned], -view[:, 2], reach, camera, grid)
     light, (s, y, x) = _expand([s0, y0, x0], [s1, y1, x1])
     keep = _gap_to_cluster(view, camera, grid, light, x, y, s) < reach[light]
     light, x, y, s = light[keep], x[keep], y[keep], s[keep]
@@ -141,10 +160,12 @@ def bin_lights(positions: np.ndarray, reach, camera: CameraState, grid: ClusterG
     order = np.argsort(cluster, kind="stable")
     n = grid.count
     counts = np.bincount(cluster, minlength=n)
-    data = np.empty(2 * n + len(light), dtype=np.uint32)
-    data[0 : 2 * n : 2] = 2 * n + np.cumsum(counts) - counts
-    data[1 : 2 * n : 2] = counts
-    data[2 * n :] = light[order]
+    ids = np.concatenate([binned[light[order]], np.flatnonzero(shared)])
+    counts = np.append(counts, shared.sum())
+    data = np.empty(2 * (n + 1) + len(ids), dtype=np.uint32)
+    data[0 : 2 * (n + 1) : 2] = 2 * (n + 1) + np.cumsum(counts) - counts
+    data[1 : 2 * (n + 1) : 2] = counts
+    data[2 * (n + 1) :] = ids
     return data
 
 

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-import renderer.gl.renderer as gl_renderer
 from renderer.camera import make_camera
 from renderer.gl.renderer import Renderer
-from renderer.lights import ClusterGrid, _expand, bin_lights, cluster_grid
+from renderer.lights import ClusterGrid, _expand, bin_lights, cluster_grid, reaches_everything
 from renderer.lod import ENVELOPE_LODS, draw_order, envelope_lod
 from renderer.motion import frame_state
 from tests.conftest import tiny
@@ -61,14 +60,32 @@ def test_every_light_that_reaches_a_visible_point_is_in_its_cluster():
     assert listed_total / len(points) < 0.1 * len(lights)
 
 
-def test_a_frame_with_clusters_equals_one_without_culling(ctx, monkeypatch):
-    scene = tiny("balloons.count=60", "output.width=192", "output.height=108")
-    state = frame_state(scene, 2.0)
-    culled = Renderer(ctx, scene).render(state).copy()
-    everything = lambda cam, w, h: ClusterGrid(w, h, 0.5, cam.far, tile=4096, slices=1)  # noqa: E731
-    monkeypatch.setattr(gl_renderer, "cluster_grid", everything)
-    whole = Renderer(ctx, scene).render(state).copy()
-    assert np.abs(culled.astype(int) - whole).max() <= 1  # float sums in another order at most
+def test_a_frame_with_clusters_is_within_a_step_of_the_exact_sum(ctx):
+    # Lights cut short (binned in clusters) and lights that reach the whole scene (the default:
+    # one shared list): each within 1 step (float sums in another order) of every light summed.
+    for reach in (["balloons.light.range=14"], []):
+        scene = tiny("balloons.count=60", "output.width=192", "output.height=108", *reach)
+        state = frame_state(scene, 2.0)
+        renderer = Renderer(ctx, scene)
+        culled = renderer.render(state).copy()
+        shared = np.frombuffer(renderer.tiles.read(), np.uint32)[2 * renderer.grid.count + 1]
+        assert shared == (0 if reach else 60)
+        exact = Renderer(ctx, scene, cull=False).render(state)
+        assert np.abs(culled.astype(int) - exact).max() <= 1
+
+
+def test_lights_that_reach_the_whole_box_go_in_the_shared_list_only():
+    cam = camera()
+    grid = cluster_grid(cam, W, H)
+    lights = np.array([[0.0, 20, 0], [50.0, 20, 0], [0.0, 20, 10]])
+    lo, hi = np.array([-40.0, 0, -40]), np.array([40.0, 30, 40])
+    everywhere = reaches_everything(lights, np.array([70.0, 70.0, 10.0]), lo, hi)
+    # the far corner 60 from light 0 (inside 70), 100 from light 1; light 2 reaches 10
+    assert everywhere.tolist() == [True, False, False]
+    data = bin_lights(lights, np.array([70.0, 70.0, 10.0]), cam, grid, everywhere)
+    first, count = data[2 * grid.count], data[2 * grid.count + 1]
+    assert data[first : first + count].tolist() == [0]
+    assert set(data[2 * (grid.count + 1) : first].tolist()) == {1, 2}  # the clusters' ids
 
 
 def test_balloons_are_drawn_nearest_first_with_finer_meshes_near():

@@ -13,7 +13,7 @@ import numpy as np
 from .. import geometry
 from ..bakes import terrain_light
 from ..errors import GpuError, SceneError
-from ..lights import bin_lights, cluster_grid
+from ..lights import bin_lights, cluster_grid, reaches_everything
 from ..lod import ENVELOPE_LODS, draw_order, envelope_lod
 from ..motion import FrameState, direction_from_angles, srgb_to_linear, sun_angular_radius
 from ..notices import warn
@@ -40,10 +40,13 @@ def _mat(m: np.ndarray) -> bytes:
 
 
 class Renderer:
-    def __init__(self, ctx: moderngl.Context, scene: Scene, pass_name: str = "beauty"):
+    def __init__(
+        self, ctx: moderngl.Context, scene: Scene, pass_name: str = "beauty", cull: bool = True
+    ):
+        """`cull=False`: every fragment sums every light, the reference culling is measured by."""
         if pass_name not in PASSES:
             raise SceneError(f"--pass: unknown pass '{pass_name}' (one of {', '.join(PASSES)})")
-        self.ctx, self.scene = ctx, scene
+        self.ctx, self.scene, self.cull = ctx, scene, cull
         self.pass_index = PASSES.index(pass_name)
         self.width, self.height = scene.output.width, scene.output.height
         ctx.front_face = "cw"  # meshes are counter-clockwise outside; _FLIP_Y mirrors them
@@ -291,7 +294,10 @@ class Renderer:
         )
         lights[:, 7] = 1.0 / falloff**2
         self.lights.write(lights.tobytes())
-        tiles = bin_lights(lights[:, :3], reach, state.camera, self.grid)
+        everywhere = reaches_everything(lights[:, :3], reach, *self._lit_bounds(state)) | (
+            not self.cull
+        )
+        tiles = bin_lights(lights[:, :3], reach, state.camera, self.grid, everywhere)
         if tiles.nbytes > self.tiles.size:
             self.tiles.orphan(int(tiles.nbytes * 1.5))
         self.tiles.write(tiles.tobytes())
@@ -324,6 +330,15 @@ class Renderer:
                 vao.render(instances=count)
         self.rigging_depth_vao.render(instances=len(state.positions))
         ctx.cull_face = "back"
+
+    def _lit_bounds(self, state: FrameState) -> tuple[np.ndarray, np.ndarray]:
+        """A box around every surface the point lights shade: the terrain and the balloons."""
+        t = self.scene.terrain
+        lo, hi = np.array([-0.5, 0.0, -0.5]) * t.size, np.array([0.5, t.y_offset, 0.5]) * t.size
+        extent = 3.0 * state.size[:, None]  # envelope, stretch, basket
+        lo = np.minimum(lo, (state.positions - extent).min(axis=0))
+        hi = np.maximum(hi, (state.positions + extent).max(axis=0))
+        return lo, hi
 
     def draw(self, state: FrameState) -> None:
         """Draw a frame into the framebuffer (no readback)."""
