@@ -17,6 +17,7 @@ import re
 import shutil
 import signal
 import tempfile
+import threading
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -103,13 +104,22 @@ def fsync_folder(folder: Path) -> None:
 
 @contextlib.contextmanager
 def _signals_deferred() -> Iterator[None]:
-    """SIGINT/SIGTERM arrive after the block, never between two renames of one commit."""
-    signals = {signal.SIGINT, signal.SIGTERM}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, signals)
+    """SIGINT/SIGTERM take effect after the block, never between two renames of one commit.
+    (Python runs handlers in the main thread only, whichever thread the kernel picked, so the
+    handlers are swapped rather than the thread's signal mask.)"""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # no handler can interrupt this thread
+        return
+    caught: list[int] = []
+    held = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.signal(s, lambda signum, _frame: caught.append(signum)) for s in held}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+        if caught:
+            signal.raise_signal(caught[0])  # now, to the handler it was meant for
 
 
 def commit(pairs: Iterable[tuple[Path, Path]]) -> None:
