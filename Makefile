@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 APT_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
 
-.PHONY: setup render test lint docs bench assets clean
+.PHONY: setup render test lint docs bench assets goldens clean
 
 setup: $(STAMP)
 
@@ -32,6 +32,9 @@ docs: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
+
+goldens: $(STAMP)  # after a deliberate change to the picture, and a look at it
+	$(BIN)/python -m pytest -q tests/test_golden.py --update-goldens
 
 assets: $(STAMP)
 	$(BIN)/python assets/make_assets.py

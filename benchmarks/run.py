@@ -4,9 +4,10 @@
 
 Keys: gl_renderer, render_fps, encode (per preset: fps, MB, PSNR), encode_fps, e2e_fps,
 e2e_fps_one_process, e2e_efficiency, e2e_over_render, e2e_over_encode (the GPU criterion),
-first_frame_s, fps_by_balloons (8/100/1000), frame_time_vs_8, culled_vs_exact_max_steps (the
-largest 8-bit difference between a frame as rendered and one summing every light at every
-fragment, 100/1000 balloons), peak_rss_mb (60/600 frames). Everything at the
+first_frame_s, look_cost (each look.* feature: frame time with it / without it), fps_by_balloons
+(8/100/1000), frame_time_vs_8, culled_vs_exact_max_steps (the largest 8-bit difference between a
+frame as rendered and one summing every light at every fragment, 100/1000 balloons), peak_rss_mb
+(60/600 frames). Everything at the
 default scene's settings (1280×720, its 300 frames, its encoder) unless a key says otherwise.
 Render-only and end-to-end runs are interleaved so that a slow minute of a shared machine hits
 both alike. --quick: 320×180 and fewer frames, a smoke test of the benchmark itself.
@@ -132,6 +133,28 @@ def peak_rss_mb(size, frames: int) -> float:
     return int(out.stdout.strip().splitlines()[-1]) / 1024
 
 
+LOOK = ("terrain_shadows", "balloon_shadows", "occlusion", "horizon", "detail")
+
+
+def look_costs(ctx, size, frames: int, reps: int, say) -> dict:
+    """What each `look.*` feature costs: the frame time with everything on over the frame time
+    with that one off (1.10: it adds 10%), and with all of them on over all off. Interleaved."""
+    variants = {
+        "all": (),
+        "none": tuple(f"look.{f}=false" for f in LOOK),
+        **{f: (f"look.{f}=false",) for f in LOOK},
+    }
+    seconds = {k: [] for k in variants}
+    for _ in range(reps):
+        for key, overrides in variants.items():
+            seconds[key].append(render_seconds(ctx, scene_at(size, *overrides), frames)[0])
+    median = {k: statistics.median(v) for k, v in seconds.items()}
+    costs = {f: median["all"] / median[f] for f in LOOK}
+    costs["all_over_none"] = median["all"] / median["none"]
+    say(f"  look costs: {costs}")
+    return costs
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
@@ -194,6 +217,7 @@ def main() -> None:
     results["e2e_over_encode"] = encode / e2e
 
     results["first_frame_s"] = statistics.median(first_frame_seconds(size) for _ in range(reps))
+    results["look_cost"] = look_costs(ctx, size, 10 if args.quick else 20, reps, say)
     by_count = {}
     for count, n in ((8, 20), (100, 10), (1000, 5)):
         crowd = scene_at(size, f"balloons.count={count}")

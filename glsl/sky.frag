@@ -1,5 +1,6 @@
 #include "common.glsl"
 #include "atmosphere.glsl"
+#include "dither.glsl"
 uniform mat4 u_inverse_view_projection;
 in vec2 v_ndc;
 out vec4 f_color;
@@ -7,5 +8,5 @@ void main() {
     if (u_pass != PASS_BEAUTY) { f_color = vec4(0.0, 0.0, 0.0, 1.0); return; }
     vec4 far = u_inverse_view_projection * vec4(v_ndc, 1.0, 1.0);
     vec3 dir = normalize(far.xyz / far.w - u_camera_position);
-    f_color = display(sky_color(dir));
+    f_color = dithered(display(sky_color(dir)));
 }

@@ -8,7 +8,12 @@ sit at the height map's texel centres, so the terrain samples them at its own uv
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import hashlib
+import os
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
@@ -125,6 +130,39 @@ def sky_visibility(field: HeightField) -> np.ndarray:
     return (total / OCCLUSION_DIRECTIONS).astype(np.float32)
 
 
+def _cache_path(key: bytes) -> Path | None:
+    """Where a bake is kept between runs: $CAPPA_CACHE, else the user's cache folder; keyed by
+    the heights, the sun and this module's own source (a changed bake never reads an old one)."""
+    root = os.environ.get("CAPPA_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache"), "cappa"
+    )
+    digest = hashlib.sha256(key + Path(__file__).read_bytes()).hexdigest()
+    return Path(root) / "bakes" / f"{digest[:32]}.npy"
+
+
+def _cached(key: bytes, bake) -> np.ndarray:
+    """bake(), or what an earlier run of the same bake left on disk (written atomically; a
+    cache that cannot be read or written is only slower)."""
+    path = _cache_path(key)
+    try:
+        return np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError):
+        pass
+    baked = bake()
+    temporary = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(handle, "wb") as f:
+            np.save(f, baked, allow_pickle=False)
+        os.replace(temporary, path)
+    except OSError:
+        if temporary:
+            with contextlib.suppress(OSError):
+                os.unlink(temporary)
+    return baked
+
+
 @functools.lru_cache(maxsize=4)
 def terrain_light(
     terrain: Terrain,
@@ -135,12 +173,20 @@ def terrain_light(
     occlusion: bool,
 ) -> np.ndarray:
     """dim×dim×2 float32: the sun's visible fraction and the sky's (1 where a bake is off);
-    cached by the scene's terrain, seed and sun (a process renders many frames of one scene)."""
+    cached in memory and on disk (the first frame of the next run of a scene need not wait)."""
     field = height_field(terrain, seed)
-    heights, _ = _world_heights(field)
-    sun = sun_visibility(field, np.array(towards_sun), angular_radius) if shadows else None
-    sky = sky_visibility(field) if occlusion else None
-    ones = np.ones_like(heights)
-    baked = np.stack([ones if sun is None else sun, ones if sky is None else sky], axis=-1)
+
+    def bake() -> np.ndarray:
+        heights, _ = _world_heights(field)
+        sun = sun_visibility(field, np.array(towards_sun), angular_radius) if shadows else None
+        sky = sky_visibility(field) if occlusion else None
+        ones = np.ones_like(heights)
+        return np.stack([ones if sun is None else sun, ones if sky is None else sky], axis=-1)
+
+    if not (shadows or occlusion):
+        baked = bake()
+    else:
+        params = (field.size, field.y_offset, towards_sun, angular_radius, shadows, occlusion)
+        baked = _cached(field.heights.tobytes() + repr(params).encode(), bake)
     baked.setflags(write=False)
     return baked

@@ -124,7 +124,7 @@ class Sun:
     elevation: Annotated[float, Field(ge=-10, le=90)] = 7.0
     distance: Annotated[float, Field(gt=0)] = 260.0  # of the drawn disc from the camera
     radius: Annotated[float, Field(gt=0)] = 9.0
-    disc_brightness: Annotated[float, Field(ge=0, le=100)] = 2.0  # the disc against the sky
+    disc_brightness: Annotated[float, Field(ge=0, le=100)] = 2.0  # its light over the sky behind it
 
 
 @scene_type
@@ -136,6 +136,8 @@ class Sky:
     ground: Color = (0.62, 0.40, 0.26)  # the sunlit land's bounce from below (ambient's intensity)
     ambient_intensity: Annotated[float, Field(ge=0, le=10)] = 0.24
     haze: Annotated[float, Field(ge=0, le=1)] = 0.006  # extinction per world unit
+    valley_haze: Annotated[float, Field(ge=0, le=1)] = 0.01  # more of it at y = 0, thinning up
+    haze_height: Annotated[float, Field(gt=0, le=1e4)] = 4.0  # where the valley's haze is 1/e
     exposure: Annotated[float, Field(gt=0, le=100)] = 1.0
 
 
@@ -148,6 +150,8 @@ class Look:
     balloon_shadows: bool = True  # balloons shadow the land and each other (a map each frame)
     shadow_map: Annotated[int, Field(ge=256, le=8192)] = 2048  # the balloons' map, texels a side
     occlusion: bool = True  # valleys and ledges see less of the sky (baked once per scene)
+    horizon: bool = True  # the land goes on beyond the height map to the horizon, under the haze
+    detail: bool = True  # rock on cliffs, broad light and dark patches across the fields
 
 
 @scene_type

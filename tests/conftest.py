@@ -14,6 +14,20 @@ from renderer.load import load_scene_text
 from renderer.resources import DEFAULT_SCENE
 
 
+def pytest_addoption(parser):
+    parser.addoption(
+        "--update-goldens",
+        action="store_true",
+        help="rewrite tests/golden/ from the current renderer (look at the pictures first)",
+    )
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _bake_cache(tmp_path_factory):
+    """Bakes cached in the session's own folder, not the user's (subprocesses inherit it)."""
+    os.environ["CAPPA_CACHE"] = str(tmp_path_factory.mktemp("cache"))
+
+
 @pytest.fixture(scope="session")
 def ctx():
     from renderer.gl.context import create_context

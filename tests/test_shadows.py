@@ -13,6 +13,7 @@ from renderer.bakes import (
     disc_above,
     sky_visibility,
     sun_visibility,
+    terrain_light,
 )
 from renderer.gl.renderer import Renderer
 from renderer.motion import direction_from_angles, frame_state
@@ -164,3 +165,17 @@ def sun_facing_share_in_shadow(ctx, *overrides):
 def test_ridges_shadow_sun_facing_slopes_at_the_default_low_sun(ctx):
     assert sun_facing_share_in_shadow(ctx) > 0.08
     assert sun_facing_share_in_shadow(ctx, "look.terrain_shadows=false") < 0.01
+
+
+def test_a_bake_is_kept_on_disk_and_read_back(tmp_path, monkeypatch):
+    monkeypatch.setenv("CAPPA_CACHE", str(tmp_path))
+    scene = tiny("terrain.noise.amplitude=0.05")
+    args = (scene.terrain, 5, tuple(direction_from_angles(0, 8.0)), 0.02, True, True)
+    first = terrain_light.__wrapped__(*args)
+    (path,) = (tmp_path / "bakes").glob("*.npy")
+    assert np.array_equal(np.load(path), first)
+    path.write_bytes(b"not a bake")  # a damaged cache is baked again, and mended
+    assert np.array_equal(terrain_light.__wrapped__(*args), first)
+    assert np.array_equal(np.load(path), first)
+    other = terrain_light.__wrapped__(scene.terrain, 5, args[2], 0.02, True, False)
+    assert len(list((tmp_path / "bakes").glob("*.npy"))) == 2 and not np.array_equal(other, first)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from .. import geometry
+from .. import geometry, horizon
 from ..bakes import terrain_light
 from ..errors import GpuError, SceneError
 from ..lights import bin_lights, cluster_grid, reaches_everything
@@ -71,6 +71,11 @@ class Renderer:
         self.rigging_depth = build_program(ctx, "balloon.vert", "depth.frag")
         self.fxaa_program = build_program(ctx, "sky.vert", "fxaa.frag")
         self.programs = (self.sky, self.sun, self.terrain, self.envelope, self.rigging)
+        self.horizon = None
+        if self.scene.look.horizon:  # the land beyond the map, shaded as the terrain
+            terrain = {"TERRAIN_SURFACE": None}
+            self.horizon = build_program(ctx, "horizon.vert", "terrain.frag", terrain)
+            self.programs += (self.horizon,)
 
     def _build_textures(self) -> None:
         ctx, t, b = self.ctx, self.scene.terrain, self.scene.balloons
@@ -104,6 +109,14 @@ class Renderer:
             ctx.buffer(plane.indices.tobytes()),
             index_element_size=4,
         )
+        if self.horizon:
+            ring = horizon.horizon_ring(self.scene.terrain.quads, self.scene.terrain.size)
+            self.horizon_vao = ctx.vertex_array(
+                self.horizon,
+                [(ctx.buffer(ring.vertices.tobytes()), "2f 1f", "in_uv", "in_distance")],
+                ctx.buffer(ring.indices.tobytes()),
+                index_element_size=4,
+            )
         # One instance buffer for all baskets, one for each envelope mesh (LOD) in use.
         self.instances = ctx.buffer(reserve=n * _INSTANCE_BYTES)
         self.envelopes, self.envelope_depths = [], []
@@ -213,6 +226,7 @@ class Renderer:
             "u_ambient": tuple(srgb_to_linear(sky.ambient) * sky.ambient_intensity),
             "u_ground_bounce": tuple(srgb_to_linear(sky.ground) * sky.ambient_intensity),
             "u_balloon_shadows": int(self.shadows),
+            "u_detail": s.look.detail,
             "u_sun_spread": float(np.tan(sun_angular_radius(s))),
             "u_terrain_size": t.size,
             "u_terrain_light": _UNIT["terrain_light"],
@@ -222,6 +236,8 @@ class Renderer:
             "u_sky_horizon": tuple(srgb_to_linear(sky.horizon)),
             "u_sky_glow": tuple(srgb_to_linear(sky.glow) * sun.intensity),
             "u_haze": sky.haze,
+            "u_valley_haze": sky.valley_haze,
+            "u_haze_height": sky.haze_height,
             "u_model": _mat(model),
             "u_y_offset": t.y_offset,
             "u_flat_normals": t.normals == "flat",
@@ -237,6 +253,8 @@ class Renderer:
             "u_envelope_textures": _UNIT["envelopes"],
             "u_basket_texture": _UNIT["basket"],
         }
+        if self.horizon:
+            values.update(horizon.horizon_uniforms(self.field))
         set_uniforms(self.programs, values)  # a name no program uses fails here, at construction
         depth_programs = [self.envelope_depth, self.rigging_depth]
         set_uniforms(depth_programs, {"u_stretch": s.balloons.stretch})
@@ -251,6 +269,7 @@ class Renderer:
             "u_view_projection": _mat(view_projection),
             "u_inverse_view_projection": _mat(np.linalg.inv(view_projection)),
             "u_camera_position": tuple(cam.position),
+            "u_haze_far": cam.far,
             "u_sun_direction": tuple(sun.direction),
             "u_sun_position": tuple(sun.position),
             "u_sun_radius": sun.radius,
@@ -369,6 +388,8 @@ class Renderer:
         # and the full-screen sky triangle.
         ctx.disable(moderngl.CULL_FACE)
         self.terrain_vao.render()
+        if self.horizon:
+            self.horizon_vao.render()
         self.sun_vao.render()
         ctx.depth_func = "<="  # the sky triangle lies on the far plane, where the clear depth is
         self.sky_vao.render(moderngl.TRIANGLES, vertices=3)
