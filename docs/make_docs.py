@@ -1,4 +1,5 @@
-"""Regenerate the README's pictures: a still of the default scene and a row of the debug passes.
+"""Regenerate the README's pictures: a still of the default scene, the debug passes, the burner
+lights alone, and the assignment's normals figure (flat | recomputed, under one point light).
 
 python docs/make_docs.py      (or: make docs)
 """
@@ -22,24 +23,54 @@ from renderer.resources import DEFAULT_SCENE  # noqa: E402
 TIME = 4.0
 
 
-def still(ctx, size: str, pass_name: str = "beauty") -> Image.Image:
+# One balloon low over the valley, its light the only one: the normals figure.
+ONE_LIGHT = [
+    "balloons.count=1",
+    "balloons.physics.count=0",
+    "balloons.waypoints.every=0",
+    "balloons.center=[0, 50]",
+    "balloons.height=[24, 24]",
+    "balloons.radius=[0.001, 0.001]",
+    "balloons.bob_amplitude=[0, 0]",
+    "balloons.light.intensity=[5, 5]",
+    "balloons.light.colors=[[1.0, 0.62, 0.3]]",
+    "camera={position: [0, 29, 24], target: [0, 14, 52], fov: 55}",
+]
+
+
+def still(ctx, size: str, pass_name: str = "beauty", overrides=()) -> Image.Image:
     width, height = size.split("x")
-    scene = load_scene(DEFAULT_SCENE, [f"output.width={width}", f"output.height={height}"])
+    sized = [f"output.width={width}", f"output.height={height}", *overrides]
+    scene = load_scene(DEFAULT_SCENE, sized)
     pixels = Renderer(ctx, scene, pass_name).render(frame_state(scene, TIME))
     return Image.fromarray(pixels[..., :3].copy())
+
+
+def labelled(cells: list[Image.Image], names: list[str], columns: int) -> Image.Image:
+    """Cells in a grid, each with its name above it."""
+    w, h = cells[0].size
+    rows = -(-len(cells) // columns)
+    sheet = Image.new("RGB", (columns * w, rows * (h + 18)), (24, 24, 28))
+    draw = ImageDraw.Draw(sheet)
+    for i, (name, cell) in enumerate(zip(names, cells, strict=True)):
+        x, y = (i % columns) * w, (i // columns) * (h + 18)
+        sheet.paste(cell, (x, y + 18))
+        draw.text((x + 6, y + 3), name, fill=(235, 235, 235))
+    return sheet
 
 
 def main() -> None:
     ctx = create_context()
     still(ctx, "960x540").save(HERE / "still.png", optimize=True)
     cells = [still(ctx, "320x180", name) for name in PASSES]
-    sheet = Image.new("RGB", (3 * 320, 2 * 198), (24, 24, 28))
-    draw = ImageDraw.Draw(sheet)
-    for i, (name, cell) in enumerate(zip(PASSES, cells, strict=True)):
-        x, y = (i % 3) * 320, (i // 3) * 198
-        sheet.paste(cell, (x, y + 18))
-        draw.text((x + 6, y + 3), name, fill=(235, 235, 235))
-    sheet.save(HERE / "passes.png", optimize=True)
+    labelled(cells, list(PASSES), 3).save(HERE / "passes.png", optimize=True)
+    still(ctx, "960x540", "points-only").save(HERE / "points.png", optimize=True)
+    normals = [
+        still(ctx, "480x270", "points-only", [*ONE_LIGHT, f"terrain.normals={kind}"])
+        for kind in ("flat", "recomputed")
+    ]
+    names = ["terrain.normals: flat (0, 1, 0)", "terrain.normals: recomputed"]
+    labelled(normals, names, 2).save(HERE / "normals.png", optimize=True)
 
 
 if __name__ == "__main__":

@@ -161,7 +161,14 @@ class Light:
     # None (the default): each light draws a random hue from the seed, with saturation and value
     # from the ranges below. A list of colours: a palette each light picks one from (seeded), e.g.
     # [[1, 0.55, 0.18], [1, 0.7, 0.3]] for an all-warm look.
-    colors: Annotated[tuple[Color, ...], Field(min_length=1)] | None = None
+    colors: Annotated[
+        tuple[Color, ...] | None,
+        Field(
+            min_length=1,
+            description="null (default): a random hue per light from the seed (saturation and "
+            "value in their ranges); a list of [r, g, b]: a palette each light picks from",
+        ),
+    ] = None
     saturation: Annotated[tuple[Unit, Unit], AfterValidator(_ordered)] = (0.55, 0.9)
     value: Annotated[tuple[Unit, Unit], AfterValidator(_ordered)] = (0.9, 1.0)
     intensity: PositiveRange = (1.5, 4.0)
@@ -169,7 +176,15 @@ class Light:
     # each light's own range from the picture, where even on a white surface it adds less than
     # half an 8-bit step after tone mapping (renderer/lights.py, light_reach). A number: every
     # light's range.
-    range: Annotated[float, Field(gt=0, le=1e4)] | None = None
+    range: Annotated[
+        float | None,
+        Field(
+            gt=0,
+            le=1e4,
+            description="null (default): each light's own, where it adds under half an 8-bit "
+            "step; a number: every light's range",
+        ),
+    ] = None
     falloff: Annotated[float, Field(gt=0, le=1e4)] = 6.0  # distance where it has fallen to 1/2
     glow: Annotated[float, Field(ge=0, le=10)] = 0.12  # burner light seen through the fabric
     offset: float = -1.55  # burner height relative to the envelope centre, in envelope radii
