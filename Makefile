@@ -1,13 +1,16 @@
 # cappa: two commands on a fresh Debian machine.
 #   make render   set up .venv (and Mesa's EGL if missing), render scenes/cappadocia.yaml to out/
 #   make test     the whole test suite (CPU tier and GL tier on EGL)
+# `make setup` installs what rendering needs; `make dev` adds the test and lint tools (pytest,
+# ruff, imageio, dask's distributed), which test, lint and bench install by themselves.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+DEV_STAMP := $(VENV)/.installed-dev
 APT_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
 
-.PHONY: setup render test lint docs bench assets goldens clean
+.PHONY: setup dev render test lint docs bench assets goldens clean
 
 setup: $(STAMP)
 
@@ -15,25 +18,31 @@ $(STAMP): pyproject.toml
 	@sh tools/ensure-system.sh $(APT_PACKAGES)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[dev]'
+	$(BIN)/pip install -q -e .
 	@touch $(STAMP)
+
+dev: $(DEV_STAMP)
+
+$(DEV_STAMP): $(STAMP)
+	$(BIN)/pip install -q -e '.[dev]'
+	@touch $(DEV_STAMP)
 
 render: $(STAMP)
 	$(BIN)/cappa render scenes/cappadocia.yaml -o out/cappadocia.mp4
 
-test: $(STAMP)
+test: $(DEV_STAMP)
 	$(BIN)/python -m pytest -q
 
-lint: $(STAMP)
+lint: $(DEV_STAMP)
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .
 
 docs: $(STAMP)
 	$(BIN)/python docs/make_docs.py
 
-bench: $(STAMP)
+bench: $(DEV_STAMP)
 	$(BIN)/python benchmarks/run.py
 
-goldens: $(STAMP)  # after a deliberate change to the picture, and a look at it
+goldens: $(DEV_STAMP)  # after a deliberate change to the picture, and a look at it
 	$(BIN)/python -m pytest -q tests/test_golden.py --update-goldens
 
 assets: $(STAMP)

@@ -17,6 +17,7 @@ from cli.options import (
     pass_option,
     scene_arguments,
     warn_unused_scheduler,
+    worker_path,
 )
 from cli.options import load as load_scene_args
 from cli.progress import Progress
@@ -267,9 +268,10 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
     sheet_at = sheet_frame if sheet_frame is not None else scene.output.frames // 2
     thumbnail = (sheet_at, SHEET_WIDTH) if contact_sheet else None
     work = [
-        Job(v.source, v.output, None, None, pass_name, device, resume, v.label, thumbnail)
+        Job(v.source, worker_path(v.output, executor), None, None, pass_name, device, resume,
+            v.label, thumbnail)
         for v in planned
-    ]
+    ]  # fmt: skip
     count = len(work)
     warn_unused_scheduler(executor, scheduler)
     progress = Progress(_total_frames(scene, planned, axes), quiet or as_json)

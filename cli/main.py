@@ -26,10 +26,11 @@ from cli.options import (
     scene_arguments,
     warn,
     warn_unused_scheduler,
+    worker_path,
 )
 from renderer import __version__
 from renderer.errors import CappaError, SceneError
-from renderer.formats import MP4, default_output, format_of, resolve_output
+from renderer.formats import MP4, check_output, default_output, format_of
 from renderer.scene import Output
 
 
@@ -121,14 +122,14 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
     span = parse_frame_range(frame_range, scene.output.frames)
     part = batch.parse_shard(shard, shard_index_env, shard_count)
     path = Path(output) if output else default_output(scene.name, OUT_DIR)
-    if format_of(resolve_output(path)) is not MP4:
+    if format_of(check_output(path, scene.output.width, scene.output.height)) is not MP4:
         for flag, value in (("--crf", crf), ("--preset", preset)):
             if value is not None:
                 warn(f"{flag} {value}: ignored, only an MP4 output is H.264 (-o {path})")
     warn_unused_scheduler(executor, scheduler)
     if part is not None:
         path = batch.shard_output(path, *part)
-    job = batch.Job(source, str(path), span, part, pass_name, device, resume)
+    job = batch.Job(source, worker_path(path, executor), span, part, pass_name, device, resume)
     threads = None
     if jobs is None and not chunks:
         jobs, threads = batch.auto_jobs(scene, job, executor)
@@ -190,9 +191,17 @@ def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output,
 
 @main.command()
 @scene_arguments
-def validate(scene_path, overrides, seed, size, fps, frames):
-    """Check a scene file (and overrides) without rendering."""
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(),
+    help="Check it for this output too, as render would; default out/<scene name>.mp4",
+)
+def validate(scene_path, overrides, seed, size, fps, frames, output):
+    """Check a scene file (and overrides) without rendering: what `render` would refuse."""
     _, scene = load(scene_path, overrides, seed, size, fps, frames)
+    path = Path(output) if output else default_output(scene.name, OUT_DIR)
+    check_output(path, scene.output.width, scene.output.height)
     o = scene.output
     click.echo(
         f"ok: {scene_path}: '{scene.name}', seed {scene.seed}, {o.width}x{o.height}, "

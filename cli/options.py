@@ -134,6 +134,12 @@ def warn_unused_scheduler(executor: str, scheduler: str | None) -> None:
         warn(f"--scheduler {scheduler}: ignored without --executor dask")
 
 
+def worker_path(path: str | Path, executor: str) -> str:
+    """An output path as a worker must see it: a Dask worker runs in a folder of its own, so a
+    relative path is made absolute here, where the user meant it."""
+    return str(Path(path).absolute() if executor == "dask" else path)
+
+
 def batch_options(func):
     """How work is spread: local processes or a Dask cluster, and what a failure does."""
     options = [

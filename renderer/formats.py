@@ -29,6 +29,7 @@ class Format:
     splittable: bool  # may be rendered in parts: shards, chunks in several processes
     encoder: str
     open: Callable[..., FrameSink]  # (path, width, height, fps, crf, preset, segment starts)
+    even_sizes: bool = False  # its encoder takes even widths and heights only
 
     def segment(self, segment_frames: int) -> int:
         """Frames per independently encoded unit: parts must start on a multiple of it."""
@@ -37,6 +38,7 @@ class Format:
 
 MP4 = Format(
     "mp4", ".mp4", sequence=False, joinable=True, splittable=True, encoder="libx264",
+    even_sizes=True,  # H.264 in yuv420p: chroma is sampled in 2x2 blocks
     open=lambda path, w, h, fps, crf, preset, starts: Mp4Sink(path, w, h, fps, crf, preset, starts),
 )  # fmt: skip
 GIF = Format(
@@ -77,10 +79,23 @@ def resolve_output(path: Path | str) -> Path:
     return path
 
 
+def check_output(path: Path | str, width: int, height: int) -> Path:
+    """What a render to `path` refuses before it draws anything (`cappa validate` asks too): an
+    unknown output type, a size its encoder cannot take. The resolved output path."""
+    path = resolve_output(path)
+    if format_of(path).even_sizes and (width % 2 or height % 2):
+        key, value = ("output.width", width) if width % 2 else ("output.height", height)
+        raise SceneError(
+            f"{key}={value}: {path.name}: H.264 (yuv420p) needs even dimensions, got "
+            f"{width}x{height}; set output.width/height (or --size) to even values"
+        )
+    return path
+
+
 def open_sink(path: Path, width: int, height: int, fps: float, crf: int = 20,
               preset: str = "veryfast", starts=(0,)) -> FrameSink:  # fmt: skip
     """The sink a path asks for: *.mp4, *.gif, a '#' pattern *.png, or a folder of PNGs."""
-    path = resolve_output(path)
+    path = check_output(path, width, height)
     return format_of(path).open(path, width, height, fps, crf, preset, starts)
 
 

@@ -22,7 +22,13 @@ import numpy as np
 from . import manifest
 from .commit import claim, commit, discard, remove_temporaries
 from .errors import CappaError, Interrupted, SceneError, raise_interrupted
-from .formats import check_not_inputs, files_of, format_of, manifest_path, resolve_output
+from .formats import (
+    check_not_inputs,
+    check_output,
+    files_of,
+    format_of,
+    manifest_path,
+)
 from .load import load_scene_text
 from .scene import Scene
 from .sinks import MIN_SEGMENT
@@ -159,7 +165,7 @@ def execute(job: Job, on_frame=None, started: float | None = None) -> Result:
     started = time.perf_counter() if started is None else started
     scene = job.scene.load()
     o = scene.output
-    output = resolve_output(Path(job.output))
+    output = check_output(Path(job.output), o.width, o.height)  # refused before anything starts
     kind = format_of(output)
     if job.shard is not None and not kind.splittable:
         raise SceneError(f"-o {output}: a {kind.name.upper()} cannot be split into shards")

@@ -209,11 +209,6 @@ class Mp4Sink(FrameSink):
 
     def __init__(self, path: Path, width: int, height: int, fps: float, crf: int, preset: str,
                  starts: list[int] | tuple[int, ...] = (0,)):  # fmt: skip
-        if width % 2 or height % 2:
-            raise SceneError(
-                f"-o {path}: H.264 (yuv420p) needs even dimensions, got "
-                f"{width}x{height}; set output.width/height (or --size) to even values"
-            )
         self.path, self.starts = path, list(starts)
         self.settings = (width, height, fps, h264_args(crf, preset))
         self.folder = temporary_beside(path, suffix=".d", folder=True)

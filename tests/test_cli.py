@@ -284,3 +284,21 @@ def test_variants_show_frame_progress_over_all_variants(tmp_path):
                    "-o", tmp_path / "s{seed}" / "f_#.png")  # fmt: skip
     assert result.returncode == 0, result.stderr
     assert re.search(r"^frame 4/4  [\d.]+ fps$", result.stderr, re.M), result.stderr
+
+
+def test_imageio_ffmpeg_exe_picks_the_ffmpeg_that_encodes(tmp_path):
+    import imageio_ffmpeg
+
+    calls = tmp_path / "calls"
+    ffmpeg = tmp_path / "my-ffmpeg"
+    ffmpeg.write_text(
+        f'#!/bin/sh\necho "$@" >> {calls}\nexec {imageio_ffmpeg.get_ffmpeg_exe()} "$@"\n'
+    )
+    ffmpeg.chmod(0o755)
+    env = {"IMAGEIO_FFMPEG_EXE": str(ffmpeg)}
+    info = json.loads(cappa("info", "--json", env=env).stdout)
+    assert info["ffmpeg"]["path"] == str(ffmpeg)
+    out = tmp_path / "v.mp4"
+    result = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 2, "-o", out, "--jobs", 1, env=env)
+    assert result.returncode == 0, result.stderr
+    assert out.stat().st_size > 0 and "libx264" in calls.read_text()
