@@ -1,8 +1,8 @@
 """The README's commands are the user's contract: each one is run here, as written, at a tiny size.
 
 Every indented command block of README.md is run line by line in one scratch folder (a `scenes/`
-link beside it, as in a checkout), each `cappa` call with `--size 96x54 --frames 4` appended (and
-`--frame-range`/`--frame` moved inside those 4 frames); the status must be 0, or the `exit N` its
+link beside it, as in a checkout), each `cappa` call with `--size 96x54 --frames 12` appended (and
+`--frame-range`/`--frame` moved inside those frames); the status must be 0, or the `exit N` its
 comment promises. `make` targets are checked by a dry run, and the cappa command `make render`
 would run is run too. Dask commands run against a local cluster; `/shared/` is a scratch folder.
 """
@@ -20,8 +20,9 @@ import pytest
 
 ROOT = Path(__file__).parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
-TINY = {"--size": "96x54", "--frames": "4"}
-INSIDE_4_FRAMES = {"--frame-range": "1-2", "--frame": "2"}  # appended: the last one given wins
+TINY = {"--size": "96x54", "--frames": "12"}
+SEGMENTS = "output.segment=3"  # MP4 segments of 3 frames, so 12 frames split in 4 shards
+INSIDE_THE_FRAMES = {"--frame-range": "1-2", "--frame": "2"}  # appended: the last one given wins
 SIZE_KEYS = ("--size", "output.width", "output.height")
 _COMMENT = re.compile(r"\s+#\s.*$")
 
@@ -55,14 +56,14 @@ def expected_status(line: str) -> int:
 
 
 def tiny_flags(command: str) -> list[str]:
-    """What to append to one `cappa …` call so that it renders 4 small frames."""
+    """What to append to one `cappa …` call so that it renders a few small frames."""
     words = command.split()
     sub = words[1] if len(words) > 1 else ""
     if sub not in ("render", "still", "state", "validate", "config", "variants"):
         return []
     extra = [] if any(k in command for k in SIZE_KEYS) else ["--size", TINY["--size"]]
-    extra += ["--frames", TINY["--frames"]]
-    for flag, value in INSIDE_4_FRAMES.items():
+    extra += ["--frames", TINY["--frames"], SEGMENTS]
+    for flag, value in INSIDE_THE_FRAMES.items():
         if re.search(rf"{flag}\s", command):
             extra += [flag, value]
     return extra
