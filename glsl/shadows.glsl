@@ -25,7 +25,10 @@ float balloon_shadow(vec3 P, vec3 N) {
     if (u_balloon_shadows == 0) return 1.0;
     // Looked up a texel and a half off the surface (normal offset): no surface shadows itself.
     vec3 s = (u_shadow_matrix * vec4(P + N * (1.5 * u_shadow_texel), 1.0)).xyz;
-    if (any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0)))) return 1.0;
+    // Outside the map across the rays, or nearer the sun than every balloon (depth 0 is the
+    // nearest balloon's near side): nothing can shadow it, and the searches below are spared.
+    if (s.z <= 0.0 || any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0))))
+        return 1.0;
     // A per-pixel turn of the disk (interleaved gradient noise): the taps' pattern becomes a
     // fine grain instead of copies of the shadow's edge.
     float angle = 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056,
