@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -67,9 +69,26 @@ def cappa(*args, cwd=None, timeout=120, env=None):
     )
 
 
-def long_cappa(*args, started, new_session=False) -> subprocess.Popen:
-    """A command far longer than the test, returned once `started()` says work is flowing;
-    `new_session`: in a process group of its own, as a terminal's Ctrl-C would reach it."""
+_LONG: list[subprocess.Popen] = []  # long commands of the running test, killed after it
+
+
+@pytest.fixture(autouse=True)
+def _no_long_command_outlives_its_test():
+    """A failed or timed-out test must not leave a long render (and its workers) running."""
+    yield
+    while _LONG:
+        process = _LONG.pop()
+        if process.poll() is None:
+            process.kill()
+        with contextlib.suppress(ProcessLookupError):  # its group: workers too, parent gone or not
+            os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+
+
+def long_cappa(*args, started, new_session=True) -> subprocess.Popen:
+    """A command far longer than the test, returned once `started()` says work is flowing; in a
+    process group of its own (as a terminal's Ctrl-C would reach it), so that teardown kills it
+    with its workers whatever the test did."""
     process = subprocess.Popen(
         _command(args),
         stdout=subprocess.PIPE,
@@ -78,6 +97,7 @@ def long_cappa(*args, started, new_session=False) -> subprocess.Popen:
         env=_env(),
         start_new_session=new_session,
     )
+    _LONG.append(process)
     deadline = time.time() + 60
     while time.time() < deadline and not started():
         time.sleep(0.1)
