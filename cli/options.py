@@ -9,6 +9,7 @@ import click
 
 from renderer.errors import SceneError
 from renderer.notices import warn
+from renderer.scene import MAX_FRAMES, check_time
 
 OUT_DIR = Path("out")
 
@@ -84,10 +85,10 @@ def pick_frame(scene, time_s: float | None, frame: int | None) -> tuple[float, i
     if time_s is None and frame is None:
         frame = 0
     if frame is not None:
-        if frame < 0:
-            raise SceneError(f"--frame {frame}: frames are numbered from 0")
-        return scene.frame_time(frame), frame
-    return time_s, None
+        if not 0 <= frame <= MAX_FRAMES:
+            raise SceneError(f"--frame {frame}: frames are numbered from 0 to {MAX_FRAMES}")
+        return check_time(scene.frame_time(frame), f"--frame {frame}"), frame
+    return check_time(time_s, f"--time {time_s}"), None
 
 
 def pass_option(func):

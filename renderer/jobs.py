@@ -29,7 +29,7 @@ from .formats import (
     format_of,
     manifest_path,
 )
-from .load import load_scene_text
+from .load import load_scene_text, read_scene_file
 from .scene import Scene
 from .sinks import MIN_SEGMENT
 
@@ -47,10 +47,7 @@ class SceneSource:
     @classmethod
     def from_path(cls, path: str | Path, overrides=()) -> SceneSource:
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise SceneError(f"{path}: cannot read scene file: {exc.strerror or exc}") from None
+        text = read_scene_file(path)  # bounded: size, encoding, regular file
         return cls(text, str(path), str(path.resolve().parent), path.stem, tuple(overrides))
 
     def with_overrides(self, extra) -> SceneSource:

@@ -1,9 +1,19 @@
-"""YAML scene files → validated Scene, with overrides and errors that name file, key and line."""
+"""YAML scene files → validated Scene, with overrides and errors that name file, key and line.
+
+A scene file is untrusted input, read within bounds by construction: at most MAX_SCENE_BYTES
+(read no further, so /dev/zero cannot fill memory), a regular file (a FIFO cannot hang the
+read), UTF-8, and YAML of bounded depth and node count with aliases expanded within the same
+budget, so a dozen lines of alias bomb or a file of brackets fails in milliseconds.
+"""
 
 from __future__ import annotations
 
+import codecs
 import dataclasses
 import difflib
+import os
+import re
+import stat
 import types
 import typing
 from pathlib import Path
@@ -13,20 +23,71 @@ import pydantic
 import yaml
 
 from .errors import SceneError
+from .images import open_image
 from .resources import find_asset
 from .scene import Scene
 
 KeyPath = tuple[str | int, ...]
 _ADAPTER = pydantic.TypeAdapter(Scene)
 
+MAX_SCENE_BYTES = 1 << 20  # 1 MiB: the bundled scene is 2 KB
+MAX_NODES = 100_000  # YAML nodes, aliases counted at every use
+MAX_DEPTH = 32  # nesting of mappings and lists (a scene needs 5)
+MAX_ERRORS = 10  # error lines shown; the rest are counted
+# Characters YAML itself refuses (C0 controls but tab and newlines, DEL, C1 but NEL, surrogates,
+# U+FFFE/U+FFFF): reported here with their line instead of PyYAML's multi-line message.
+_UNPRINTABLE = re.compile("[^\t\n\r\x20-\x7e\x85\xa0-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+_MERGE = "tag:yaml.org,2002:merge"
+# UTF-32's little-endian BOM starts with UTF-16's: test it first.
+_OTHER_BOMS = [
+    (codecs.BOM_UTF32_LE, "UTF-32"),
+    (codecs.BOM_UTF32_BE, "UTF-32"),
+    (codecs.BOM_UTF16_LE, "UTF-16"),
+    (codecs.BOM_UTF16_BE, "UTF-16"),
+]
+
+
+def read_scene_file(path: str | Path) -> str:
+    """The text of a scene file, or a SceneError saying in one line why it cannot be one."""
+    path = Path(path)
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO must not block the open
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise SceneError(f"{path}: cannot read scene file: {reason}") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise SceneError(f"{path}: cannot read scene file: not a regular file")
+    with os.fdopen(fd, "rb") as file:
+        try:
+            data = file.read(MAX_SCENE_BYTES + 1)
+        except OSError as exc:
+            raise SceneError(f"{path}: cannot read scene file: {exc.strerror or exc}") from None
+    return decode_scene(data, str(path))
+
+
+def decode_scene(data: bytes, source: str) -> str:
+    """UTF-8 bytes (an optional BOM) to text, within the size limit."""
+    if len(data) > MAX_SCENE_BYTES:
+        raise SceneError(f"{source}: larger than {MAX_SCENE_BYTES // 1024} KiB; not a scene file")
+    for bom, name in _OTHER_BOMS:
+        if data.startswith(bom):
+            raise SceneError(f"{source}: the file is {name} text; save it as UTF-8")
+    try:
+        return data.removeprefix(codecs.BOM_UTF8).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        byte = data[exc.start]
+        raise SceneError(
+            f"{source}:{line}: not UTF-8 text (byte 0x{byte:02x} at offset {exc.start});"
+            " save the file as UTF-8"
+        ) from None
+
 
 def load_scene(path: str | Path, overrides: typing.Sequence[str] = ()) -> Scene:
     """Read, override, validate and resolve a scene file."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SceneError(f"{path}: cannot read scene file: {exc.strerror or exc}") from None
+    text = read_scene_file(path)
     return load_scene_text(text, overrides, str(path), path.resolve().parent, path.stem)
 
 
@@ -49,56 +110,162 @@ def build_scene(
     for item in overrides:
         key_path, value = parse_override(item)
         set_path(data, key_path, value, item)
-        where[key_path] = f"override '{item}'"
+        _forget(where, key_path)  # the file's lines under this key no longer hold its value
+        where[key_path] = _override(item)
     try:
         scene = _ADAPTER.validate_python(data)
     except pydantic.ValidationError as exc:
-        raise SceneError(format_errors(exc, where)) from None
+        raise SceneError(format_errors(exc, where, data)) from None
     return resolve_assets(scene, where, base_dir)
 
 
-# --- YAML with positions -------------------------------------------------------------------------
+# --- YAML with positions, within bounds ----------------------------------------------------------
 
 
-def parse_yaml(text: str, source: str) -> tuple[dict, dict[KeyPath, str]]:
-    """Safe-load YAML into plain data, and remember the line each key path came from."""
-    loader = yaml.SafeLoader(text)
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing too many nodes or too deep nesting while composing (its
+    composer recurses once per level: deep nesting was a RecursionError)."""
+
+    def __init__(self, text: str, where: str):
+        super().__init__(text)
+        self.where, self.nodes, self.depth = where, 0, 0
+
+    def compose_node(self, parent, index):
+        self.nodes += 1
+        self.depth += 1
+        try:
+            if self.depth > MAX_DEPTH or self.nodes > MAX_NODES:
+                mark = self.peek_event().start_mark
+                what = f"nested deeper than {MAX_DEPTH}" if self.depth > MAX_DEPTH else None
+                raise SceneError(
+                    f"{_at(self.where, mark)}: YAML {what or f'of more than {MAX_NODES} nodes'}"
+                )
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
+
+
+def _at(source: str, mark) -> str:
+    if mark is None:
+        return source
+    if source.startswith("override"):
+        return f"{source} (column {mark.column + 1})"
+    return f"{source}:{mark.line + 1}:{mark.column + 1}"
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def load_yaml(text: str, source: str) -> tuple[Any, dict[KeyPath, str]]:
+    """Safe-load YAML into plain data within the limits, and the line each key path came from."""
+    if len(text) > MAX_SCENE_BYTES:
+        raise SceneError(f"{source}: larger than {MAX_SCENE_BYTES // 1024} KiB")
+    bad = _UNPRINTABLE.search(text)
+    if bad:
+        line = text.count("\n", 0, bad.start()) + 1
+        where = source if source.startswith("override") else f"{source}:{line}"
+        raise SceneError(f"{where}: character U+{ord(bad.group()):04X} is not allowed in YAML")
+    loader = _BoundedLoader(text, source)
     where: dict[KeyPath, str] = {}
     try:
         node = loader.get_single_node()
-        data = {} if node is None else _construct(loader, node, (), where, source)
+        data = None if node is None else _Builder(loader, source, where).build(node, ())
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
-        at = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark else source
-        raise SceneError(f"{at}: YAML error: {exc.problem or exc.context}") from None
+        problem = _one_line(exc.problem or exc.context or "")
+        raise SceneError(f"{_at(source, mark)}: YAML error: {problem}") from None
     except yaml.YAMLError as exc:
-        raise SceneError(f"{source}: YAML error: {exc}") from None
+        raise SceneError(f"{source}: YAML error: {_one_line(exc)}") from None
     finally:
         loader.dispose()
+    return data, where
+
+
+def parse_yaml(text: str, source: str) -> tuple[dict, dict[KeyPath, str]]:
+    """A scene file's mapping of keys, and the line each key path came from."""
+    data, where = load_yaml(text, source)
+    if data is None:
+        data = {}
     if not isinstance(data, dict):
         raise SceneError(f"{source}: a scene file is a mapping of keys, not {type(data).__name__}")
     return data, where
 
 
-def _construct(loader, node, path: KeyPath, where: dict, source: str) -> Any:
-    where[path] = f"{source}:{node.start_mark.line + 1}"
-    if not node.tag.startswith("tag:yaml.org,2002:") or "python" in node.tag:
-        raise SceneError(f"{where[path]}: tag {node.tag} is not allowed in a scene file")
-    if isinstance(node, yaml.MappingNode):
-        loader.flatten_mapping(node)
-        out: dict = {}
+class _Builder:
+    """Nodes to plain data: aliases expanded within MAX_NODES (and refused when they contain
+    themselves), `<<:` merge keys with explicit keys winning, duplicate keys refused."""
+
+    def __init__(self, loader: yaml.SafeLoader, source: str, where: dict[KeyPath, str]):
+        self.loader, self.source, self.where = loader, source, where
+        self.nodes = 0
+        self.open: set[int] = set()  # the nodes being built: meeting one again is a cycle
+
+    def line(self, node) -> str:
+        if self.source.startswith("override"):
+            return self.source
+        return f"{self.source}:{node.start_mark.line + 1}"
+
+    def build(self, node, path: KeyPath) -> Any:
+        self.nodes += 1
+        if self.nodes > MAX_NODES:
+            raise SceneError(f"{self.line(node)}: YAML of more than {MAX_NODES} nodes (aliases)")
+        if len(path) > MAX_DEPTH:
+            raise SceneError(f"{self.line(node)}: YAML nested deeper than {MAX_DEPTH}")
+        if id(node) in self.open:
+            raise SceneError(f"{self.line(node)}: an alias that contains itself")
+        self.where[path] = self.line(node)
+        if not node.tag.startswith("tag:yaml.org,2002:") or "python" in node.tag:
+            raise SceneError(f"{self.line(node)}: tag {node.tag} is not allowed in a scene file")
+        if isinstance(node, yaml.ScalarNode):
+            try:
+                return self.loader.construct_object(node)
+            except (ValueError, OverflowError) as exc:  # e.g. an int of 5,000 digits
+                raise SceneError(f"{self.line(node)}: {_one_line(exc)}") from None
+        self.open.add(id(node))
+        try:
+            if isinstance(node, yaml.SequenceNode):
+                return [self.build(n, path + (i,)) for i, n in enumerate(node.value)]
+            return self.mapping(node, path)
+        finally:
+            self.open.discard(id(node))
+
+    def mapping(self, node, path: KeyPath) -> dict:
+        explicit, merged = [], []
         for key_node, value_node in node.value:
-            key = loader.construct_object(key_node)
-            if not isinstance(key, str):
-                raise SceneError(f"{where[path]}: keys must be strings, not {key!r}")
+            if key_node.tag == _MERGE:
+                sources = (
+                    value_node.value if isinstance(value_node, yaml.SequenceNode) else [value_node]
+                )
+                if not all(isinstance(s, yaml.MappingNode) for s in sources):
+                    raise SceneError(f"{self.line(key_node)}: '<<' merges mappings only")
+                merged += sources
+            else:
+                explicit.append((key_node, value_node))
+        out: dict = {}
+        for source in reversed(merged):  # earlier mappings win over later ones
+            if id(source) in self.open:
+                raise SceneError(f"{self.line(source)}: an alias that contains itself")
+            out.update(self.build(source, path))
+        self.where[path] = self.line(node)
+        seen = set()
+        for key_node, value_node in explicit:  # and the mapping's own keys over any merged
+            key = self.key(key_node, path)
+            if key in seen:
+                line = self.line(key_node)
+                raise SceneError(f"{line}: duplicate key '{_dotted(path + (key,))}'")
+            seen.add(key)
             if key in out:
-                line = key_node.start_mark.line + 1
-                raise SceneError(f"{source}:{line}: duplicate key '{_dotted(path + (key,))}'")
-            out[key] = _construct(loader, value_node, path + (key,), where, source)
+                _forget(self.where, path + (key,))
+            out[key] = self.build(value_node, path + (key,))
         return out
-    if isinstance(node, yaml.SequenceNode):
-        return [_construct(loader, n, path + (i,), where, source) for i, n in enumerate(node.value)]
-    return loader.construct_object(node)
+
+    def key(self, node, path: KeyPath) -> str:
+        key = self.loader.construct_object(node) if isinstance(node, yaml.ScalarNode) else node
+        if not isinstance(key, str):
+            shown = key if isinstance(node, yaml.ScalarNode) else f"a {node.id}"
+            raise SceneError(f"{self.line(node)}: keys must be strings, not {shown!r}")
+        return key
 
 
 # --- overrides -----------------------------------------------------------------------------------
@@ -107,15 +274,20 @@ def _construct(loader, node, path: KeyPath, where: dict, source: str) -> Any:
 def parse_override(item: str) -> tuple[KeyPath, Any]:
     key, sep, raw = item.partition("=")
     if not sep or not key.strip():
-        raise SceneError(f"override '{item}': expected key.path=value")
+        raise SceneError(f"{_override(item)}: expected key.path=value")
     parts = tuple(p for p in key.strip().split("."))
     if any(not p for p in parts):
-        raise SceneError(f"override '{item}': empty part in key path '{key}'")
-    try:
-        value = yaml.safe_load(raw) if raw.strip() else None
-    except yaml.YAMLError as exc:
-        raise SceneError(f"override '{item}': value is not valid YAML: {exc}") from None
+        raise SceneError(f"{_override(item)}: empty part in key path '{key}'")
+    if len(parts) > MAX_DEPTH:
+        raise SceneError(f"{_override(item)}: key path deeper than {MAX_DEPTH}")
+    value = load_yaml(raw, _override(item))[0] if raw.strip() else None
     return parts, value
+
+
+def _override(item: str) -> str:
+    """How an override is named in messages (a long one shortened: one line stays short)."""
+    shown = item.encode("unicode_escape").decode("ascii") if not item.isprintable() else item
+    return f"override '{shown if len(shown) <= 80 else shown[:77] + '...'}'"
 
 
 def set_path(data: dict, key_path: KeyPath, value: Any, item: str) -> None:
@@ -126,9 +298,14 @@ def set_path(data: dict, key_path: KeyPath, value: Any, item: str) -> None:
             child = node[part] = {}
         if not isinstance(child, dict):
             prefix = _dotted(key_path[: depth + 1])
-            raise SceneError(f"override '{item}': '{prefix}' is a value, not a group of keys")
+            raise SceneError(f"{_override(item)}: '{prefix}' is a value, not a group of keys")
         node = child
     node[key_path[-1]] = value
+
+
+def _forget(where: dict[KeyPath, str], prefix: KeyPath) -> None:
+    for key in [k for k in where if k[: len(prefix)] == prefix]:
+        del where[key]
 
 
 # --- errors --------------------------------------------------------------------------------------
@@ -142,6 +319,12 @@ def _dotted(path: KeyPath) -> str:
 
 
 def _origin(path: KeyPath, where: dict[KeyPath, str]) -> str:
+    """Where the value at path came from: the last override that set it or a key inside it (an
+    override changes a group's check too, e.g. limits.low against the file's limits.high), else
+    the line of the nearest key given."""
+    changed = [o for k, o in where.items() if k[: len(path)] == path and o.startswith("override")]
+    if changed:
+        return changed[-1]
     for cut in range(len(path), 0, -1):
         if path[:cut] in where:
             return where[path[:cut]]
@@ -149,15 +332,38 @@ def _origin(path: KeyPath, where: dict[KeyPath, str]) -> str:
     return deeper[0] if deeper else where.get((), "<scene>")
 
 
-def _clean_loc(loc: tuple) -> KeyPath:
-    # pydantic adds union-branch names (e.g. 'Camera') to locations; keep only real keys.
-    return tuple(p for p in loc if isinstance(p, int) or not p[:1].isupper())
+def _clean_loc(loc: tuple, data: Any) -> KeyPath:
+    """The keys of an error's location: pydantic adds union-branch tags ('Camera', 'none',
+    'tuple[...]') that are not in the data; walking the data tells them apart from keys."""
+    path: list[str | int] = []
+    node = data
+    for part in loc:
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, (list, tuple)) and isinstance(part, int) and part < len(node):
+            node = node[part]
+        elif isinstance(node, dict) and isinstance(part, str) and part.isidentifier():
+            node = None  # a key that is not there: an unknown or a missing one
+        else:
+            continue
+        path.append(part)
+    return tuple(path)
 
 
-def format_errors(exc: pydantic.ValidationError, where: dict[KeyPath, str]) -> str:
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def format_errors(exc: pydantic.ValidationError, where: dict[KeyPath, str], data: Any) -> str:
+    errors = [(err, _clean_loc(err["loc"], data)) for err in exc.errors(include_url=False)]
+    # A group that fails because an item inside it failed ("should have at least 1 item after
+    # validation") only repeats the item's error.
+    deeper = {p[:cut] for _, p in errors for cut in range(len(p))}
     lines = []
-    for err in exc.errors(include_url=False):
-        path = _clean_loc(err["loc"])
+    for err, path in errors:
+        if path in deeper:
+            continue
         origin = _origin(path, where)
         if err["type"] in ("unexpected_keyword_argument", "extra_forbidden"):
             known = _known_keys(path[:-1])
@@ -167,9 +373,12 @@ def format_errors(exc: pydantic.ValidationError, where: dict[KeyPath, str]) -> s
             continue
         msg = err["msg"].removeprefix("Value error, ")
         shown = err.get("input")
-        got = "" if isinstance(shown, dict) else f" (got {shown!r})"
+        got = "" if isinstance(shown, dict) else f" (got {_shown(shown)})"
         lines.append(f"{origin}: {_dotted(path)}: {msg}{got}")
-    return "\n".join(dict.fromkeys(lines))
+    lines = list(dict.fromkeys(lines))
+    if len(lines) > MAX_ERRORS:
+        lines[MAX_ERRORS:] = [f"… and {len(lines) - MAX_ERRORS} more errors"]
+    return "\n".join(lines)
 
 
 def _known_keys(path: KeyPath) -> list[str]:
@@ -198,12 +407,21 @@ def _dataclass_in(hint: Any) -> Any:
 
 
 def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | None) -> Scene:
-    """Replace asset names by absolute paths, or fail naming the key that points nowhere."""
+    """Replace asset names by absolute paths, or fail naming the key that points nowhere or at
+    an image that cannot be one (its header is read and its size checked, nothing decoded)."""
 
     def find(name: str, path: KeyPath) -> str:
-        found = find_asset(name, base_dir)
+        at, field = _origin(path, where), _dotted(path)
+        try:
+            found = find_asset(name, base_dir)
+        except (OSError, ValueError, RuntimeError) as exc:  # a name too long, ~nobody/, …
+            raise SceneError(f"{at}: {field}: cannot open '{name}': {_one_line(exc)}") from None
         if found is None:
-            raise SceneError(f"{_origin(path, where)}: {_dotted(path)}: file not found: '{name}'")
+            raise SceneError(f"{at}: {field}: file not found: '{name}'")
+        try:
+            open_image(str(found), field).close()
+        except SceneError as exc:
+            raise SceneError(f"{at}: {exc}") from None
         return str(found)
 
     t, b = scene.terrain, scene.balloons
@@ -222,5 +440,39 @@ def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | Non
     return dataclasses.replace(scene, terrain=terrain, balloons=balloons)
 
 
+# --- the JSON schema -----------------------------------------------------------------------------
+
+JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
+
+
 def json_schema() -> dict:
-    return _ADAPTER.json_schema()
+    """The scene file's JSON schema: every field described, its range added from its bounds."""
+    schema = _ADAPTER.json_schema()
+    for definition in [schema, *schema.get("$defs", {}).values()]:
+        for prop in definition.get("properties", {}).values():
+            bounds = _bounds_text(prop)
+            if bounds and "description" in prop:
+                prop["description"] = f"{prop['description'].rstrip('.')}. Range: {bounds}."
+    return {"$schema": JSON_SCHEMA_DIALECT, **schema}
+
+
+def _bounds_text(prop: dict) -> str:
+    """'[16, 16384]', '(0, 240]', 'each in [0, 1]' or '' from a property's JSON-schema bounds."""
+    if any(k in prop for k in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum")):
+        low = _bound(prop, "minimum", "[") or _bound(prop, "exclusiveMinimum", "(") or "(-inf"
+        high = _bound(prop, "maximum", "]") or _bound(prop, "exclusiveMaximum", ")") or "inf)"
+        return f"{low}, {high}"
+    for option in prop.get("anyOf", []):  # a value or null
+        if option.get("type") != "null":
+            return _bounds_text(option)
+    items = prop.get("prefixItems") or ([prop["items"]] if "items" in prop else [])
+    texts = {_bounds_text(item) for item in items}
+    if len(texts) == 1 and (text := texts.pop()):
+        return text if text.startswith("each") else f"each {text.replace('each ', '')}"
+    return ""
+
+
+def _bound(prop: dict, key: str, bracket: str) -> str:
+    if key not in prop:
+        return ""
+    return f"{bracket}{prop[key]:g}" if bracket in "[(" else f"{prop[key]:g}{bracket}"

@@ -3,19 +3,31 @@
 Colours are display (sRGB) values in [0, 1]; angles are degrees unless a name says otherwise;
 lengths are world units (the terrain is `terrain.size` units wide). Ranges `[lo, hi]` are the
 bounds that seeded random values are drawn from.
+
+Every number is bounded here, in the schema, by construction: floats are finite (no NaN or inf
+anywhere) and each field has a range that keeps the renderer's arithmetic and cost sensible, so
+nothing downstream needs to guard against absurd input. The docstring under each field is its
+description in `cappa schema` (the range is added from the bounds).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import field
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, ConfigDict, Field
 
+from .errors import SceneError
+
 MAX_PIXELS = 7680 * 4320  # 8K: a bigger frame is a typo, not a wish
 MAX_FRAMES = 1_000_000
 MAX_BALLOONS = 10_000
+MAX_PHYSICS = 64  # each one is integrated step by step from t = 0
+MAX_TIME = 36_000.0  # seconds of scene time (10 h): the latest any frame may be
+WORLD = 1e5  # world units: no coordinate, distance or height beyond this
+MAX_LIST = 256  # entries in a list of colours, textures or burner events
 
 
 def _ordered(value: tuple[float, float]) -> tuple[float, float]:
@@ -24,52 +36,96 @@ def _ordered(value: tuple[float, float]) -> tuple[float, float]:
     return value
 
 
+def _printable(text: str) -> str:
+    bad = next((c for c in text if ord(c) < 32 or 127 <= ord(c) < 160), None)
+    if bad is not None:
+        raise ValueError(f"control character U+{ord(bad):04X} is not allowed in a name or path")
+    return text
+
+
+def check_time(t: float, what: str) -> float:
+    """A scene time given on the command line: finite, from 0 to MAX_TIME."""
+    if not (math.isfinite(t) and 0 <= t <= MAX_TIME):
+        raise SceneError(f"{what}: scene time must be from 0 to {MAX_TIME:g} s (got {t:g} s)")
+    return t
+
+
 Unit = Annotated[float, Field(ge=0.0, le=1.0)]
 Color = tuple[Unit, Unit, Unit]
-Vec3 = tuple[float, float, float]
-Range = Annotated[tuple[float, float], AfterValidator(_ordered)]
-PositiveRange = Annotated[
-    tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]], AfterValidator(_ordered)
-]
+Coord = Annotated[float, Field(ge=-WORLD, le=WORLD)]
+Vec3 = tuple[Coord, Coord, Coord]
+Length = Annotated[float, Field(gt=0, le=WORLD)]
+Rate = Annotated[float, Field(ge=-100, le=100)]  # radians per second
+Range = Annotated[tuple[Coord, Coord], AfterValidator(_ordered)]
+RateRange = Annotated[tuple[Rate, Rate], AfterValidator(_ordered)]
+PositiveRange = Annotated[tuple[Length, Length], AfterValidator(_ordered)]
+Time = Annotated[float, Field(ge=0, le=MAX_TIME)]
+Text = Annotated[str, Field(min_length=1, max_length=4096), AfterValidator(_printable)]
 Preset = Literal[
     "ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow"
 ]
 
 
 def scene_type(cls):
-    """A frozen dataclass whose unknown keys are errors."""
+    """A frozen dataclass whose unknown keys are errors, whose floats are finite and whose
+    attribute docstrings are the schema's descriptions."""
     cls = dataclasses.dataclass(frozen=True)(cls)
-    cls.__pydantic_config__ = ConfigDict(extra="forbid")
+    cls.__pydantic_config__ = ConfigDict(
+        extra="forbid", allow_inf_nan=False, use_attribute_docstrings=True
+    )
     return cls
 
 
 @scene_type
 class Output:
+    """The frames: size, rate, length, antialiasing and H.264 settings."""
+
     width: Annotated[int, Field(ge=16, le=16384)] = 1280
+    """Frame width in pixels (even for MP4; width x height at most 8K's pixel count)."""
     height: Annotated[int, Field(ge=16, le=16384)] = 720
+    """Frame height in pixels (even for MP4)."""
     fps: Annotated[float, Field(gt=0, le=240)] = 30.0
+    """Frames per second of scene time."""
     frames: Annotated[int, Field(ge=1, le=MAX_FRAMES)] = 300
-    start: Annotated[float, Field(ge=0)] = 0.0  # scene time of frame 0, seconds
+    """Number of frames in the clip."""
+    start: Time = 0.0
+    """Scene time of frame 0, seconds (the last frame must end by the maximum scene time)."""
     # Antialiasing: FXAA by default, the best picture per millisecond on llvmpipe; 4× MSAA is
     # crisper at about twice the frame time (benchmarks/README.md).
-    samples: Literal[1, 2, 4, 8] = 1  # MSAA samples per pixel
-    fxaa: bool = True  # FXAA on the final picture (the beauty pass only)
+    samples: Literal[1, 2, 4, 8] = 1
+    """MSAA samples per pixel."""
+    fxaa: bool = True
+    """FXAA on the final picture (the beauty pass only)."""
     crf: Annotated[int, Field(ge=0, le=51)] = 20
+    """H.264 constant rate factor: lower is better and bigger."""
     preset: Preset = "veryfast"
+    """x264 speed preset."""
     # MP4: frames per independently encoded segment (closed GOP; a split falls on their bounds);
     # 60 costs ~N% in size against one continuous encode (benchmarks/README.md)
     segment: Annotated[int, Field(ge=3, le=MAX_FRAMES)] = 60
+    """MP4: frames per independently encoded segment (closed GOP; splits fall on its bounds)."""
 
     def __post_init__(self) -> None:
         if self.width * self.height > MAX_PIXELS:
             raise ValueError(f"{self.width}x{self.height} is more than 8K ({MAX_PIXELS} pixels)")
+        end = self.start + (self.frames - 1) / self.fps
+        if end > MAX_TIME:
+            raise ValueError(
+                f"the last frame would be at {end:g} s (start + (frames - 1) / fps); "
+                f"scene time ends at {MAX_TIME:g} s"
+            )
 
 
 @scene_type
 class Camera:
+    """A fixed camera."""
+
     position: Vec3
+    """Eye position, world units."""
     target: Vec3 = (0.0, 0.0, 0.0)
-    fov: Annotated[float, Field(gt=5, lt=150)] = 45.0  # vertical, degrees
+    """The point looked at, world units."""
+    fov: Annotated[float, Field(gt=5, lt=150)] = 45.0
+    """Vertical field of view, degrees."""
 
 
 @scene_type
@@ -77,15 +133,23 @@ class Framing:
     """How the automatic camera is placed when the scene sets none."""
 
     fov: Annotated[float, Field(gt=5, lt=150)] = 40.0
-    pitch: Annotated[float, Field(ge=-80, le=10)] = -12.0  # degrees; negative looks down
-    azimuth: Annotated[float, Field(ge=-90, le=90)] = 20.0  # view direction from the sun's, degrees
-    margin: Annotated[float, Field(ge=0, le=0.5)] = 0.06  # fraction of the frame kept free
+    """Vertical field of view, degrees."""
+    pitch: Annotated[float, Field(ge=-80, le=10)] = -12.0
+    """View pitch, degrees; negative looks down."""
+    azimuth: Annotated[float, Field(ge=-90, le=90)] = 20.0
+    """View direction relative to the sun's azimuth, degrees."""
+    margin: Annotated[float, Field(ge=0, le=0.5)] = 0.06
+    """Fraction of the frame kept free around what is framed."""
 
 
 @scene_type
 class Limits:
-    low: Unit = 0.16  # height-map units; below: the first (valley) texture
-    high: Unit = 0.30  # above: the second (rock) texture
+    """Where the terrain's two textures blend, by height."""
+
+    low: Unit = 0.16
+    """Height-map units; below: the first (valley) texture."""
+    high: Unit = 0.30
+    """Height-map units; above: the second (rock) texture. Must be above low."""
 
     def __post_init__(self) -> None:
         if not self.low < self.high:
@@ -97,48 +161,83 @@ class Noise:
     """The seeded fBm height map added to the base one (amplitude 0: the base map exactly)."""
 
     amplitude: Annotated[float, Field(ge=0, le=1)] = 0.06
-    frequency: Annotated[float, Field(gt=0, le=64)] = 5.0  # features across the terrain
+    """Height-map units added at most."""
+    frequency: Annotated[float, Field(gt=0, le=64)] = 5.0
+    """Features across the terrain."""
     octaves: Annotated[int, Field(ge=1, le=8)] = 5
+    """Layers of ever finer detail."""
 
 
 @scene_type
 class Terrain:
-    heightmap: str = "heightmap.png"  # any grayscale PNG, 8 or 16 bit, square
-    textures: tuple[str, str] = ("terrain_low.png", "terrain_high.png")
+    """The ground: a height map displacing a grid, textured by height."""
+
+    heightmap: Text = "heightmap.png"
+    """Grayscale PNG (8 or 16 bit), square: path absolute, beside the scene, or bundled."""
+    textures: tuple[Text, Text] = ("terrain_low.png", "terrain_high.png")
+    """The valley and rock textures (image paths)."""
     texture_repeat: Annotated[float, Field(gt=0, le=256)] = 6.0
-    size: Annotated[float, Field(gt=0, le=1e5)] = 80.0  # world width and depth
-    y_offset: Annotated[float, Field(ge=0, le=10)] = 0.5  # the spec's Y_OFFSET, object space
-    quads: Annotated[int, Field(ge=1, le=2048)] = 256  # per side
+    """Texture repeats across the terrain."""
+    size: Length = 80.0
+    """World width and depth of the terrain, world units."""
+    y_offset: Annotated[float, Field(ge=0, le=10)] = 0.5
+    """The spec's Y_OFFSET: a white texel's height as a fraction of the terrain size."""
+    quads: Annotated[int, Field(ge=1, le=2048)] = 256
+    """Grid quads per side."""
     limits: Limits = field(default_factory=Limits)
+    """Texture blend limits."""
     noise: Noise = field(default_factory=Noise)
+    """Seeded detail added to the height map."""
     # recomputed: the spec's finite-difference normals; flat: every normal (0, 1, 0), the
     # assignment's "before" picture.
     normals: Literal["recomputed", "flat"] = "recomputed"
+    """recomputed: the spec's finite-difference normals; flat: (0, 1, 0) everywhere."""
 
 
 @scene_type
 class Sun:
+    """The setting sun: a directional light and a disc in the sky."""
+
     color: Color = (1.0, 0.62, 0.32)
+    """Display (sRGB) colour, each channel in [0, 1]."""
     intensity: Annotated[float, Field(ge=0, le=100)] = 2.2
-    azimuth: float = 0.0  # degrees around +Y from +Z towards +X; the sun is at -Z when 180
+    """Light intensity (1: the colour at full strength)."""
+    azimuth: Annotated[float, Field(ge=-360, le=360)] = 0.0
+    """Degrees around +Y from +Z towards +X; the sun is at -Z when 180."""
     elevation: Annotated[float, Field(ge=-10, le=90)] = 7.0
-    distance: Annotated[float, Field(gt=0)] = 260.0  # of the drawn disc from the camera
-    radius: Annotated[float, Field(gt=0)] = 9.0
-    disc_brightness: Annotated[float, Field(ge=0, le=100)] = 2.0  # its light over the sky behind it
+    """Degrees above the horizon."""
+    distance: Length = 260.0
+    """Distance of the drawn disc from the camera, world units."""
+    radius: Length = 9.0
+    """Radius of the drawn disc, world units."""
+    disc_brightness: Annotated[float, Field(ge=0, le=100)] = 2.0
+    """Brightness of the disc: its light over the sky behind it."""
 
 
 @scene_type
 class Sky:
+    """The sky gradient, the ambient light and the haze."""
+
     zenith: Color = (0.16, 0.20, 0.38)
+    """Display colour straight up, each channel in [0, 1]."""
     horizon: Color = (0.95, 0.56, 0.36)
-    glow: Color = (1.0, 0.55, 0.25)  # around the sun
-    ambient: Color = (0.36, 0.42, 0.62)  # the sky's light from above
-    ground: Color = (0.62, 0.40, 0.26)  # the sunlit land's bounce from below (ambient's intensity)
+    """Display colour at the horizon, each channel in [0, 1]."""
+    glow: Color = (1.0, 0.55, 0.25)
+    """Display colour of the glow around the sun, each channel in [0, 1]."""
+    ambient: Color = (0.36, 0.42, 0.62)
+    """Display colour of the sky's ambient light from above, each channel in [0, 1]."""
+    ground: Color = (0.62, 0.40, 0.26)
+    """Display colour of the sunlit land's bounce from below (ambient's intensity)."""
     ambient_intensity: Annotated[float, Field(ge=0, le=10)] = 0.24
-    haze: Annotated[float, Field(ge=0, le=1)] = 0.006  # extinction per world unit
-    valley_haze: Annotated[float, Field(ge=0, le=1)] = 0.01  # more of it at y = 0, thinning up
-    haze_height: Annotated[float, Field(gt=0, le=1e4)] = 4.0  # where the valley's haze is 1/e
+    """Strength of the ambient light."""
+    haze: Annotated[float, Field(ge=0, le=1)] = 0.006
+    """Extinction per world unit."""
+    valley_haze: Annotated[float, Field(ge=0, le=1)] = 0.01
+    """More extinction per world unit at y = 0, thinning upwards."""
+    haze_height: Annotated[float, Field(gt=0, le=1e4)] = 4.0
+    """Height where the valley's haze has thinned to 1/e, world units."""
     exposure: Annotated[float, Field(gt=0, le=100)] = 1.0
+    """Multiplier before tone mapping."""
 
 
 @scene_type
@@ -146,12 +245,18 @@ class Look:
     """The picture's costlier parts, one key each so a draft turns off what it does not need
     (what each costs: benchmarks/README.md)."""
 
-    terrain_shadows: bool = True  # ridges and chimneys shadow the land (baked once per scene)
-    balloon_shadows: bool = True  # balloons shadow the land and each other (a map each frame)
-    shadow_map: Annotated[int, Field(ge=256, le=8192)] = 2048  # the balloons' map, texels a side
-    occlusion: bool = True  # valleys and ledges see less of the sky (baked once per scene)
-    horizon: bool = True  # the land goes on beyond the height map to the horizon, under the haze
-    detail: bool = True  # rock on cliffs, broad light and dark patches across the fields
+    terrain_shadows: bool = True
+    """Ridges and chimneys shadow the land (baked once per scene)."""
+    balloon_shadows: bool = True
+    """Balloons shadow the land and each other (a shadow map each frame)."""
+    shadow_map: Annotated[int, Field(ge=256, le=8192)] = 2048
+    """The balloons' shadow map, texels a side."""
+    occlusion: bool = True
+    """Valleys and ledges see less of the sky (baked once per scene)."""
+    horizon: bool = True
+    """The land goes on beyond the height map to the horizon, under the haze."""
+    detail: bool = True
+    """Rock on cliffs, broad light and dark patches across the fields."""
 
 
 @scene_type
@@ -161,95 +266,140 @@ class Light:
     # None (the default): each light draws a random hue from the seed, with saturation and value
     # from the ranges below. A list of colours: a palette each light picks one from (seeded), e.g.
     # [[1, 0.55, 0.18], [1, 0.7, 0.3]] for an all-warm look.
-    colors: Annotated[
-        tuple[Color, ...] | None,
-        Field(
-            min_length=1,
-            description="null (default): a random hue per light from the seed (saturation and "
-            "value in their ranges); a list of [r, g, b]: a palette each light picks from",
-        ),
-    ] = None
+    colors: Annotated[tuple[Color, ...], Field(min_length=1, max_length=MAX_LIST)] | None = None
+    """null (default): a seeded hue per light; a list of [r, g, b]: a palette lights pick from."""
     saturation: Annotated[tuple[Unit, Unit], AfterValidator(_ordered)] = (0.55, 0.9)
+    """[low, high] saturation of the seeded hues, in [0, 1]."""
     value: Annotated[tuple[Unit, Unit], AfterValidator(_ordered)] = (0.9, 1.0)
+    """[low, high] value (HSV brightness) of the seeded hues, in [0, 1]."""
     intensity: PositiveRange = (1.5, 4.0)
+    """[low, high] light intensity, each balloon a seeded value between."""
     # How far a light reaches (its falloff is windowed to exactly 0 there). None (the default):
     # each light's own range from the picture, where even on a white surface it adds less than
     # half an 8-bit step after tone mapping (renderer/lights.py, light_reach). A number: every
     # light's range.
-    range: Annotated[
-        float | None,
-        Field(
-            gt=0,
-            le=1e4,
-            description="null (default): each light's own, where it adds under half an 8-bit "
-            "step; a number: every light's range",
-        ),
-    ] = None
-    falloff: Annotated[float, Field(gt=0, le=1e4)] = 6.0  # distance where it has fallen to 1/2
-    glow: Annotated[float, Field(ge=0, le=10)] = 0.12  # burner light seen through the fabric
-    offset: float = -1.55  # burner height relative to the envelope centre, in envelope radii
+    range: Annotated[float, Field(gt=0, le=1e4)] | None = None
+    """null (default): each light's own, where it adds under 1/2 an 8-bit step; a number: all's."""
+    falloff: Annotated[float, Field(gt=0, le=1e4)] = 6.0
+    """Distance where a light has fallen to 1/2, world units."""
+    glow: Annotated[float, Field(ge=0, le=10)] = 0.12
+    """Burner light seen through the fabric."""
+    offset: Annotated[float, Field(ge=-10, le=10)] = -1.55
+    """Burner height relative to the envelope centre, in envelope radii."""
 
 
 @scene_type
 class Burn:
-    at: Annotated[float, Field(ge=0)]  # seconds
-    duration: Annotated[float, Field(gt=0)] = 2.0
-    strength: Annotated[float, Field(ge=0, le=50)] = 1.5  # extra upward acceleration, m/s²
+    """A scripted burner event of the physics balloons."""
+
+    at: Time
+    """Start, seconds of scene time."""
+    duration: Annotated[float, Field(gt=0, le=MAX_TIME)] = 2.0
+    """Length, seconds."""
+    strength: Annotated[float, Field(ge=0, le=50)] = 1.5
+    """Extra upward acceleration, units/s²."""
 
 
 @scene_type
 class Physics:
     """Balloons that fly by gravity, buoyancy, wind and scripted burner events."""
 
-    count: Annotated[int, Field(ge=0, le=MAX_BALLOONS)] = 1
+    count: Annotated[int, Field(ge=0, le=MAX_PHYSICS)] = 1
+    """How many of the balloons (the first ones) fly by physics."""
     gravity: Annotated[float, Field(ge=0, le=100)] = 9.81
-    buoyancy: Annotated[float, Field(ge=0, le=100)] = 9.55  # lift of the warm air, m/s²
-    drag: Annotated[float, Field(ge=0, le=10)] = 0.35  # relaxation towards the wind, 1/s
-    wind: Annotated[float, Field(ge=0, le=50)] = 2.0  # typical wind speed, units/s
-    wind_change: Annotated[float, Field(gt=0, le=10)] = 0.08  # how fast the wind turns, Hz
-    burner: tuple[Burn, ...] = (Burn(at=1.0), Burn(at=6.0, duration=2.5), Burn(at=12.0, duration=3))
-    start: Vec3 | None = None  # default: a seeded point inside the flight volume
+    """Downward acceleration, units/s²."""
+    buoyancy: Annotated[float, Field(ge=0, le=100)] = 9.55
+    """Lift of the warm air, units/s²."""
+    drag: Annotated[float, Field(ge=0, le=10)] = 0.35
+    """Relaxation towards the wind's velocity, 1/s."""
+    wind: Annotated[float, Field(ge=0, le=50)] = 2.0
+    """Typical wind speed, units/s."""
+    wind_change: Annotated[float, Field(gt=0, le=10)] = 0.08
+    """How fast the wind turns, Hz."""
+    burner: Annotated[tuple[Burn, ...], Field(max_length=MAX_LIST)] = (
+        Burn(at=1.0),
+        Burn(at=6.0, duration=2.5),
+        Burn(at=12.0, duration=3),
+    )
+    """Burner events, each {at, duration, strength}."""
+    start: Vec3 | None = None
+    """Starting position, world units; default: a seeded point inside the flight volume."""
 
 
 @scene_type
 class Waypoints:
-    every: Annotated[int, Field(ge=0, le=MAX_BALLOONS)] = 4  # each n-th balloon; 0: none
+    """Balloons that fly a closed spline through seeded waypoints."""
+
+    every: Annotated[int, Field(ge=0, le=MAX_BALLOONS)] = 4
+    """Each n-th balloon (after the physics ones) flies waypoints; 0: none."""
     points: Annotated[int, Field(ge=3, le=64)] = 6
-    speed: PositiveRange = (1.5, 3.0)  # units per second
+    """Waypoints per loop."""
+    speed: PositiveRange = (1.5, 3.0)
+    """[low, high] speed along the path, units per second."""
 
 
 @scene_type
 class Balloons:
+    """The fleet: how many, where they circle, their size, textures and lights."""
+
     count: Annotated[int, Field(ge=1, le=MAX_BALLOONS)] = 9
-    center: tuple[float, float] = (0.0, 0.0)  # the common centre C in the XOZ plane
-    height: Range = (22.0, 38.0)  # H, world y of each circle's centre
-    radius: PositiveRange = (6.0, 32.0)  # R, each balloon a different one
-    omega: Range = (0.04, 0.12)  # ω, radians per second
-    bob_amplitude: Annotated[tuple[float, float], AfterValidator(_ordered)] = (0.25, 0.7)
-    bob_omega: Range = (0.35, 0.8)  # ω_b of Δy = A·sin(ω_b·t), radians per second
-    size: PositiveRange = (1.7, 2.2)  # envelope radius
-    stretch: Annotated[float, Field(ge=0, le=2)] = 0.55  # envelope elongation below the equator
-    envelope_textures: Annotated[tuple[str, ...], Field(min_length=5)] = tuple(
-        f"envelope_{i}.png" for i in range(6)
+    """Number of balloons."""
+    center: tuple[Coord, Coord] = (0.0, 0.0)
+    """The common centre C in the XOZ plane, world units (x, z)."""
+    height: Range = (22.0, 38.0)
+    """[low, high] H, world y of each circle's centre."""
+    radius: PositiveRange = (6.0, 32.0)
+    """[low, high] R of each circle, world units, each balloon a different one."""
+    omega: RateRange = (0.04, 0.12)
+    """[low, high] ω, angular speed around the circle, radians per second."""
+    bob_amplitude: Annotated[tuple[Coord, Coord], AfterValidator(_ordered)] = (0.25, 0.7)
+    """[low, high] A of the bob Δy = A·sin(ω_b·t), world units."""
+    bob_omega: RateRange = (0.35, 0.8)
+    """[low, high] ω_b of the bob, radians per second."""
+    size: Annotated[tuple[Length, Length], AfterValidator(_ordered)] = (1.7, 2.2)
+    """[low, high] envelope radius, world units."""
+    stretch: Annotated[float, Field(ge=0, le=2)] = 0.55
+    """Envelope elongation below the equator."""
+    envelope_textures: Annotated[tuple[Text, ...], Field(min_length=5, max_length=MAX_LIST)] = (
+        tuple(f"envelope_{i}.png" for i in range(6))
     )
-    basket_texture: str = "basket.png"
+    """Envelope fabric images, each balloon a seeded one (at least 5)."""
+    basket_texture: Text = "basket.png"
+    """Basket image."""
     light: Light = field(default_factory=Light)
+    """The burner light each balloon carries."""
     waypoints: Waypoints = field(default_factory=Waypoints)
+    """Balloons flying waypoint loops."""
     physics: Physics = field(default_factory=Physics)
+    """Balloons flying by physics."""
 
 
 @scene_type
 class Scene:
-    name: str = "cappadocia"
+    """A cappa scene: every key optional (defaults shown)."""
+
+    name: Annotated[str, Field(min_length=1, max_length=128), AfterValidator(_printable)] = (
+        "cappadocia"
+    )
+    """The scene's name: the default output is out/<name>.mp4 (default: the file's stem)."""
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 1
+    """Seed of every random choice (balloons, lights, wind, terrain noise)."""
     output: Output = field(default_factory=Output)
-    camera: Camera | None = None  # None: framed automatically
+    """Frame size, rate, length and encoding."""
+    camera: Camera | None = None
+    """A fixed camera; absent or null: framed automatically."""
     framing: Framing = field(default_factory=Framing)
+    """How the automatic camera frames the scene."""
     terrain: Terrain = field(default_factory=Terrain)
+    """The ground."""
     sun: Sun = field(default_factory=Sun)
+    """The setting sun."""
     sky: Sky = field(default_factory=Sky)
+    """The sky and the ambient light."""
     balloons: Balloons = field(default_factory=Balloons)
+    """The balloons."""
     look: Look = field(default_factory=Look)
+    """Shadows and occlusion: what the picture spends its time on."""
 
     def frame_time(self, frame: int) -> float:
         """Scene time of a frame: time is an input, never a clock."""

@@ -6,9 +6,9 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
-from PIL import Image
 
 from .errors import SceneError
+from .images import load_image
 from .noise import fbm
 from .scene import Noise, Terrain
 
@@ -17,11 +17,7 @@ NOISE_STREAM = 101
 
 def read_heightmap(path: str) -> np.ndarray:
     """A square grayscale PNG (8 or 16 bit) as float32 in [0, 1]; colour images use red."""
-    try:
-        image = Image.open(path)
-        image.load()
-    except (OSError, ValueError) as exc:
-        raise SceneError(f"terrain.heightmap: cannot read '{path}': {exc}") from None
+    image = load_image(path, "terrain.heightmap")
     if image.mode in ("I;16", "I;16B", "I;16L", "I"):
         array = np.asarray(image, dtype=np.float64)
         scale = 65535.0 if array.max() > 255 or image.mode.startswith("I;16") else 255.0

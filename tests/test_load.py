@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 from renderer.errors import SceneError
-from renderer.load import json_schema, load_scene, load_scene_text
+from renderer.load import MAX_SCENE_BYTES, json_schema, load_scene, load_scene_text
 from renderer.resources import DEFAULT_SCENE
 from renderer.scene import Scene
 
@@ -113,3 +115,144 @@ def test_json_schema_lists_the_fixed_keys():
     schema = json_schema()
     assert "seed" in schema["properties"] and "balloons" in schema["properties"]
     assert Scene.__name__ in schema.get("title", "Scene")
+
+
+# --- untrusted scene files: bounded by construction ----------------------------------------------
+
+
+def file_error(tmp_path, data: bytes, name="s.yaml") -> str:
+    path = tmp_path / name
+    path.write_bytes(data)
+    with pytest.raises(SceneError) as info:
+        load_scene(path)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(str(path)), message
+    return message
+
+
+def test_a_file_over_the_size_limit_is_refused_unread(tmp_path):
+    huge = b"balloons:\n  light:\n    colors:\n" + b"      - [1, 0.5, 0.2]\n" * 2_500_000  # 50 MB
+    assert "larger than 1024 KiB" in file_error(tmp_path, huge)
+    (tmp_path / "near.yaml").write_bytes(b"# " + b"x" * (MAX_SCENE_BYTES - 20) + b"\nseed: 3\n")
+    assert load_scene(tmp_path / "near.yaml").seed == 3  # just under the limit: parsed
+    with pytest.raises(SceneError, match="larger than"):
+        load_scene_text("x" * (MAX_SCENE_BYTES + 1))  # text handed over directly: the same limit
+
+
+@pytest.mark.parametrize("special", ["/dev/zero", "/dev/urandom", "fifo", "folder"])
+def test_what_is_not_a_regular_file_is_refused_without_reading_or_hanging(tmp_path, special):
+    if special == "fifo":
+        special = tmp_path / "scene.fifo"
+        os.mkfifo(special)  # nobody writes: an open() without O_NONBLOCK would wait for ever
+    elif special == "folder":
+        special = tmp_path
+    with pytest.raises(SceneError, match="not a regular file"):
+        load_scene(special)
+
+
+@pytest.mark.parametrize(
+    "data, says",
+    [
+        ("name: café\n".encode("latin-1"), "s.yaml:1: not UTF-8 text (byte 0xe9"),
+        ("seed: 1\nname: ü\n".encode("utf-16"), "UTF-16 text"),
+        ("seed: 1\n".encode("utf-32"), "UTF-32 text"),
+        (bytes(range(256)) * 4, "not UTF-8 text"),
+        (b"seed: 1\nname: a\x00b\n", "s.yaml:2: character U+0000"),
+        (b"seed: 1\n\x1b[31m: 2\n", "s.yaml:2: character U+001B"),
+        ("seed: 1\nname: \ud800\n".encode("utf-8", "surrogatepass"), "s.yaml:2: not UTF-8"),
+    ],
+    ids=["latin-1", "utf-16", "utf-32", "bytes", "nul", "escape", "surrogate"],
+)
+def test_text_that_is_not_utf8_yaml_is_one_line_with_its_line(tmp_path, data, says):
+    assert says in file_error(tmp_path, data)
+
+
+def test_a_utf8_bom_is_fine(tmp_path):
+    (tmp_path / "bom.yaml").write_bytes("\ufeffseed: 4\n".encode())
+    assert load_scene(tmp_path / "bom.yaml").seed == 4
+
+
+def _alias_bomb(levels: int, fan: int) -> str:
+    lines = ["a0: &a0 [1, 1, 1]"]
+    for i in range(1, levels):
+        lines.append(f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * fan) + "]")
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize(
+    "text, says",
+    [
+        (_alias_bomb(12, 10), "more than 100000 nodes"),  # 10^12 nodes if expanded
+        ("x: " + "[" * 20_000 + "]" * 20_000, "nested deeper than 32"),  # was RecursionError
+        ("x: " + "{a: " * 5_000 + "1" + "}" * 5_000, "nested deeper than 32"),
+        ("- " * 3_000 + "1", "nested deeper than 32"),
+        ("a: &x [1, *x]\n", "an alias that contains itself"),
+        ("a: &x {b: {c: *x}}\n", "an alias that contains itself"),
+        ("balloons: &x\n  <<: *x\n", "an alias that contains itself"),
+        ("seed: " + "9" * 5000 + "\n", "s.yaml:1: Exceeds the limit"),
+        ("? [a, b]\n: 1\n", "keys must be strings"),
+        ("seed: 1\nseed: 2\n", "s.yaml:2: duplicate key 'seed'"),
+        ("balloons: {count: 2, <<: 3}\n", "'<<' merges mappings only"),
+    ],
+    ids=[
+        "alias-bomb",
+        "deep-lists",
+        "deep-maps",
+        "deep-block",
+        "recursive",
+        "recursive-deep",
+        "recursive-merge",
+        "huge-int",
+        "complex-key",
+        "duplicate",
+        "merge-scalar",
+    ],  # fmt: skip
+)
+def test_yaml_bombs_and_malformed_trees_are_one_line_fast(text, says):
+    message = error_of(text)
+    assert says in message and "\n" not in message and message.startswith("s.yaml"), message
+
+
+def test_merge_keys_give_way_to_explicit_keys_and_earlier_merges_win():
+    text = (
+        "sun: &warm {intensity: 3, azimuth: 10}\n"
+        "sky:\n  <<: [{haze: 0.1, exposure: 2}, {haze: 0.3, exposure: 4, ambient_intensity: 1}]\n"
+        "  exposure: 3\n"
+        "balloons:\n  <<: {count: 3, stretch: 0.5}\n  count: 5\n"
+    )
+    scene = load_scene_text(text)
+    assert (scene.sky.haze, scene.sky.exposure, scene.sky.ambient_intensity) == (0.1, 3, 1)
+    assert (scene.balloons.count, scene.balloons.stretch) == (5, 0.5)
+    # a bad merged value is reported at the line it is written on
+    assert error_of("a: &b {count: -1}\nballoons:\n  <<: *b\n").startswith("s.yaml:1:")
+
+
+@pytest.mark.parametrize(
+    "text, item, blamed",
+    [
+        ("sun:\n  color: [1, 0.5, 0.3]\n", "sun.color=[1, 2, 0]", "sun.color[1]"),
+        ("balloons: {count: 3}\n", "balloons={count: -3}", "balloons.count"),
+        ("terrain: {limits: {low: 0.1, high: 0.2}}\n", "terrain.limits.low=0.5", "limits"),
+        ("seed: 1\n", "output.fps=.nan", "output.fps"),
+    ],
+)
+def test_an_error_in_an_override_is_blamed_on_the_override(text, item, blamed):
+    message = error_of(text, [item])
+    assert message.startswith(f"override '{item}'") and blamed in message, message
+
+
+@pytest.mark.parametrize(
+    "item, says",
+    [
+        ("balloons.count=[&a [1, 1], *a", "YAML error"),
+        ("x=" + "[" * 100 + "]" * 100, "nested deeper than 32"),
+        ("seed=" + "1" * 5000, "Exceeds the limit"),
+        ("name=a\x00b", "character U+0000"),
+        ('name="a\\0b"', "control character U+0000"),
+        ("name=", "name"),
+        ("." * 40 + "=1", "empty part"),
+    ],
+)
+def test_bad_overrides_are_one_short_line(item, says):
+    message = error_of("", [item])
+    assert says in message and "\n" not in message and len(message) < 300, message

@@ -92,10 +92,12 @@ class Renderer:
         )
         self.textures = {
             "height": height_texture(ctx, field.heights),
-            "low": color_texture(ctx, t.textures[0]),
-            "high": color_texture(ctx, t.textures[1]),
-            "envelopes": color_texture_array(ctx, b.envelope_textures),
-            "basket": color_texture(ctx, b.basket_texture),
+            "low": color_texture(ctx, t.textures[0], "terrain.textures[0]"),
+            "high": color_texture(ctx, t.textures[1], "terrain.textures[1]"),
+            "envelopes": color_texture_array(
+                ctx, b.envelope_textures, "balloons.envelope_textures"
+            ),
+            "basket": color_texture(ctx, b.basket_texture, "balloons.basket_texture"),
             "terrain_light": data_texture(ctx, baked),
         }
 

@@ -6,16 +6,12 @@ import moderngl
 import numpy as np
 from PIL import Image
 
-from ..errors import SceneError
+from ..images import load_image
 
 
-def read_rgba(path: str, size: tuple[int, int] | None = None) -> np.ndarray:
-    try:
-        image = Image.open(path)
-        image.load()
-    except (OSError, ValueError) as exc:
-        raise SceneError(f"cannot read texture '{path}': {exc}") from None
-    image = image.convert("RGBA")
+def read_rgba(path: str, field: str, size: tuple[int, int] | None = None) -> np.ndarray:
+    """An image as RGBA bytes; errors name the scene field (e.g. terrain.textures[1])."""
+    image = load_image(path, field).convert("RGBA")
     if size is not None and image.size != size:
         image = image.resize(size, Image.Resampling.LANCZOS)
     return np.asarray(image)
@@ -28,16 +24,18 @@ def _finish(texture, repeat: bool = True):
     return texture
 
 
-def color_texture(ctx: moderngl.Context, path: str) -> moderngl.Texture:
-    rgba = read_rgba(path)
+def color_texture(ctx: moderngl.Context, path: str, field: str) -> moderngl.Texture:
+    rgba = read_rgba(path, field)
     return _finish(ctx.texture((rgba.shape[1], rgba.shape[0]), 4, rgba.tobytes()))
 
 
-def color_texture_array(ctx: moderngl.Context, paths: tuple[str, ...]) -> moderngl.TextureArray:
+def color_texture_array(
+    ctx: moderngl.Context, paths: tuple[str, ...], field: str
+) -> moderngl.TextureArray:
     """Layers of one size (the first image's); others are resized to it."""
-    first = read_rgba(paths[0])
+    first = read_rgba(paths[0], f"{field}[0]")
     size = (first.shape[1], first.shape[0])
-    layers = [first] + [read_rgba(p, size) for p in paths[1:]]
+    layers = [first] + [read_rgba(p, f"{field}[{i}]", size) for i, p in enumerate(paths[1:], 1)]
     data = np.stack(layers).tobytes()
     return _finish(ctx.texture_array((size[0], size[1], len(layers)), 4, data))
 

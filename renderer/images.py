@@ -1,0 +1,73 @@
+"""Images a scene names (height map, textures), opened within bounds before any pixel is decoded.
+
+Pillow reads an image's header when it is opened and its pixels only when they are asked for, so
+the size a file claims is checked first: an 86 KB PNG that says 9400x9400 is refused before it can
+allocate gigabytes. Larger than the renderer can use is refused, not downsampled (a PNG cannot be
+decoded at a reduced size, so downsampling would need the full decode first); a JPEG is the
+exception: its decoder scales by 1/2, 1/4 or 1/8 while decoding (Image.draft), in bounded memory.
+Every failure is one SceneError naming the scene field and the path.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+import warnings
+
+from PIL import Image
+
+from .errors import SceneError
+
+MAX_SIDE = 8192  # pixels on a side: twice the 4096 a GL texture needs, 8x the height map's 1024
+MAX_PIXELS = 4096 * 4096  # 64 MB as RGBA: every image the renderer uses fits, with room
+MAX_FILE_BYTES = 256 << 20  # an image file bigger than this is not an image a scene needs
+
+
+def open_image(path: str, field: str) -> Image.Image:
+    """The image at path with only its header read, its claimed size within the limits."""
+    try:
+        info = os.stat(path)
+    except (OSError, ValueError) as exc:
+        raise SceneError(f"{field}: cannot read '{path}': {_reason(exc)}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise SceneError(f"{field}: '{path}' is not a regular file")
+    if info.st_size > MAX_FILE_BYTES:
+        raise SceneError(f"{field}: '{path}' is {info.st_size >> 20} MB; at most 256 MB")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            image = Image.open(path)
+    except Exception as exc:  # Pillow's plug-ins raise what they like for a corrupt header
+        raise SceneError(f"{field}: cannot read '{path}': {_reason(exc)}") from None
+    width, height = image.size
+    if image.format == "JPEG" and (width > MAX_SIDE or width * height > MAX_PIXELS):
+        scale = max(width / MAX_SIDE, (width * height / MAX_PIXELS) ** 0.5, height / MAX_SIDE)
+        # draft picks the largest reduction that stays at least this size: half the target
+        image.draft(image.mode, (int(width / scale / 2), int(height / scale / 2)))
+        width, height = image.size
+    if width > MAX_SIDE or height > MAX_SIDE or width * height > MAX_PIXELS:
+        image.close()
+        raise SceneError(
+            f"{field}: '{path}' is {width}x{height} pixels; images may have at most"
+            f" {MAX_SIDE} on a side and {MAX_PIXELS // (1 << 20)} Mpixels (4096x4096)"
+        )
+    return image
+
+
+def load_image(path: str, field: str) -> Image.Image:
+    """The image at path, decoded, after open_image's checks; any decoder error is one line."""
+    image = open_image(path, field)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            image.load()
+    except Exception as exc:  # truncated data, a bad CRC, a decoder's own limits, …
+        image.close()
+        raise SceneError(f"{field}: cannot decode '{path}': {_reason(exc)}") from None
+    return image
+
+
+def _reason(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    return " ".join(str(exc).split()) or type(exc).__name__

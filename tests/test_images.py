@@ -1,0 +1,113 @@
+"""Images a scene names: their header checked before any pixel is decoded, every failure one line
+naming the scene field and the path."""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from renderer.errors import SceneError
+from renderer.gl.textures import read_rgba
+from renderer.images import MAX_PIXELS, MAX_SIDE, load_image, open_image
+from renderer.load import load_scene_text
+from renderer.terrain_data import read_heightmap
+from tests.pngs import png_claiming
+
+FIELDS = {  # every image field of a scene, as an override pointing it at `path`
+    "terrain.heightmap": "terrain.heightmap={path}",
+    "terrain.textures[1]": "terrain.textures=[terrain_low.png, {path}]",
+    "balloons.envelope_textures[2]": "balloons.envelope_textures=[a, b, {path}, c, d]",
+    "balloons.basket_texture": "balloons.basket_texture={path}",
+}
+
+
+@pytest.fixture(scope="module")
+def bomb(tmp_path_factory):
+    """86 KB of PNG that decodes to 9400x9400 (88 MB grey, 350 MB as RGBA)."""
+    path = png_claiming(tmp_path_factory.mktemp("img") / "bomb.png", 9400, 9400)
+    assert path.stat().st_size < 100_000
+    return path
+
+
+def _load_error(field: str, path) -> str:
+    for name in "abcd":  # the other envelope textures: valid ones
+        Image.new("RGB", (8, 8)).save(path.parent / name, format="PNG")
+    item = FIELDS[field].format(path=path)
+    with pytest.raises(SceneError) as info:
+        load_scene_text("", [item], source="s.yaml", base_dir=path.parent)
+    message = str(info.value)
+    assert "\n" not in message and f"{field}: " in message and str(path) in message, message
+    return message
+
+
+@pytest.mark.parametrize("field", FIELDS)
+def test_an_image_claiming_too_many_pixels_is_refused_from_its_header(bomb, field):
+    tracemalloc.start()
+    message = _load_error(field, bomb)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert "9400x9400 pixels" in message and peak < 20_000_000  # nothing decoded
+
+
+@pytest.mark.parametrize("size", [(MAX_SIDE + 1, 16), (16, MAX_SIDE + 1), (4097, 4097)])
+def test_the_limits_are_per_side_and_per_image(tmp_path, size):
+    path = png_claiming(tmp_path / "wide.png", *size, rows=1)
+    with pytest.raises(SceneError, match=f"{size[0]}x{size[1]} pixels"):
+        open_image(str(path), "terrain.heightmap")
+
+
+def test_the_readers_check_the_header_too_and_name_their_field(bomb):
+    with pytest.raises(SceneError, match=r"^terrain\.heightmap: .* 9400x9400"):
+        read_heightmap(str(bomb))
+    with pytest.raises(SceneError, match=r"^terrain\.textures\[1\]: .* 9400x9400"):
+        read_rgba(str(bomb), "terrain.textures[1]")
+
+
+def _broken(tmp_path, kind: str):
+    good = tmp_path / "good.png"
+    Image.fromarray(np.random.default_rng(1).integers(0, 255, (64, 64), np.uint8)).save(good)
+    data = bytearray(good.read_bytes())
+    path = tmp_path / f"{kind}.png"
+    if kind == "truncated":
+        data = data[: len(data) // 2]
+    elif kind == "bad-crc":
+        data[100] ^= 0xFF
+    elif kind == "not-an-image":
+        data = b"seed: 1\n"
+    elif kind == "empty":
+        data = b""
+    elif kind == "bad-header":
+        data = data[:16] + b"\xff" * 8 + data[24:]  # width and height 0xffffffff
+    path.write_bytes(bytes(data))
+    return path
+
+
+@pytest.mark.parametrize("kind", ["truncated", "bad-crc", "not-an-image", "empty", "bad-header"])
+def test_a_broken_image_is_one_line_naming_the_field_and_the_path(tmp_path, kind):
+    path = _broken(tmp_path, kind)
+    for field in ("terrain.heightmap", "balloons.basket_texture"):
+        with pytest.raises(SceneError) as info:
+            load_image(str(path), field).close()
+        message = str(info.value)
+        assert message.startswith(f"{field}: ") and str(path) in message and "\n" not in message
+    if kind in ("not-an-image", "empty", "bad-header"):  # the header already says: at load time
+        _load_error("terrain.textures[1]", path)
+
+
+def test_a_1024_height_map_is_within_the_limits(tmp_path):
+    path = tmp_path / "h.png"
+    Image.fromarray(np.full((1024, 1024), 30000, np.uint16)).save(path)
+    heights = read_heightmap(str(path))
+    assert heights.shape == (1024, 1024) and abs(float(heights.mean()) - 30000 / 65535) < 1e-6
+    assert MAX_PIXELS >= 4096 * 4096
+
+
+def test_a_jpeg_beyond_the_limits_is_decoded_at_a_reduced_scale(tmp_path):
+    path = tmp_path / "big.jpg"
+    Image.new("RGB", (MAX_SIDE + 1808, 1024), (200, 120, 40)).save(path, quality=50)
+    image = load_image(str(path), "terrain.textures[0]")
+    assert image.size == (5000, 512)  # the decoder's own 1/2 scale: never decoded at full size
+    assert np.abs(np.asarray(image, dtype=int) - (200, 120, 40)).max() < 8
