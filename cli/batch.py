@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import sys
 import time
@@ -23,9 +24,13 @@ from cli.options import load as load_scene_args
 from cli.progress import Progress
 from renderer.errors import CappaError, SceneError
 from renderer.jobs import Job, Result, select_frames, split
+from renderer.scene import MAX_FRAMES
 
 SHEET_WIDTH = 320
 MIN_FRAMES_PER_PROCESS = 30  # below this, starting another render process costs more than it gives
+
+
+_SHARD = re.compile(r" *([0-9]{1,7}) */ *([0-9]{1,7}) *", re.ASCII)  # ASCII digits only
 
 
 def parse_shard(shard: str | None, index_env: str | None, count: int | None):
@@ -33,17 +38,29 @@ def parse_shard(shard: str | None, index_env: str | None, count: int | None):
     if shard and index_env:
         raise SceneError("give --shard I/N or --shard-index-env VAR, not both")
     if shard:
-        i, sep, n = shard.partition("/")
-        if not (sep and i.strip().isdigit() and n.strip().isdigit()):
-            raise SceneError(f"--shard {shard}: expected I/N, e.g. 2/4 (1-based)")
-        return int(i), int(n)
+        match = _SHARD.fullmatch(shard)
+        if not match:
+            shown = ascii(shard if len(shard) <= 40 else shard[:37] + "...")[1:-1]
+            raise SceneError(f"--shard {shown}: expected I/N, e.g. 2/4 (1-based)")
+        i, n = int(match.group(1)), int(match.group(2))
+        if not 1 <= i <= n <= MAX_FRAMES:
+            raise SceneError(f"--shard {i}/{n}: needs 1 <= I <= N <= {MAX_FRAMES}")
+        return i, n
     if index_env:
         if not count:
             raise SceneError(f"--shard-index-env {index_env}: needs --shard-count N")
+        if count > MAX_FRAMES:
+            raise SceneError(f"--shard-count {count}: at most {MAX_FRAMES}")
         raw = os.environ.get(index_env)
-        if raw is None or not raw.strip().isdigit():
+        if raw is None or not re.fullmatch(r" *[0-9]{1,7} *", raw, re.ASCII):
+            shown = "unset" if raw is None else ascii(raw[:40])
             raise SceneError(
-                f"--shard-index-env {index_env}: ${index_env} is {raw!r}, not a 0-based index"
+                f"--shard-index-env {index_env}: ${index_env} is {shown}, not a 0-based index"
+            )
+        if not int(raw) < count:
+            shards = f"0..{count - 1}"
+            raise SceneError(
+                f"--shard-index-env {index_env}: ${index_env} is {int(raw)}, not {shards}"
             )
         return int(raw) + 1, count
     if count:

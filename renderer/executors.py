@@ -13,6 +13,7 @@ import os
 import signal
 from collections.abc import Callable, Sequence
 
+from .dask_address import scheduler_address
 from .errors import SceneError, raise_interrupted
 from .jobs import Job, Result, cancelled, failed, run_job, worker_init
 
@@ -98,9 +99,7 @@ def dask_client(address: str | None):
         from distributed import Client
     except ImportError:
         raise SceneError(DASK_HINT) from None
-    address = address or os.environ.get("DASK_SCHEDULER_ADDRESS")
-    if not address:
-        raise SceneError("--executor dask needs --scheduler ADDRESS or DASK_SCHEDULER_ADDRESS")
+    address = scheduler_address(address, os.environ.get("DASK_SCHEDULER_ADDRESS"))
     try:
         return Client(address, timeout="20s")
     except OSError as exc:

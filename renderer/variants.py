@@ -12,14 +12,15 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
-import yaml
-
 from .errors import CappaError, SceneError
 from .jobs import SceneSource
+from .load import load_yaml
 from .scene import Scene
 
 _PLACEHOLDER = re.compile(r"\{\{|\}\}|\{([^{}:]*)(?::([^{}]*))?\}")
 _UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")
+MAX_SPEC_NUMBER = 64  # a format spec's width or precision: `{seed:>9999999999}` is 10 GB of pad
+MAX_VALUE_CHARS = 128  # of one substituted value: a file name is at most 255 bytes
 
 
 @dataclass(frozen=True)
@@ -115,23 +116,51 @@ def plan(source: SceneSource, axes: list[Axis], template: str) -> list[Variant]:
 
 
 def format_template(template: str, values: dict[str, str], scene: Scene, index: int) -> str:
+    """The output path of a variant: each placeholder replaced by its value, made safe as part
+    of a file name (no '/', no leading '.': a value cannot make or leave a folder)."""
+    leftover = _PLACEHOLDER.sub("", template)
+    if "{" in leftover or "}" in leftover:
+        raise SceneError(f"-o {_short(template)}: a lone '{{' or '}}' (write {{{{ or }}}} for one)")
+
     def replace(match: re.Match) -> str:
         whole = match.group(0)
         if whole in ("{{", "}}"):
             return whole[0]
         name, spec = match.group(1).strip(), match.group(2)
         value = _lookup(name, values, scene, index, template)
-        text = format(value, spec) if spec else _plain(value)
-        return _UNSAFE.sub("_", text)
+        where = f"-o {_short(template)}: '{_short(whole)}'"
+        text = _format(value, spec, where) if spec else _plain(value)
+        text = _UNSAFE.sub("_", text)
+        if len(text) > MAX_VALUE_CHARS:
+            raise SceneError(f"{where} gives {len(text)} characters; at most {MAX_VALUE_CHARS}")
+        return "_" + text[1:] if text.startswith(".") or not text else text
 
     return _PLACEHOLDER.sub(replace, template)
+
+
+def _short(text: str) -> str:
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _format(value: Any, spec: str, where: str) -> str:
+    """format(value, spec) with its width and precision capped, a list formatted item by item
+    (`{sun.color:.2f}`: 1.00-0.62-0.32), and its errors one line."""
+    if any(len(n) > 3 or int(n) > MAX_SPEC_NUMBER for n in re.findall(r"\d+", spec)):
+        raise SceneError(f"{where}: a width or precision is at most {MAX_SPEC_NUMBER}")
+    if isinstance(value, (list, tuple)):
+        return "-".join(_format(v, spec, where) for v in value)
+    try:
+        return format(value, spec)
+    except (ValueError, TypeError, OverflowError) as exc:
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
+        raise SceneError(f"{where}: cannot format {shown} with '{spec}': {exc}") from None
 
 
 def _lookup(name: str, values: dict[str, str], scene: Scene, index: int, template: str) -> Any:
     if name == "index":
         return index
     if name in values:
-        return yaml.safe_load(values[name])
+        return load_yaml(values[name], f"--matrix {name}")[0]
     node: Any = scene
     for part in name.split("."):
         if part.isdigit() and isinstance(node, (tuple, list)) and int(part) < len(node):
@@ -139,8 +168,9 @@ def _lookup(name: str, values: dict[str, str], scene: Scene, index: int, templat
         elif hasattr(node, "__dataclass_fields__") and part in node.__dataclass_fields__:
             node = getattr(node, part)
         else:
+            shown = "{" + _short(name) + "}"
             raise SceneError(
-                f"-o {template}: '{{{name}}}' is neither a --matrix key nor a scene field"
+                f"-o {_short(template)}: '{shown}' is neither a --matrix key nor a scene field"
             )
     return node
 
