@@ -21,6 +21,9 @@ from typing import Any
 
 import pydantic
 import yaml
+from yaml.composer import Composer
+from yaml.constructor import SafeConstructor
+from yaml.resolver import Resolver
 
 from .errors import SceneError
 from .images import open_image
@@ -122,7 +125,23 @@ def build_scene(
 # --- YAML with positions, within bounds ----------------------------------------------------------
 
 
-class _BoundedLoader(yaml.SafeLoader):
+try:  # libyaml's parser, when PyYAML has it: its events come several times faster
+    from yaml._yaml import CParser
+
+    class _SafeLoader(Composer, CParser, SafeConstructor, Resolver):
+        """Events from libyaml, composed (within bounds) and constructed in Python."""
+
+        def __init__(self, text: str):
+            CParser.__init__(self, text)
+            Composer.__init__(self)
+            SafeConstructor.__init__(self)
+            Resolver.__init__(self)
+
+except ImportError:  # pragma: no cover - PyYAML built without libyaml
+    _SafeLoader = yaml.SafeLoader  # type: ignore[misc, assignment]
+
+
+class _BoundedLoader(_SafeLoader):
     """PyYAML's safe loader, refusing too many nodes or too deep nesting while composing (its
     composer recurses once per level: deep nesting was a RecursionError)."""
 
@@ -318,11 +337,13 @@ def _dotted(path: KeyPath) -> str:
     return out or "(top level)"
 
 
-def _origin(path: KeyPath, where: dict[KeyPath, str]) -> str:
+def _origin(path: KeyPath, where: dict[KeyPath, str], overrides: dict | None = None) -> str:
     """Where the value at path came from: the last override that set it or a key inside it (an
     override changes a group's check too, e.g. limits.low against the file's limits.high), else
-    the line of the nearest key given."""
-    changed = [o for k, o in where.items() if k[: len(path)] == path and o.startswith("override")]
+    the line of the nearest key given. `overrides`: where's override entries, if known."""
+    if overrides is None:
+        overrides = {k: o for k, o in where.items() if o.startswith("override")}
+    changed = [o for k, o in overrides.items() if k[: len(path)] == path]
     if changed:
         return changed[-1]
     for cut in range(len(path), 0, -1):
@@ -351,6 +372,8 @@ def _clean_loc(loc: tuple, data: Any) -> KeyPath:
 
 
 def _shown(value: Any) -> str:
+    if isinstance(value, int) and value.bit_length() > 64:
+        return f"an integer of {value.bit_length()} bits"  # repr() of 4,300+ digits raises
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
@@ -360,24 +383,25 @@ def format_errors(exc: pydantic.ValidationError, where: dict[KeyPath, str], data
     # A group that fails because an item inside it failed ("should have at least 1 item after
     # validation") only repeats the item's error.
     deeper = {p[:cut] for _, p in errors for cut in range(len(p))}
-    lines = []
-    for err, path in errors:
+    overrides = {k: o for k, o in where.items() if o.startswith("override")}
+    lines: dict[str, None] = {}
+    for count, (err, path) in enumerate(errors):
+        if len(lines) == MAX_ERRORS:  # enough said: the rest only counted
+            lines[f"… and {len(errors) - count} more errors"] = None
+            break
         if path in deeper:
             continue
-        origin = _origin(path, where)
+        origin = _origin(path, where, overrides)
         if err["type"] in ("unexpected_keyword_argument", "extra_forbidden"):
             known = _known_keys(path[:-1])
             guess = difflib.get_close_matches(str(path[-1]), known, n=1)
             hint = f" (did you mean '{guess[0]}'?)" if guess else f" (known: {', '.join(known)})"
-            lines.append(f"{origin}: unknown key '{_dotted(path)}'{hint}")
+            lines[f"{origin}: unknown key '{_dotted(path)}'{hint}"] = None
             continue
         msg = err["msg"].removeprefix("Value error, ")
         shown = err.get("input")
         got = "" if isinstance(shown, dict) else f" (got {_shown(shown)})"
-        lines.append(f"{origin}: {_dotted(path)}: {msg}{got}")
-    lines = list(dict.fromkeys(lines))
-    if len(lines) > MAX_ERRORS:
-        lines[MAX_ERRORS:] = [f"… and {len(lines) - MAX_ERRORS} more errors"]
+        lines[f"{origin}: {_dotted(path)}: {msg}{got}"] = None
     return "\n".join(lines)
 
 

@@ -183,13 +183,15 @@ def _alias_bomb(levels: int, fan: int) -> str:
     "text, says",
     [
         (_alias_bomb(12, 10), "more than 100000 nodes"),  # 10^12 nodes if expanded
-        ("x: " + "[" * 20_000 + "]" * 20_000, "nested deeper than 32"),  # was RecursionError
+        ("x: " + "[" * 20_000 + "]" * 20_000, "nest"),  # was RecursionError (libyaml stops at 1000)
         ("x: " + "{a: " * 5_000 + "1" + "}" * 5_000, "nested deeper than 32"),
         ("- " * 3_000 + "1", "nested deeper than 32"),
         ("a: &x [1, *x]\n", "an alias that contains itself"),
         ("a: &x {b: {c: *x}}\n", "an alias that contains itself"),
         ("balloons: &x\n  <<: *x\n", "an alias that contains itself"),
         ("seed: " + "9" * 5000 + "\n", "s.yaml:1: Exceeds the limit"),
+        ("seed: 0b" + "1" * 20000 + "\n", "(got an integer of 20000 bits)"),
+        ("".join(f"k{i}: 1\n" for i in range(60_000)), "more than 100000 nodes"),
         ("? [a, b]\n: 1\n", "keys must be strings"),
         ("seed: 1\nseed: 2\n", "s.yaml:2: duplicate key 'seed'"),
         ("balloons: {count: 2, <<: 3}\n", "'<<' merges mappings only"),
@@ -203,6 +205,8 @@ def _alias_bomb(levels: int, fan: int) -> str:
         "recursive-deep",
         "recursive-merge",
         "huge-int",
+        "huge-binary-int",
+        "many-keys",
         "complex-key",
         "duplicate",
         "merge-scalar",
