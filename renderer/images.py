@@ -54,6 +54,15 @@ def open_image(path: str, field: str) -> Image.Image:
     return image
 
 
+def require_square(image: Image.Image, path: str, field: str, least: int = 4) -> None:
+    """A height map is square (its grid is), and at least `least` texels a side."""
+    if image.width != image.height or image.width < least:
+        raise SceneError(
+            f"{field}: '{path}' is {image.width}x{image.height};"
+            f" a height map must be square, at least {least}x{least}"
+        )
+
+
 def load_image(path: str, field: str) -> Image.Image:
     """The image at path, decoded, after open_image's checks; any decoder error is one line."""
     image = open_image(path, field)

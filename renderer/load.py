@@ -26,7 +26,7 @@ from yaml.constructor import SafeConstructor
 from yaml.resolver import Resolver
 
 from .errors import SceneError
-from .images import open_image
+from .images import open_image, require_square
 from .resources import find_asset
 from .scene import Scene
 
@@ -37,6 +37,7 @@ MAX_SCENE_BYTES = 1 << 20  # 1 MiB: the bundled scene is 2 KB
 MAX_NODES = 100_000  # YAML nodes, aliases counted at every use
 MAX_DEPTH = 32  # nesting of mappings and lists (a scene needs 5)
 MAX_ERRORS = 10  # error lines shown; the rest are counted
+MAX_ARRAY_PIXELS = 64 << 20  # the envelopes' texture array: 256 MB as RGBA
 # Characters YAML itself refuses (C0 controls but tab and newlines, DEL, C1 but NEL, surrogates,
 # U+FFFE/U+FFFF): reported here with their line instead of PyYAML's multi-line message.
 _UNPRINTABLE = re.compile("[^\t\n\r\x20-\x7e\x85\xa0-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
@@ -102,8 +103,9 @@ def load_scene_text(
     default_name: str | None = None,
 ) -> Scene:
     data, where = parse_yaml(text, source)
-    if default_name is not None:
-        data.setdefault("name", default_name)
+    if default_name is not None:  # the file's stem, which may hold what a name may not
+        name = "".join(c if c.isprintable() else "_" for c in default_name)[:128]
+        data.setdefault("name", name or "scene")
     return build_scene(data, where, overrides, base_dir=Path(base_dir) if base_dir else None)
 
 
@@ -333,6 +335,8 @@ def _forget(where: dict[KeyPath, str], prefix: KeyPath) -> None:
 def _dotted(path: KeyPath) -> str:
     out = ""
     for part in path:
+        if isinstance(part, str) and not part.isprintable():  # a key with a newline or a NUL
+            part = ascii(part)[1:-1]
         out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
     return out or "(top level)"
 
@@ -434,6 +438,8 @@ def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | Non
     """Replace asset names by absolute paths, or fail naming the key that points nowhere or at
     an image that cannot be one (its header is read and its size checked, nothing decoded)."""
 
+    sizes: dict[KeyPath, tuple[int, int]] = {}
+
     def find(name: str, path: KeyPath) -> str:
         at, field = _origin(path, where), _dotted(path)
         try:
@@ -443,7 +449,10 @@ def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | Non
         if found is None:
             raise SceneError(f"{at}: {field}: file not found: '{name}'")
         try:
-            open_image(str(found), field).close()
+            with open_image(str(found), field) as image:
+                if path == ("terrain", "heightmap"):
+                    require_square(image, str(found), field)
+                sizes[path] = image.size
         except SceneError as exc:
             raise SceneError(f"{at}: {exc}") from None
         return str(found)
@@ -461,6 +470,15 @@ def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | Non
             find(n, ("balloons", "envelope_textures", i)) for i, n in enumerate(b.envelope_textures)
         ),
     )
+    # The envelopes are one texture array, every layer the first one's size.
+    first = ("balloons", "envelope_textures", 0)
+    layers = len(b.envelope_textures) * sizes[first][0] * sizes[first][1]
+    if layers > MAX_ARRAY_PIXELS:
+        width, height = sizes[first]
+        raise SceneError(
+            f"{_origin(first, where)}: balloons.envelope_textures: {len(b.envelope_textures)}"
+            f" layers of {width}x{height} are more than {MAX_ARRAY_PIXELS >> 20} Mpixels in all"
+        )
     return dataclasses.replace(scene, terrain=terrain, balloons=balloons)
 
 
@@ -477,6 +495,9 @@ def json_schema() -> dict:
             bounds = _bounds_text(prop)
             if bounds and "description" in prop:
                 prop["description"] = f"{prop['description'].rstrip('.')}. Range: {bounds}."
+            elif "enum" in prop and "description" in prop:
+                choices = ", ".join(map(str, prop["enum"]))
+                prop["description"] = f"{prop['description'].rstrip('.')}. One of: {choices}."
     return {"$schema": JSON_SCHEMA_DIALECT, **schema}
 
 
@@ -499,4 +520,6 @@ def _bounds_text(prop: dict) -> str:
 def _bound(prop: dict, key: str, bracket: str) -> str:
     if key not in prop:
         return ""
-    return f"{bracket}{prop[key]:g}" if bracket in "[(" else f"{prop[key]:g}{bracket}"
+    value = prop[key]
+    text = str(value) if isinstance(value, int) else f"{value:g}"
+    return f"{bracket}{text}" if bracket in "[(" else f"{text}{bracket}"

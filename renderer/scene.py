@@ -27,6 +27,7 @@ MAX_BALLOONS = 10_000
 MAX_PHYSICS = 64  # each one is integrated step by step from t = 0
 MAX_TIME = 36_000.0  # seconds of scene time (10 h): the latest any frame may be
 WORLD = 1e5  # world units: no coordinate, distance or height beyond this
+MIN_LENGTH = 1e-3  # world units: a length, its square and 1/its square stay far from 0 and inf
 MAX_LIST = 256  # entries in a list of colours, textures or burner events
 
 
@@ -54,7 +55,7 @@ Unit = Annotated[float, Field(ge=0.0, le=1.0)]
 Color = tuple[Unit, Unit, Unit]
 Coord = Annotated[float, Field(ge=-WORLD, le=WORLD)]
 Vec3 = tuple[Coord, Coord, Coord]
-Length = Annotated[float, Field(gt=0, le=WORLD)]
+Length = Annotated[float, Field(ge=MIN_LENGTH, le=WORLD)]
 Rate = Annotated[float, Field(ge=-100, le=100)]  # radians per second
 Range = Annotated[tuple[Coord, Coord], AfterValidator(_ordered)]
 RateRange = Annotated[tuple[Rate, Rate], AfterValidator(_ordered)]
@@ -84,7 +85,7 @@ class Output:
     """Frame width in pixels (even for MP4; width x height at most 8K's pixel count)."""
     height: Annotated[int, Field(ge=16, le=16384)] = 720
     """Frame height in pixels (even for MP4)."""
-    fps: Annotated[float, Field(gt=0, le=240)] = 30.0
+    fps: Annotated[float, Field(ge=1e-3, le=240)] = 30.0
     """Frames per second of scene time."""
     frames: Annotated[int, Field(ge=1, le=MAX_FRAMES)] = 300
     """Number of frames in the clip."""
@@ -234,7 +235,7 @@ class Sky:
     """Extinction per world unit."""
     valley_haze: Annotated[float, Field(ge=0, le=1)] = 0.01
     """More extinction per world unit at y = 0, thinning upwards."""
-    haze_height: Annotated[float, Field(gt=0, le=1e4)] = 4.0
+    haze_height: Annotated[float, Field(ge=MIN_LENGTH, le=1e4)] = 4.0
     """Height where the valley's haze has thinned to 1/e, world units."""
     exposure: Annotated[float, Field(gt=0, le=100)] = 1.0
     """Multiplier before tone mapping."""
@@ -278,9 +279,9 @@ class Light:
     # each light's own range from the picture, where even on a white surface it adds less than
     # half an 8-bit step after tone mapping (renderer/lights.py, light_reach). A number: every
     # light's range.
-    range: Annotated[float, Field(gt=0, le=1e4)] | None = None
+    range: Annotated[float, Field(ge=MIN_LENGTH, le=1e4)] | None = None
     """null (default): each light's own, where it adds under 1/2 an 8-bit step; a number: all's."""
-    falloff: Annotated[float, Field(gt=0, le=1e4)] = 6.0
+    falloff: Annotated[float, Field(ge=MIN_LENGTH, le=1e4)] = 6.0
     """Distance where a light has fallen to 1/2, world units."""
     glow: Annotated[float, Field(ge=0, le=10)] = 0.12
     """Burner light seen through the fabric."""

@@ -7,8 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SceneError
-from .images import load_image
+from .images import load_image, require_square
 from .noise import fbm
 from .scene import Noise, Terrain
 
@@ -18,17 +17,14 @@ NOISE_STREAM = 101
 def read_heightmap(path: str) -> np.ndarray:
     """A square grayscale PNG (8 or 16 bit) as float32 in [0, 1]; colour images use red."""
     image = load_image(path, "terrain.heightmap")
+    require_square(image, path, "terrain.heightmap")
     if image.mode in ("I;16", "I;16B", "I;16L", "I"):
         array = np.asarray(image, dtype=np.float64)
         scale = 65535.0 if array.max() > 255 or image.mode.startswith("I;16") else 255.0
         heights = array / scale
     else:
-        heights = np.asarray(image.convert("RGB"), dtype=np.float64)[..., 0] / 255.0
-    if heights.shape[0] != heights.shape[1]:
-        raise SceneError(
-            f"terrain.heightmap: '{path}' is {heights.shape[1]}x{heights.shape[0]};"
-            " a height map must be square"
-        )
+        red = image.convert("RGB").getchannel("R")  # one channel to floats, not three
+        heights = np.asarray(red, dtype=np.float64) / 255.0
     return np.clip(heights, 0.0, 1.0).astype(np.float32)
 
 

@@ -111,3 +111,19 @@ def test_a_jpeg_beyond_the_limits_is_decoded_at_a_reduced_scale(tmp_path):
     image = load_image(str(path), "terrain.textures[0]")
     assert image.size == (5000, 512)  # the decoder's own 1/2 scale: never decoded at full size
     assert np.abs(np.asarray(image, dtype=int) - (200, 120, 40)).max() < 8
+
+
+@pytest.mark.parametrize("size", [(64, 32), (2, 2)])
+def test_a_height_map_must_be_square_and_not_tiny_which_its_header_says(tmp_path, size):
+    path = png_claiming(tmp_path / "odd.png", *size)
+    assert "must be square, at least 4x4" in _load_error("terrain.heightmap", path)
+    with pytest.raises(SceneError, match="must be square"):
+        read_heightmap(str(path))
+
+
+def test_the_envelope_texture_array_has_a_budget_in_all(tmp_path):
+    path = png_claiming(tmp_path / "env.png", 4096, 4096, rows=1)  # each one within the limits
+    names = ", ".join([str(path)] * 5)
+    # 5 x 16 Mpixels: 80 > 64
+    with pytest.raises(SceneError, match="5 layers of 4096x4096 are more than 64 Mpixels"):
+        load_scene_text("", [f"balloons.envelope_textures=[{names}]"])

@@ -255,8 +255,16 @@ def test_an_error_in_an_override_is_blamed_on_the_override(text, item, blamed):
         ('name="a\\0b"', "control character U+0000"),
         ("name=", "name"),
         ("." * 40 + "=1", "empty part"),
+        ("sun.a\nb=1", "unknown key 'sun.a\\nb'"),
     ],
 )
 def test_bad_overrides_are_one_short_line(item, says):
     message = error_of("", [item])
     assert says in message and "\n" not in message and len(message) < 300, message
+
+
+def test_a_file_name_that_is_no_name_still_gives_a_scene_name(tmp_path):
+    path = tmp_path / ("a\tb\x1b" + "x" * 200 + ".yaml")
+    path.write_text("seed: 2\n")
+    name = load_scene(path).name
+    assert name.startswith("a_b_x") and len(name) == 128
