@@ -8,6 +8,7 @@ scene is loaded (so validated) when the sweep is planned, before anything render
 from __future__ import annotations
 
 import itertools
+import math
 import re
 from dataclasses import dataclass
 from typing import Any
@@ -20,6 +21,7 @@ from .scene import Scene
 _PLACEHOLDER = re.compile(r"\{\{|\}\}|\{([^{}:]*)(?::([^{}]*))?\}")
 _UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")
 MAX_SPEC_NUMBER = 64  # a format spec's width or precision: `{seed:>9999999999}` is 10 GB of pad
+MAX_VARIANTS = 10_000  # a sweep's product of axes
 MAX_VALUE_CHARS = 128  # of one substituted value: a file name is at most 255 bytes
 
 
@@ -92,6 +94,10 @@ def plan(source: SceneSource, axes: list[Axis], template: str) -> list[Variant]:
     repeated = {k for k in keys if keys.count(k) > 1}
     if repeated:
         raise SceneError(f"--matrix: key '{sorted(repeated)[0]}' is given twice")
+    count = math.prod(len(a.values) for a in axes)
+    if count > MAX_VARIANTS:  # each is loaded (validated) before anything renders
+        sizes = " x ".join(str(len(a.values)) for a in axes)
+        raise SceneError(f"--matrix: {sizes} = {count} variants; at most {MAX_VARIANTS}")
     variants = []
     for index, combo in enumerate(itertools.product(*(a.values for a in axes)), start=1):
         values = dict(zip(keys, combo, strict=True))

@@ -191,3 +191,16 @@ def test_the_cli_refuses_a_bad_address_and_shard_with_one_line_at_once():
         lines = result.stderr.strip().splitlines()
         assert result.returncode == 2 and len(lines) == 1, result.stderr
         assert args[-2] in lines[0] and "Traceback" not in result.stderr
+
+
+def test_a_sweep_too_big_to_plan_is_refused_before_loading_any_variant():
+    from renderer.jobs import SceneSource
+    from renderer.resources import DEFAULT_SCENE
+    from renderer.variants import parse_axis, plan
+
+    axes = [
+        parse_axis("seed=" + ",".join(map(str, range(200)))),
+        parse_axis("sun.azimuth=" + ",".join(map(str, range(51)))),
+    ]
+    with pytest.raises(SceneError, match="200 x 51 = 10200 variants; at most 10000"):
+        plan(SceneSource.from_path(DEFAULT_SCENE), axes, "out/{seed}-{sun.azimuth}.mp4")
