@@ -379,10 +379,8 @@ class Balloons:
 class Scene:
     """A cappa scene: every key optional (defaults shown)."""
 
-    name: Annotated[str, Field(min_length=1, max_length=128), AfterValidator(_printable)] = (
-        "cappadocia"
-    )
-    """The scene's name: the default output is out/<name>.mp4 (default: the file's stem)."""
+    name: Annotated[str, Field(max_length=128), AfterValidator(_printable)] = "cappadocia"
+    """The scene's name: the default output is out/<name>.mp4, made a safe file name."""
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 1
     """Seed of every random choice (balloons, lights, wind, terrain noise)."""
     output: Output = field(default_factory=Output)
