@@ -18,7 +18,7 @@ from PIL import Image
 
 from .errors import SceneError
 
-MAX_SIDE = 8192  # pixels on a side: twice the 4096 a GL texture needs, 8x the height map's 1024
+MAX_SIDE = 8192  # pixels on a side: a long strip may be wider than the total allows square
 MAX_PIXELS = 4096 * 4096  # 64 MB as RGBA: every image the renderer uses fits, with room
 MAX_FILE_BYTES = 256 << 20  # an image file bigger than this is not an image a scene needs
 

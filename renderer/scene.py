@@ -380,7 +380,7 @@ class Scene:
     """A cappa scene: every key optional (defaults shown)."""
 
     name: Annotated[str, Field(max_length=128), AfterValidator(_printable)] = "cappadocia"
-    """The scene's name: the default output is out/<name>.mp4, made a safe file name."""
+    """The scene's name (default: the file's stem); the default output is out/<name>.mp4."""
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 1
     """Seed of every random choice (balloons, lights, wind, terrain noise)."""
     output: Output = field(default_factory=Output)

@@ -123,7 +123,8 @@ def plan(source: SceneSource, axes: list[Axis], template: str) -> list[Variant]:
 
 def format_template(template: str, values: dict[str, str], scene: Scene, index: int) -> str:
     """The output path of a variant: each placeholder replaced by its value, made safe as part
-    of a file name (no '/', no leading '.': a value cannot make or leave a folder)."""
+    of a file name (no '/', no leading '.' but in '..', which cli/batch.py's containment check
+    refuses where it would leave the folder: a value cannot make or leave a folder)."""
     leftover = _PLACEHOLDER.sub("", template)
     if "{" in leftover or "}" in leftover:
         raise SceneError(f"-o {_short(template)}: a lone '{{' or '}}' (write {{{{ or }}}} for one)")
@@ -139,7 +140,14 @@ def format_template(template: str, values: dict[str, str], scene: Scene, index: 
         text = _UNSAFE.sub("_", text)
         if len(text) > MAX_VALUE_CHARS:
             raise SceneError(f"{where} gives {len(text)} characters; at most {MAX_VALUE_CHARS}")
-        return "_" + text[1:] if text.startswith(".") or not text else text
+        # A value that starts a file or folder name does not start it with '.' (no hidden files),
+        # unless it is the whole name and only dots: '..' is left to cli/batch.py's containment
+        # check, which refuses it where it leaves the template's folder.
+        starts = match.start() == 0 or template[match.start() - 1] == "/"
+        whole_name = match.end() == len(template) or template[match.end()] == "/"
+        if starts and text.startswith(".") and not (whole_name and not text.strip(".")):
+            text = "_" + text[1:]
+        return text or "_"
 
     return _PLACEHOLDER.sub(replace, template)
 

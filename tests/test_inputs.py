@@ -78,6 +78,9 @@ def test_a_substituted_value_cannot_make_or_leave_a_folder(value):
     out = PurePosixPath(fmt("out/sweep/{name}-{index}.mp4", {"name": value}))
     assert out.parent == PurePosixPath("out/sweep"), out
     assert not out.name.startswith(".") and ".." not in out.parts
+    # a whole path component of dots is kept: '..' is refused by the containment check
+    # (tests/test_batch.py), '.' stays in the folder
+    assert fmt("out/{name}/v.mp4", {"name": value}).count("/") == 2 or value in ("..", ".")
 
 
 def test_a_value_too_long_for_a_file_name_is_refused():
