@@ -2,9 +2,11 @@
 Ctrl-C, exit 130; each command then installs the handler that stops its work cleanly."""
 
 import signal
+import sys
 
 
 def _stop_while_starting(_signum, _frame):
+    sys.stderr.write("cappa: interrupted\n")
     raise SystemExit(130)
 
 

@@ -251,7 +251,7 @@ def _detail(result: Result) -> str:
 @click.option("--list", "list_only", is_flag=True, help="Print the variants; render nothing.")
 @click.option("--json", "as_json", is_flag=True, help="JSON: the list, or the final table.")
 @click.option("--keep-going", is_flag=True, help="Render the rest after a failure.")
-@click.option("--contact-sheet", type=click.Path(dir_okay=False), help="A PNG grid of stills.")
+@click.option("--contact-sheet", type=click.Path(), help="A PNG grid of stills.")
 @click.option("--sheet-frame", type=int, help="Frame shown on the sheet (default: the middle).")
 @batch_options
 @pass_option
@@ -354,8 +354,8 @@ def _print_table(results: list[Result], wall: float, as_json: bool) -> None:
 
 
 @click.command()
-@click.argument("parts", nargs=-1, required=True, type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="OUT.mp4")
+@click.argument("parts", nargs=-1, required=True, type=click.Path())
+@click.option("-o", "--output", required=True, type=click.Path(), help="OUT.mp4")
 def concat(parts, output):
     """Join MP4 parts (e.g. shards) losslessly, after checking they fit together."""
     from renderer.concat import concat as join

@@ -64,6 +64,9 @@ class CappaGroup(click.Group):
             sys.exit(1)
         finally:
             remove_temporaries()  # whatever an interrupt caught half-made
+            # Done or undone: a SIGTERM now changes nothing, and in the interpreter's shutdown
+            # (which resets Python's handlers) it would kill cappa with 143 instead.
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
 @click.group(

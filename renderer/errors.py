@@ -33,8 +33,9 @@ class OutputBusy(OutputError):
     """Another process is writing the same output."""
 
 
-class Interrupted(CappaError):
-    """The render was stopped by SIGINT or SIGTERM."""
+class Interrupted(KeyboardInterrupt):
+    """The work was stopped by SIGINT or SIGTERM. Like Ctrl-C's KeyboardInterrupt it is no
+    Exception, so no `except Exception` on the way (ours or a library's) can swallow it."""
 
     exit_code = 130
 

@@ -56,7 +56,7 @@ def run_local(
         max_workers=min(workers, len(jobs)),
         mp_context=spawn,
         initializer=worker_init,
-        initargs=(frames_done, render_threads),
+        initargs=(frames_done, render_threads, os.getpid()),
     )
     previous = signal.signal(signal.SIGTERM, raise_interrupted)
     try:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import platform
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -246,18 +247,44 @@ _frames_done = None  # in a local worker process: the counter its parent shows p
 _busy = False  # a job is running in this process
 
 
-def worker_init(frames_done=None, render_threads: int | None = None) -> None:
+def worker_init(frames_done=None, render_threads: int | None = None, parent: int = 0) -> None:
     """For local worker processes: the first SIGINT or SIGTERM stops the job at hand cleanly (its
-    sink aborted) and every job after it; later signals are ignored, so clean-up runs to the end
-    (a Ctrl-C reaches the whole process group, and the parent may send a SIGTERM on top).
-    `render_threads`: llvmpipe's rasterizer threads in this process (read when its first context
-    is made)."""
+    sink aborted) and every job after it, and ends an idle worker at once; later signals are
+    ignored, so clean-up runs to the end (a Ctrl-C reaches the whole process group, and the
+    parent may send a SIGTERM on top). A worker dies with its parent (`parent`: its pid): the
+    kernel sends it SIGTERM when the parent goes (Linux), and a watcher thread does the same
+    wherever the parent's pid stops being its parent's. `render_threads`: llvmpipe's rasterizer
+    threads in this process (read when its first context is made)."""
     global _frames_done
     _frames_done = frames_done
     if render_threads:
         os.environ["LP_NUM_THREADS"] = str(render_threads)
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
+    if parent:
+        _die_with(parent)
+
+
+def _die_with(parent: int) -> None:
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != parent:  # it died before that took effect
+        os._exit(130)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGTERM)  # a busy job aborts its sink; idle: gone
+        deadline = time.monotonic() + 60
+        while _busy and time.monotonic() < deadline:
+            time.sleep(0.1)
+        os._exit(130)
+
+    threading.Thread(target=watch, daemon=True, name="cappa-parent-watch").start()
 
 
 def _count_frame(_done: int) -> None:
@@ -267,10 +294,11 @@ def _count_frame(_done: int) -> None:
 
 def _stop(signum, _frame) -> None:
     global _stopping
+    if not _busy:  # between jobs there is nothing to undo: an idle worker just ends
+        os._exit(130)
     if not _stopping:
         _stopping = True
-        if _busy:  # between jobs there is nothing to undo: just take no more
-            raise_interrupted(signum, _frame)
+        raise_interrupted(signum, _frame)
 
 
 def run_job(job: Job, in_worker: bool = True, on_frame=None) -> Result:

@@ -117,8 +117,10 @@ def render_to_sink(
                 on_frame(done)
         writers.join()
         files = sink.finish()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         _abort(writers, sink)
+        if isinstance(exc, Interrupted):
+            raise
         raise Interrupted("interrupted by SIGINT") from None
     except BaseException:
         _abort(writers, sink)

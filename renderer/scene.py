@@ -102,7 +102,8 @@ class Output:
     preset: Preset = "veryfast"
     """x264 speed preset."""
     # MP4: frames per independently encoded segment (closed GOP; a split falls on their bounds);
-    # 60 costs ~N% in size against one continuous encode (benchmarks/README.md)
+    # 60 costs +28% in size against one continuous encode of the default clip, 120 +6%
+    # (benchmarks/README.md)
     segment: Annotated[int, Field(ge=3, le=MAX_FRAMES)] = 60
     """MP4: frames per independently encoded segment (closed GOP; splits fall on its bounds)."""
 

@@ -320,7 +320,8 @@ def test_interrupting_parallel_variants_leaves_no_partial_file(tmp_path, how):
     process = long_cappa(
         "variants", DEFAULT_SCENE, "--size", "320x180", "--frames", 2000,
         "--matrix", "seed=1,2,3", "-o", sweep / "s{seed}.mp4", "--jobs", 2,
-        started=lambda: sweep.is_dir() and len(list(sweep.iterdir())) == 2, new_session=True,
+        started=lambda: sweep.is_dir() and len(list(sweep.glob(".*.partial.d"))) == 2,
+        new_session=True,
     )  # fmt: skip
     time.sleep(1.0)
     if how == "ctrl-c":  # the terminal signals the whole process group, workers included

@@ -1,0 +1,262 @@
+"""Faults, as a user or an attacker meets them: signals in every command, a parent killed under
+its workers, outputs that cannot be written. Each leaves one line, the right exit status and no
+half-made file; an earlier good output survives."""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from renderer.resources import DEFAULT_SCENE
+from tests.conftest import SMALL, _command, _env, cappa
+
+SEGMENTS = [*SMALL, "output.segment=3"]
+
+
+def start(*args, env=None) -> subprocess.Popen:
+    return subprocess.Popen(
+        _command(args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(env)
+    )
+
+
+def wait_for(condition, timeout=120) -> None:
+    deadline = time.time() + timeout
+    while not condition():
+        assert time.time() < deadline, "timed out"
+        time.sleep(0.05)
+
+
+def leftovers(folder: Path) -> list[str]:
+    """Hidden working files: temporaries, lists, locks (the parts folder is kept on purpose)."""
+    return sorted(
+        p.name for p in folder.iterdir() if p.name.startswith(".") and "parts" not in p.name
+    )
+
+
+@pytest.fixture
+def slow_joins(tmp_path):
+    """An ffmpeg that, asked to join parts (not a render's own segments), first says so and then
+    waits a minute."""
+    import imageio_ffmpeg
+
+    real, folder = imageio_ffmpeg.get_ffmpeg_exe(), tmp_path / "bin"
+    folder.mkdir()
+    marker, wrapper = folder / "joining", folder / "ffmpeg"
+    wrapper.write_text(
+        f"#!{sys.executable}\nimport os, sys, time\n"
+        "listing = sys.argv[sys.argv.index('-i') + 1] if 'concat' in sys.argv else None\n"
+        "if listing and 'segment-' not in open(listing).read():\n"
+        f"    open({str(marker)!r}, 'w').close()\n    time.sleep(60)\n"
+        f"os.execv({real!r}, [{real!r}, *sys.argv[1:]])\n"
+    )
+    wrapper.chmod(0o755)
+    return {"IMAGEIO_FFMPEG_EXE": str(wrapper)}, marker
+
+
+# --- signals -------------------------------------------------------------------------------------
+
+
+def test_sigterm_during_concat_exits_130_and_leaves_nothing(tmp_path, slow_joins):
+    env, marker = slow_joins
+    out = tmp_path / "out"
+    out.mkdir()
+    for i in (1, 2):
+        done = cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", 6, "--shard", f"{i}/2",
+                     "-o", out / "v.mp4")  # fmt: skip
+        assert done.returncode == 0, done.stderr
+    (out / "joined.mp4").write_bytes(b"an earlier good join")
+    process = start("concat", out / "v.part1of2.mp4", out / "v.part2of2.mp4",
+                    "-o", out / "joined.mp4", env=env)  # fmt: skip
+    wait_for(marker.exists)
+    assert leftovers(out)  # the list, the lock: the join is under way
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in stderr, stderr
+    assert (out / "joined.mp4").read_bytes() == b"an earlier good join"
+    assert leftovers(out) == [] and not (out / "joined.mp4.json").exists()
+
+
+def test_sigterm_during_the_join_of_jobs_keeps_the_chunks_for_resume(tmp_path, slow_joins):
+    env, marker = slow_joins
+    out = tmp_path / "out"
+    args = ["render", DEFAULT_SCENE, *SEGMENTS, "--frames", 6, "--jobs", 2, "-o", out / "v.mp4"]
+    process = start(*args, env=env)
+    wait_for(marker.exists)
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in stderr, stderr
+    assert leftovers(out) == [] and not (out / "v.mp4").exists()
+    parts = sorted(p.name for p in (out / ".v.mp4.parts").iterdir())
+    assert parts == ["part-0000000-0000002.mp4", "part-0000000-0000002.mp4.json",
+                     "part-0000003-0000005.mp4", "part-0000003-0000005.mp4.json"]  # fmt: skip
+    resumed = cappa(*args, "--resume", "--json")
+    assert resumed.returncode == 0, resumed.stderr
+    assert json.loads(resumed.stdout)["frames"] == 0  # both chunks reused, only joined
+    assert sorted(p.name for p in out.iterdir()) == ["v.mp4", "v.mp4.json"]
+
+
+@pytest.mark.parametrize("command", ["still", "validate", "render"])
+def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, command):
+    """From start-up and scene loading to the end: 130 (or done), one line, nothing half-made."""
+    out = tmp_path / ("s.png" if command == "still" else "v.mp4")
+    args = {"still": ["-o", out], "validate": [], "render": ["--frames", 3, "-o", out]}[command]
+    codes = []
+    for delay in (0.5, 1.0, 1.5, 3.0):
+        process = start(command, DEFAULT_SCENE, "--size", "640x360", *args)
+        time.sleep(delay)
+        process.send_signal(signal.SIGTERM)
+        _, stderr = process.communicate(timeout=120)
+        codes.append(process.returncode)
+        assert process.returncode in (0, 130) and "Traceback" not in stderr, stderr
+        assert leftovers(tmp_path) == []
+        if process.returncode == 130:
+            assert stderr.strip() == "cappa: interrupted" or stderr.strip().endswith(
+                "interrupted by SIGTERM"
+            ), stderr
+            assert not out.exists()
+        out.unlink(missing_ok=True)
+        (tmp_path / (out.name + ".json")).unlink(missing_ok=True)
+    assert 130 in codes
+
+
+def _children(pid: int) -> set[int]:
+    found = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                found.add(int(entry.name))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
+def test_workers_die_with_a_killed_parent_and_resume_cleans_up_after_it(tmp_path):
+    out = tmp_path / "out"
+    args = ["render", DEFAULT_SCENE, "--size", "320x180", "--frames", 600, "--jobs", 2,
+            "-o", out / "v.mp4"]  # fmt: skip
+    process = start(*args)
+    parts = out / ".v.mp4.parts"
+    wait_for(lambda: parts.is_dir() and len(list(parts.glob(".*partial*"))) >= 2)
+    workers = _children(process.pid)
+    assert len(workers) >= 2
+    process.kill()
+    process.communicate(timeout=60)
+    wait_for(lambda: not any(Path(f"/proc/{w}").exists() for w in workers), timeout=30)
+    # A second run (small, so it ends soon) takes the output over and clears what was left.
+    small = ["render", DEFAULT_SCENE, *SEGMENTS, "--frames", 6, "--jobs", 2, "-o", out / "v.mp4"]
+    again = cappa(*small)
+    assert again.returncode == 0, again.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["v.mp4", "v.mp4.json"]
+
+
+def test_an_idle_worker_ends_on_sigterm():
+    import concurrent.futures as cf
+    import multiprocessing
+
+    from renderer.jobs import worker_init
+
+    spawn = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(1, mp_context=spawn, initializer=worker_init,
+                                initargs=(None, None, os.getpid())) as pool:  # fmt: skip
+        pid = pool.submit(os.getpid).result(timeout=60)
+        os.kill(pid, signal.SIGTERM)
+        wait_for(lambda: not Path(f"/proc/{pid}").exists() or _zombie(pid), timeout=20)
+
+
+def _zombie(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except OSError:
+        return True
+
+
+# --- outputs that cannot be written --------------------------------------------------------------
+
+
+def _limit_file_size(size: int):
+    return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
+
+
+@pytest.mark.parametrize("output", ["v.mp4", "a.gif", "f/f_##.png"])
+def test_a_file_size_limit_is_one_line_naming_the_output_and_keeps_the_earlier_one(
+    tmp_path, output
+):
+    target = tmp_path / output
+    target.parent.mkdir(exist_ok=True)
+    earlier = b"earlier good output"
+    if "#" not in output:
+        target.write_bytes(earlier)
+    command = _command(["render", DEFAULT_SCENE, *SEGMENTS, "--frames", 9, "-o", target])
+    done = subprocess.run(command, capture_output=True, text=True, env=_env(),
+                          preexec_fn=_limit_file_size(2500), timeout=120)  # fmt: skip
+    errors = [line for line in done.stderr.splitlines() if line.startswith("cappa:")]
+    assert done.returncode == 1, done.stderr
+    assert len(errors) == 1 and "Traceback" not in done.stderr
+    assert "file-size limit" in errors[0] and str(target.parent) in errors[0], errors
+    assert "-25" not in errors[0] and "ffmpeg version" not in errors[0]
+    if "#" not in output:
+        assert target.read_bytes() == earlier
+    assert leftovers(target.parent) == []
+
+
+@pytest.mark.parametrize(
+    "case", ["folder as file", "file as folder", "device", "still folder", "concat folder"]
+)
+def test_an_output_path_that_cannot_be_a_file_is_bad_usage_in_one_line(tmp_path, case):
+    (tmp_path / "d.mp4").mkdir()
+    (tmp_path / "plain").write_text("a file")
+    (tmp_path / "s.png").mkdir()
+    render = ["render", DEFAULT_SCENE, *SMALL, "--frames", 1]
+    command = {
+        "folder as file": [*render, "-o", tmp_path / "d.mp4"],
+        "file as folder": [*render, "-o", tmp_path / "plain" / "v.mp4"],
+        "device": [*render, "-o", "/dev/null"],
+        "still folder": ["still", DEFAULT_SCENE, *SMALL, "-o", tmp_path / "s.png"],
+        "concat folder": ["concat", tmp_path / "plain.mp4", "-o", tmp_path / "d.mp4"],
+    }[case]  # fmt: skip
+    done = cappa(*command)
+    assert done.returncode == 2, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.mp4", "plain", "s.png"]
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_a_read_only_folder_is_a_failed_write_in_one_line(tmp_path):
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o555)
+    try:
+        done = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 1, "-o", folder / "v.mp4")
+    finally:
+        folder.chmod(0o755)
+    assert done.returncode == 1 and "Permission denied" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_truncated_part_is_named_by_concat(tmp_path):
+    for i in (1, 2):
+        done = cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", 6, "--shard", f"{i}/2",
+                     "-o", tmp_path / "v.mp4")  # fmt: skip
+        assert done.returncode == 0, done.stderr
+    part = tmp_path / "v.part2of2.mp4"
+    part.write_bytes(part.read_bytes()[: part.stat().st_size * 2 // 3])
+    parts = [tmp_path / "v.part1of2.mp4", part]
+    joined = cappa("concat", *parts, "-o", tmp_path / "j.mp4")
+    assert joined.returncode == 2 and "v.part2of2.mp4" in joined.stderr, joined.stderr
+    assert len(joined.stderr.strip().splitlines()) == 1
+    (tmp_path / "v.part2of2.mp4.json").unlink()  # no manifest to compare: ffmpeg's word then
+    joined = cappa("concat", *parts, "-o", tmp_path / "j.mp4")
+    assert joined.returncode in (1, 2) and "v.part2of2.mp4" in joined.stderr, joined.stderr
+    assert len(joined.stderr.strip().splitlines()) == 1 and "Traceback" not in joined.stderr
+    assert not (tmp_path / "j.mp4").exists() and leftovers(tmp_path) == []
