@@ -205,6 +205,8 @@ def _render_claimed(job, scene, output, frames, manifest_file, on_frame, started
                 scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
             )
             record["used"] = renderer.used  # where the GL could not do what the scene asks
+            if kind.joinable:  # parts join bit-exactly only on these bounds
+                record["segment_frames"] = o.segment
             starts = unit_bounds(frames, kind.segment(o.segment))[:-1]
             sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts)
             if kind.sequence:  # PNGs land one by one: say what they belong to from the start

@@ -109,8 +109,9 @@ def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, comm
     out = tmp_path / ("s.png" if command == "still" else "v.mp4")
     args = {"still": ["-o", out], "validate": [], "render": ["--frames", 3, "-o", out]}[command]
     codes = []
-    for delay in (0.5, 1.0, 1.5, 3.0):
+    for delay in (0.0, 0.5, 1.5, 3.0):
         process = start(command, DEFAULT_SCENE, "--size", "640x360", *args)
+        wait_for(lambda pid=process.pid: _catches_sigterm(pid))  # past the interpreter start-up
         time.sleep(delay)
         process.send_signal(signal.SIGTERM)
         _, stderr = process.communicate(timeout=120)
@@ -125,6 +126,16 @@ def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, comm
         out.unlink(missing_ok=True)
         (tmp_path / (out.name + ".json")).unlink(missing_ok=True)
     assert 130 in codes
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """Has the process a SIGTERM handler yet (or has it ended)? /proc's SigCgt mask says."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return True
+    caught = next(line for line in status.splitlines() if line.startswith("SigCgt:"))
+    return bool(int(caught.split()[1], 16) & (1 << (signal.SIGTERM - 1)))
 
 
 def _children(pid: int) -> set[int]:
