@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import resource
 import signal
 import subprocess
@@ -103,6 +104,9 @@ def test_sigterm_during_the_join_of_jobs_keeps_the_chunks_for_resume(tmp_path, s
     assert sorted(p.name for p in out.iterdir()) == ["v.mp4", "v.mp4.json"]
 
 
+_PROGRESS = re.compile(r"frame \d+/\d+\b")  # a log line of render's progress (not a terminal)
+
+
 @pytest.mark.parametrize("command", ["still", "validate", "render"])
 def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, command):
     """From start-up and scene loading to the end: 130 (or done), one line, nothing half-made."""
@@ -118,10 +122,10 @@ def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, comm
         codes.append(process.returncode)
         assert process.returncode in (0, 130) and "Traceback" not in stderr, stderr
         assert leftovers(tmp_path) == []
-        if process.returncode == 130:
-            assert stderr.strip() == "cappa: interrupted" or stderr.strip().endswith(
-                "interrupted by SIGTERM"
-            ), stderr
+        if process.returncode == 130:  # one line says so, after any progress lines
+            said = [s for s in stderr.splitlines() if s.strip() and not _PROGRESS.match(s)]
+            assert len(said) == 1, stderr
+            assert said[0] == "cappa: interrupted" or said[0].endswith("interrupted by SIGTERM")
             assert not out.exists()
         out.unlink(missing_ok=True)
         (tmp_path / (out.name + ".json")).unlink(missing_ok=True)
