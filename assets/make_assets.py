@@ -15,7 +15,7 @@ from PIL import Image
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
-from renderer.noise import fbm  # noqa: E402
+from renderer.frame.noise import fbm  # noqa: E402
 
 
 def rng(stream: int) -> np.random.Generator:

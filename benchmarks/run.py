@@ -30,12 +30,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from renderer.frame.motion import frame_state  # noqa: E402
 from renderer.gl.context import context_info, create_context  # noqa: E402
 from renderer.gl.renderer import Renderer  # noqa: E402
-from renderer.load import load_scene  # noqa: E402
-from renderer.motion import frame_state  # noqa: E402
+from renderer.output.sinks import Mp4Sink  # noqa: E402
 from renderer.resources import DEFAULT_SCENE  # noqa: E402
-from renderer.sinks import Mp4Sink  # noqa: E402
+from renderer.scene.load import load_scene  # noqa: E402
 
 PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium")
 

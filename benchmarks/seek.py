@@ -39,8 +39,8 @@ def state(t: float) -> tuple[float, float, float]:
 
 
 def steps_per_second(seconds: float = 30.0) -> tuple[float, float]:
-    from renderer.load import load_scene
-    from renderer.motion import PHYSICS_DT, fleet
+    from renderer.frame.motion import PHYSICS_DT, fleet
+    from renderer.scene.load import load_scene
     from tests.test_physics import ReferenceTrack
 
     scene = load_scene(ROOT / "scenes/cappadocia.yaml")

@@ -18,13 +18,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from renderer.batch.jobs import unit_bounds  # noqa: E402
+from renderer.frame.motion import frame_state  # noqa: E402
 from renderer.gl.context import create_context  # noqa: E402
 from renderer.gl.renderer import Renderer  # noqa: E402
-from renderer.jobs import unit_bounds  # noqa: E402
-from renderer.load import load_scene  # noqa: E402
-from renderer.motion import frame_state  # noqa: E402
+from renderer.output.sinks import Mp4Sink  # noqa: E402
 from renderer.resources import DEFAULT_SCENE  # noqa: E402
-from renderer.sinks import Mp4Sink  # noqa: E402
+from renderer.scene.load import load_scene  # noqa: E402
 
 SEGMENTS = (30, 60, 120)
 

@@ -22,9 +22,9 @@ from cli.options import (
 )
 from cli.options import load as load_scene_args
 from cli.progress import Progress
+from renderer.batch.jobs import Job, Result, select_frames, split
 from renderer.errors import CappaError, SceneError
-from renderer.jobs import Job, Result, select_frames, split
-from renderer.scene import MAX_FRAMES
+from renderer.scene.model import MAX_FRAMES
 
 SHEET_WIDTH = 320
 MIN_FRAMES_PER_PROCESS = 30  # below this, starting another render process costs more than it gives
@@ -71,7 +71,7 @@ def parse_shard(shard: str | None, index_env: str | None, count: int | None):
 def shard_output(path: Path, i: int, n: int) -> Path:
     """A video shard gets its own file: `{shard}` in the name, else NAME.partIofN.mp4. Sequence
     shards write into the same numbered pattern as a full run."""
-    from renderer.formats import format_of, resolve_output
+    from renderer.output.formats import format_of, resolve_output
 
     width = len(str(n))
     name = path.name.replace("{shard}", f"{i:0{width}d}").replace("{shards}", str(n))
@@ -108,8 +108,8 @@ def auto_jobs(scene, job: Job, executor: str) -> tuple[int, int | None]:
     1.2× as fast (benchmarks/README.md). A GPU, a GIF (no lossless join) or a short clip (each
     process costs about a second to start) renders in this process.
     """
+    from renderer.batch.jobs import context_for
     from renderer.gl.context import context_info
-    from renderer.jobs import context_for
 
     cores = os.cpu_count() or 1
     kind = _format(job.output)
@@ -129,7 +129,7 @@ def auto_jobs(scene, job: Job, executor: str) -> tuple[int, int | None]:
 
 
 def _format(output: str | Path):
-    from renderer.formats import format_of, resolve_output
+    from renderer.output.formats import format_of, resolve_output
 
     return format_of(resolve_output(Path(output)))
 
@@ -140,11 +140,11 @@ def render_chunked(
     """One render split into contiguous chunks of whole segments run by workers; MP4 chunks are
     joined losslessly into the same bytes as one process makes. Finished chunks stay (with
     manifests) until the join succeeds, so `--resume` reuses them."""
-    from renderer import manifest
-    from renderer.commit import claim
-    from renderer.concat import join_parts
-    from renderer.executors import dask_client, run_dask, run_local
-    from renderer.formats import check_not_inputs, manifest_path, resolve_output
+    from renderer.batch.executors import dask_client, run_dask, run_local
+    from renderer.output import manifest
+    from renderer.output.commit import claim
+    from renderer.output.concat import join_parts
+    from renderer.output.formats import check_not_inputs, manifest_path, resolve_output
 
     started = time.perf_counter()
     output = resolve_output(Path(job.output))
@@ -208,8 +208,8 @@ def render_chunked(
 
 def _merge_sequence_manifests(pattern: Path, spans: list[range], frames: range, total: int):
     """Chunks of a sequence each wrote PATTERN.A-B.json; leave one manifest for the whole."""
-    from renderer import manifest
-    from renderer.formats import manifest_path
+    from renderer.output import manifest
+    from renderer.output.formats import manifest_path
 
     files = [manifest_path(pattern, span, total) for span in spans]
     records = [manifest.read(f) for f in files]
@@ -261,9 +261,9 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
              keep_going, contact_sheet, sheet_frame, jobs, executor, scheduler, resume, pass_name,
              device, quiet):  # fmt: skip
     """Render the cartesian product of --matrix axes, one output per variant."""
-    from renderer.executors import run_jobs
-    from renderer.formats import FORMATS, PNG
-    from renderer.variants import parse_axis, plan
+    from renderer.batch.executors import run_jobs
+    from renderer.output.formats import FORMATS, PNG
+    from renderer.scene.variants import parse_axis, plan
 
     if contact_sheet and FORMATS.get(Path(contact_sheet).suffix.lower()) is not PNG:
         raise SceneError(f"--contact-sheet {contact_sheet}: the sheet is a .png file")
@@ -304,7 +304,7 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
         progress.close()
     wall = time.perf_counter() - started
     if contact_sheet:
-        from renderer.contact_sheet import contact_sheet as make_sheet
+        from renderer.output.contact_sheet import contact_sheet as make_sheet
 
         cells = [(f"{r.label} ({r.status})" if r.status != "ok" else r.label, r.thumbnail)
                  for r in results]  # fmt: skip
@@ -326,7 +326,7 @@ def _total_frames(scene, planned, axes) -> int:
 def _check_variant_outputs(planned, template: str, contact_sheet: str | None) -> None:
     """Every variant's output stays in the template's folder, and no two outputs (or a variant
     and the contact sheet) are one file, even where case does not count."""
-    from renderer.formats import check_distinct, inside, resolve_output, template_folder
+    from renderer.output.formats import check_distinct, inside, resolve_output, template_folder
 
     base = template_folder(template)
     for v in planned:
@@ -358,7 +358,7 @@ def _print_table(results: list[Result], wall: float, as_json: bool) -> None:
 @click.option("-o", "--output", required=True, type=click.Path(), help="OUT.mp4")
 def concat(parts, output):
     """Join MP4 parts (e.g. shards) losslessly, after checking they fit together."""
-    from renderer.concat import concat as join
+    from renderer.output.concat import concat as join
 
     record = join([Path(p) for p in parts], Path(output))
     frames = record["frames"]["count"]

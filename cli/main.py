@@ -30,16 +30,16 @@ from cli.options import (
 )
 from renderer import __version__
 from renderer.errors import CappaError, SceneError
-from renderer.formats import MP4, check_output, default_output, format_of
-from renderer.scene import Output
+from renderer.output.formats import MP4, check_output, default_output, format_of
+from renderer.scene.model import Output
 
 
 class CappaGroup(click.Group):
     """Prints cappa's errors as one clear message (no traceback) with the right exit code."""
 
     def main(self, *args, **kwargs):
-        from renderer.commit import cause, remove_temporaries
         from renderer.errors import raise_interrupted
+        from renderer.output.commit import cause, remove_temporaries
 
         signal.signal(signal.SIGTERM, raise_interrupted)  # like Ctrl-C, in every command
         try:
@@ -143,7 +143,7 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
         )
     else:
         from cli.progress import Progress
-        from renderer.jobs import execute, select_frames
+        from renderer.batch.jobs import execute, select_frames
 
         progress = Progress(len(select_frames(scene.output.frames, span, part)), quiet or as_json)
         try:
@@ -171,13 +171,13 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
 @device_option
 def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output, pass_name, device):
     """Render one frame to a PNG."""
-    from renderer.commit import claim
-    from renderer.formats import FORMATS, PNG, check_not_inputs
+    from renderer.frame.motion import frame_state
     from renderer.gl.context import create_context
     from renderer.gl.renderer import Renderer
-    from renderer.manifest import input_files
-    from renderer.motion import frame_state
-    from renderer.sinks import write_png
+    from renderer.output.commit import claim
+    from renderer.output.formats import FORMATS, PNG, check_not_inputs
+    from renderer.output.manifest import input_files
+    from renderer.output.sinks import write_png
 
     source, scene = load(scene_path, overrides, seed, size, fps, frames)
     t, k = pick_frame(scene, time_s, frame)
@@ -220,7 +220,7 @@ def config(scene_path, overrides, seed, size, fps, frames):
     The output is itself a scene file that loads to the same scene."""
     import yaml
 
-    from renderer.manifest import scene_dict
+    from renderer.output.manifest import scene_dict
 
     _, scene = load(scene_path, overrides, seed, size, fps, frames)
     click.echo(yaml.safe_dump(scene_dict(scene), sort_keys=False, allow_unicode=True), nl=False)
@@ -240,7 +240,7 @@ def scenes():
 @main.command()
 def schema():
     """Print the scene file's JSON schema (for editors)."""
-    from renderer.load import json_schema
+    from renderer.scene.load import json_schema
 
     click.echo(json.dumps(json_schema(), indent=2))
 
@@ -253,8 +253,8 @@ def schema():
 )
 def state(scene_path, overrides, seed, size, fps, frames, time_s, frame):
     """Print the state of one frame as JSON (the same numbers the renderer draws)."""
-    from renderer.motion import frame_state
-    from renderer.state_json import state_to_dict
+    from renderer.frame.motion import frame_state
+    from renderer.frame.state_json import state_to_dict
 
     _, scene = load(scene_path, overrides, seed, size, fps, frames)
     t, k = pick_frame(scene, time_s, frame)

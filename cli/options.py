@@ -9,7 +9,7 @@ import click
 
 from renderer.errors import SceneError
 from renderer.notices import warn
-from renderer.scene import MAX_FRAMES, check_time
+from renderer.scene.model import MAX_FRAMES, check_time
 
 OUT_DIR = Path("out")
 
@@ -45,7 +45,7 @@ def find_scene(name: str) -> Path:
 
 def load(scene_path, overrides, seed=None, size=None, fps=None, frames=None):
     """The scene's source (text + overrides, what jobs carry) and the scene it loads to."""
-    from renderer.jobs import SceneSource
+    from renderer.batch.jobs import SceneSource
 
     scene_path = find_scene(scene_path)
     extra = list(overrides)

@@ -1,5 +1,5 @@
 // The envelope's teardrop: a unit sphere stretched downwards below its equator, in object space.
-// Mirrors renderer/geometry.py (envelope_drop, envelope_taper), which the tests compare against.
+// Mirrors renderer/frame/geometry.py (envelope_drop, envelope_taper), which the tests compare against.
 uniform float u_stretch;
 
 // Vertical displacement (≤ 0) of a vertex at object-space y, and its slope dD/dy.

@@ -1,6 +1,6 @@
 // Phong shading of a surface point: ambient, the sun, and the balloons' point lights.
 // Point lights are culled per cluster (screen tile × log-depth slice) on the CPU
-// (renderer/lights.py): a fragment loops over its own cluster's list only.
+// (renderer/frame/lights.py): a fragment loops over its own cluster's list only.
 #include "common.glsl"
 
 struct PointLight {

@@ -1,6 +1,6 @@
 // Shadows from the sun. Terrain fragments (TERRAIN_SURFACE) read the ridges' shadows baked once
-// per scene (renderer/bakes.py); every fragment reads the balloons' shadow map, rendered from the
-// sun each frame (renderer/sun_view.py), filtered as the sun's disc would soften it: the farther
+// per scene (renderer/frame/bakes.py); every fragment reads the balloons' shadow map, rendered from the
+// sun each frame (renderer/frame/sun_view.py), filtered as the sun's disc would soften it: the farther
 // behind its caster a point lies, the wider its penumbra (a blocker search, then PCF).
 uniform sampler2DShadow u_shadow_map;  // depth compared in hardware, bilinear
 uniform sampler2D u_shadow_depths;     // the same depths, read raw for the blocker search

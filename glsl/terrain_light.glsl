@@ -1,4 +1,4 @@
-// The terrain's light baked once per scene (renderer/bakes.py), at world point P on the terrain:
+// The terrain's light baked once per scene (renderer/frame/bakes.py), at world point P on the terrain:
 // x, the sun's visible fraction past the ridges; y, the sky's past the valley walls. Beyond the
 // height map (the land out to the horizon) nothing was baked: full sun and sky, a texel's fade.
 uniform sampler2D u_terrain_light;

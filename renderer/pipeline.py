@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import Interrupted, raise_interrupted
-from .motion import frame_state
-from .scene import Scene
-from .sinks import FrameSink, Pairs
+from renderer.errors import Interrupted, raise_interrupted
+from renderer.frame.motion import frame_state
+from renderer.output.sinks import FrameSink, Pairs
+from renderer.scene.model import Scene
 
 _STOP = None
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from renderer.load import load_scene_text
 from renderer.resources import DEFAULT_SCENE
+from renderer.scene.load import load_scene_text
 
 
 def pytest_addoption(parser):

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 import renderer.gl.shaders as shaders
-from renderer import horizon
+from renderer.frame import horizon
+from renderer.frame.motion import direction_from_angles, frame_state
+from renderer.frame.terrain_data import height_field
 from renderer.gl.renderer import Renderer
 from renderer.gl.shaders import build_program, set_uniforms
 from renderer.gl.textures import height_texture
-from renderer.motion import direction_from_angles, frame_state
-from renderer.terrain_data import height_field
 from tests.conftest import tiny
 
 PROBE = """

@@ -13,12 +13,12 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from renderer import manifest
-from renderer.concat import count_frames
+from renderer.batch.jobs import SceneSource, select_frames
 from renderer.errors import EncoderError, SceneError
-from renderer.jobs import SceneSource, select_frames
+from renderer.output import manifest
+from renderer.output.concat import count_frames
 from renderer.resources import DEFAULT_SCENE
-from renderer.variants import parse_axis, plan
+from renderer.scene.variants import parse_axis, plan
 from tests.conftest import SMALL, cappa, long_cappa, tiny
 
 SEGMENTS = [*SMALL, "output.segment=3"]  # MP4 segments of 3 frames: tiny clips split in several

@@ -10,8 +10,8 @@ import pytest
 import yaml
 
 from renderer.errors import SceneError
-from renderer.load import JSON_SCHEMA_DIALECT, json_schema, load_scene_text
-from renderer.scene import MAX_TIME, check_time
+from renderer.scene.load import JSON_SCHEMA_DIALECT, json_schema, load_scene_text
+from renderer.scene.model import MAX_TIME, check_time
 from tests.conftest import cappa
 
 SCHEMA = json_schema()

@@ -203,8 +203,8 @@ def test_bundled_scenes_are_found_by_name_from_any_folder(tmp_path):
 
 
 def test_config_prints_a_scene_file_that_loads_to_the_same_scene(tmp_path):
-    from renderer.jobs import SceneSource
-    from renderer.manifest import scene_hash
+    from renderer.batch.jobs import SceneSource
+    from renderer.output.manifest import scene_hash
 
     result = cappa("config", "cappadocia", "balloons.count=3", "--seed", 11, cwd=tmp_path)
     assert result.returncode == 0, result.stderr

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from renderer.camera import make_camera
+from renderer.frame.camera import make_camera
+from renderer.frame.lights import ClusterGrid, _expand, bin_lights, cluster_grid, reaches_everything
+from renderer.frame.lod import ENVELOPE_LODS, draw_order, envelope_lod
+from renderer.frame.motion import frame_state
 from renderer.gl.renderer import Renderer
-from renderer.lights import ClusterGrid, _expand, bin_lights, cluster_grid, reaches_everything
-from renderer.lod import ENVELOPE_LODS, draw_order, envelope_lod
-from renderer.motion import frame_state
 from tests.conftest import tiny
 
 W, H = 320, 180

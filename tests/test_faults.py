@@ -179,7 +179,7 @@ def test_an_idle_worker_ends_on_sigterm():
     import concurrent.futures as cf
     import multiprocessing
 
-    from renderer.jobs import worker_init
+    from renderer.batch.jobs import worker_init
 
     spawn = multiprocessing.get_context("spawn")
     with cf.ProcessPoolExecutor(1, mp_context=spawn, initializer=worker_init,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from renderer import geometry
+from renderer.frame import geometry
 
 
 def test_terrain_grid_is_flat_and_has_the_quad_count():

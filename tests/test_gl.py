@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from renderer import geometry
+from renderer.frame import geometry
+from renderer.frame.motion import frame_state, srgb_to_linear
+from renderer.frame.terrain_data import height_field
 from renderer.gl.renderer import Renderer
 from renderer.gl.shaders import build_program, set_uniforms
 from renderer.gl.textures import height_texture
-from renderer.motion import frame_state, srgb_to_linear
-from renderer.terrain_data import height_field
 from tests.conftest import tiny
 
 
@@ -24,7 +24,7 @@ def render(ctx, scene, pass_name="beauty", t=2.0):
 
 def numpy_terrain_normals(heights: np.ndarray, uv: np.ndarray, y_offset: float, size: float):
     """The spec's finite differences, independently in numpy (Model = uniform scale by size)."""
-    from renderer.terrain_data import HeightField
+    from renderer.frame.terrain_data import HeightField
 
     field = HeightField(heights, size, y_offset)
     texel = 1.0 / heights.shape[0]
@@ -194,7 +194,7 @@ def test_same_seed_same_bytes_other_seed_other_terrain(ctx):
 
 def test_noise_amplitude_zero_is_exactly_the_base_map():
     scene = tiny("terrain.noise.amplitude=0")
-    from renderer.terrain_data import read_heightmap
+    from renderer.frame.terrain_data import read_heightmap
 
     assert np.array_equal(
         height_field(scene.terrain, 3).heights, read_heightmap(scene.terrain.heightmap)

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from renderer.frame.motion import frame_state
 from renderer.gl.renderer import PASSES, Renderer
-from renderer.motion import frame_state
 from tests.conftest import tiny
 
 GOLDEN = Path(__file__).parent / "golden"

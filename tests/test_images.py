@@ -10,10 +10,10 @@ import pytest
 from PIL import Image
 
 from renderer.errors import SceneError
+from renderer.frame.terrain_data import read_heightmap
 from renderer.gl.textures import read_rgba
-from renderer.images import MAX_PIXELS, MAX_SIDE, load_image, open_image
-from renderer.load import load_scene_text
-from renderer.terrain_data import read_heightmap
+from renderer.scene.images import MAX_PIXELS, MAX_SIDE, load_image, open_image
+from renderer.scene.load import load_scene_text
 from tests.pngs import png_claiming
 
 FIELDS = {  # every image field of a scene, as an override pointing it at `path`

@@ -8,10 +8,10 @@ from pathlib import PurePosixPath
 import pytest
 
 from cli.batch import parse_shard
-from renderer.dask_address import scheduler_address
+from renderer.batch.dask_address import scheduler_address
 from renderer.errors import SceneError
-from renderer.load import load_scene_text
-from renderer.variants import MAX_SPEC_NUMBER, format_template
+from renderer.scene.load import load_scene_text
+from renderer.scene.variants import MAX_SPEC_NUMBER, format_template
 
 SCENE = load_scene_text("name: cappa\nseed: 42\n")
 
@@ -197,9 +197,9 @@ def test_the_cli_refuses_a_bad_address_and_shard_with_one_line_at_once():
 
 
 def test_a_sweep_too_big_to_plan_is_refused_before_loading_any_variant():
-    from renderer.jobs import SceneSource
+    from renderer.batch.jobs import SceneSource
     from renderer.resources import DEFAULT_SCENE
-    from renderer.variants import parse_axis, plan
+    from renderer.scene.variants import parse_axis, plan
 
     axes = [
         parse_axis("seed=" + ",".join(map(str, range(200)))),

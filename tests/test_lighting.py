@@ -7,9 +7,9 @@ import colorsys
 import numpy as np
 from PIL import Image
 
+from renderer.frame.motion import fleet, frame_state
+from renderer.frame.terrain_data import height_field
 from renderer.gl.renderer import Renderer
-from renderer.motion import fleet, frame_state
-from renderer.terrain_data import height_field
 from tests.conftest import tiny
 
 

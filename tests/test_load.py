@@ -7,9 +7,9 @@ import os
 import pytest
 
 from renderer.errors import SceneError
-from renderer.load import MAX_SCENE_BYTES, json_schema, load_scene, load_scene_text
 from renderer.resources import DEFAULT_SCENE
-from renderer.scene import Scene
+from renderer.scene.load import MAX_SCENE_BYTES, json_schema, load_scene, load_scene_text
+from renderer.scene.model import Scene
 
 
 def error_of(text: str, overrides=()) -> str:

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from renderer.load import load_scene_text
-from renderer.motion import (
+from renderer.frame.motion import (
     CIRCLE,
     MAX_RESPONSE,
     PHYSICS,
@@ -15,8 +14,9 @@ from renderer.motion import (
     frame_state,
     motion_kind,
 )
-from renderer.state_json import state_to_dict
-from renderer.tonemap import display
+from renderer.frame.state_json import state_to_dict
+from renderer.frame.tonemap import display
+from renderer.scene.load import load_scene_text
 from tests.conftest import tiny
 
 TIMES = np.linspace(0, 60, 97)

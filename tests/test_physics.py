@@ -8,8 +8,8 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from renderer.load import load_scene_text
-from renderer.motion import CHECKPOINT_STEPS, PHYSICS_DT, PhysicsTrack, fleet
+from renderer.frame.motion import CHECKPOINT_STEPS, PHYSICS_DT, PhysicsTrack, fleet
+from renderer.scene.load import load_scene_text
 
 
 class ReferenceTrack:

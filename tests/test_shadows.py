@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from renderer.bakes import (
+from renderer.frame.bakes import (
     OCCLUSION_DIRECTIONS,
     OCCLUSION_REACH,
     disc_above,
@@ -15,10 +15,10 @@ from renderer.bakes import (
     sun_visibility,
     terrain_light,
 )
+from renderer.frame.motion import direction_from_angles, frame_state
+from renderer.frame.sun_view import balloon_spheres, fit_sun_view, terrain_corners
+from renderer.frame.terrain_data import HeightField
 from renderer.gl.renderer import Renderer
-from renderer.motion import direction_from_angles, frame_state
-from renderer.sun_view import balloon_spheres, fit_sun_view, terrain_corners
-from renderer.terrain_data import HeightField
 from tests.conftest import tiny
 
 SUN_RADIUS = np.radians(0.5)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from renderer.errors import EncoderError, SceneError
-from renderer.formats import open_sink
-from renderer.sinks import GifSink, Mp4Sink, PngSequence
+from renderer.output.formats import open_sink
+from renderer.output.sinks import GifSink, Mp4Sink, PngSequence
 
 
 def frames(n: int, w: int = 64, h: int = 48):
@@ -138,7 +138,7 @@ def _failing(real, on_call: int, calls: list):
 
 
 def _tiny_job(out, *extra):
-    from renderer.jobs import Job, SceneSource
+    from renderer.batch.jobs import Job, SceneSource
     from renderer.resources import DEFAULT_SCENE
 
     small = ["output.width=64", "output.height=36", "output.frames=3", "output.segment=3", *extra]
@@ -158,9 +158,9 @@ def test_a_failure_at_any_step_of_the_commit_keeps_the_earlier_pair_byte_identic
     import os
     from pathlib import Path
 
-    from renderer import manifest
+    from renderer.batch.jobs import execute
     from renderer.errors import OutputError
-    from renderer.jobs import execute
+    from renderer.output import manifest
 
     out = tmp_path / "v.mp4"
     execute(_tiny_job(out))  # the earlier good video and its manifest
@@ -188,7 +188,7 @@ def test_a_commit_interrupted_by_a_signal_still_completes_both_renames(tmp_path,
     import os
     import signal
 
-    from renderer.commit import commit
+    from renderer.output.commit import commit
 
     pairs = []
     for name in ("a.mp4", "a.mp4.json"):
@@ -210,7 +210,7 @@ def test_a_commit_interrupted_by_a_signal_still_completes_both_renames(tmp_path,
 
 
 def test_stale_temporaries_of_a_killed_run_are_removed_and_others_kept(tmp_path):
-    from renderer.commit import claim, temporary_beside
+    from renderer.output.commit import claim, temporary_beside
 
     out = tmp_path / "v.mp4"
     stale = [temporary_beside(out), temporary_beside(out, suffix=".d", folder=True),
@@ -224,8 +224,8 @@ def test_stale_temporaries_of_a_killed_run_are_removed_and_others_kept(tmp_path)
 
 
 def test_a_second_claim_of_one_output_is_refused_in_one_line(tmp_path):
-    from renderer.commit import claim
     from renderer.errors import OutputBusy
+    from renderer.output.commit import claim
 
     with claim(tmp_path / "v.mp4"):
         with pytest.raises(OutputBusy, match="another cappa process is writing it"):
@@ -256,8 +256,8 @@ def test_a_second_claim_of_one_output_is_refused_in_one_line(tmp_path):
 def test_a_malformed_manifest_is_no_manifest(tmp_path, text):
     import time
 
-    from renderer import manifest
     from renderer.errors import SceneError
+    from renderer.output import manifest
 
     path = tmp_path / "f_##.png.json"
     path.write_text(text)
@@ -276,7 +276,7 @@ def test_a_malformed_manifest_is_no_manifest(tmp_path, text):
 
 
 def test_every_format_is_one_entry_that_the_rest_reads(tmp_path):
-    from renderer.formats import FORMATS, format_of, manifest_path, resolve_output
+    from renderer.output.formats import FORMATS, format_of, manifest_path, resolve_output
 
     assert set(FORMATS) == {".mp4", ".gif", ".png"}
     assert format_of("a/B.MP4").joinable and not format_of("x.gif").splittable
@@ -293,7 +293,7 @@ def test_every_format_is_one_entry_that_the_rest_reads(tmp_path):
      ("Göreme köy", "Göreme_köy"), ("a/../../b", "a_.._.._b"), ("C:\\win\\x", "C_win_x")],
 )  # fmt: skip
 def test_a_scene_name_is_a_file_name_inside_the_output_folder(tmp_path, name, expected):
-    from renderer.formats import default_output, safe_name
+    from renderer.output.formats import default_output, safe_name
 
     assert safe_name(name) == expected
     out = default_output(name, tmp_path / "out")
@@ -301,7 +301,7 @@ def test_a_scene_name_is_a_file_name_inside_the_output_folder(tmp_path, name, ex
 
 
 def test_outputs_that_are_one_file_where_case_does_not_count_are_refused(tmp_path):
-    from renderer.formats import check_distinct, check_not_inputs, inside, template_folder
+    from renderer.output.formats import check_distinct, check_not_inputs, inside, template_folder
 
     with pytest.raises(SceneError, match="differ only in case"):
         check_distinct([("a", tmp_path / "Foo.mp4"), ("b", tmp_path / "foo.mp4")])

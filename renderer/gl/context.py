@@ -8,7 +8,7 @@ import os
 
 import moderngl
 
-from ..errors import GpuError
+from renderer.errors import GpuError
 
 REQUIRED_GL = 430  # storage buffers hold the balloons' lights
 _EGL_FIX = (

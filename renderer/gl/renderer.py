@@ -10,18 +10,23 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from .. import geometry, horizon
-from ..bakes import terrain_light
-from ..errors import GpuError, SceneError
-from ..lights import bin_lights, cluster_grid, reaches_everything
-from ..lod import ENVELOPE_LODS, draw_order, envelope_lod
-from ..motion import FrameState, direction_from_angles, srgb_to_linear, sun_angular_radius
-from ..notices import warn
-from ..scene import Scene
-from ..sun_view import balloon_spheres, fit_sun_view, terrain_corners
-from ..terrain_data import height_field
-from .shaders import PASSES, build_program, set_uniforms
-from .textures import color_texture, color_texture_array, data_texture, height_texture
+from renderer.errors import GpuError, SceneError
+from renderer.frame import geometry, horizon
+from renderer.frame.bakes import terrain_light
+from renderer.frame.lights import bin_lights, cluster_grid, reaches_everything
+from renderer.frame.lod import ENVELOPE_LODS, draw_order, envelope_lod
+from renderer.frame.motion import (
+    FrameState,
+    direction_from_angles,
+    srgb_to_linear,
+    sun_angular_radius,
+)
+from renderer.frame.sun_view import balloon_spheres, fit_sun_view, terrain_corners
+from renderer.frame.terrain_data import height_field
+from renderer.gl.shaders import PASSES, build_program, set_uniforms
+from renderer.gl.textures import color_texture, color_texture_array, data_texture, height_texture
+from renderer.notices import warn
+from renderer.scene.model import Scene
 
 # Rendering upside down (y flipped in clip space) makes GL's first row the image's top row, so
 # readback needs no flip. Winding flips with it.

@@ -12,9 +12,9 @@ from collections.abc import Iterable
 
 import moderngl
 
-from ..errors import ShaderError
-from ..resources import GLSL_DIR
-from .textures import NORMAL_STEP
+from renderer.errors import ShaderError
+from renderer.gl.textures import NORMAL_STEP
+from renderer.resources import GLSL_DIR
 
 VERSION = "#version 430 core"
 # What a frame draws: the picture or a debug view. GLSL reads u_pass against PASS_<NAME>.

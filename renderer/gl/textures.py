@@ -6,7 +6,7 @@ import moderngl
 import numpy as np
 from PIL import Image
 
-from ..images import load_image
+from renderer.scene.images import load_image
 
 
 def read_rgba(path: str, field: str, size: tuple[int, int] | None = None) -> np.ndarray:

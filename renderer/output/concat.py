@@ -11,10 +11,10 @@ from __future__ import annotations
 import itertools
 from pathlib import Path
 
-from . import ffmpeg, manifest
-from .commit import claim, commit, discard, temporary_beside
-from .errors import EncoderError, SceneError
-from .formats import check_not_inputs, format_of, manifest_path
+from renderer.errors import EncoderError, SceneError
+from renderer.output import ffmpeg, manifest
+from renderer.output.commit import claim, commit, discard, temporary_beside
+from renderer.output.formats import check_not_inputs, format_of, manifest_path
 
 _STREAM_KEYS = ("codec", "size", "fps", "pix_fmt")
 

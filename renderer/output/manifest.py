@@ -20,10 +20,10 @@ from pathlib import Path
 
 import pydantic
 
-from . import __version__
-from .commit import commit, temporary_beside, writing
-from .errors import SceneError
-from .scene import MAX_FRAMES, Scene
+from renderer import __version__
+from renderer.errors import SceneError
+from renderer.output.commit import commit, temporary_beside, writing
+from renderer.scene.model import MAX_FRAMES, Scene
 
 MAX_BYTES = 4 << 20  # a manifest is a few KB; a bigger file is not one of ours
 
@@ -72,7 +72,7 @@ def scene_hash(scene: Scene) -> str:
 
 
 def manifest_path(output: Path, frames: range | None = None, total: int | None = None) -> Path:
-    from .formats import manifest_path as path_of
+    from renderer.output.formats import manifest_path as path_of
 
     return path_of(output, frames, total)
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import Mesh
-from .terrain_data import HeightField
+from renderer.frame.geometry import Mesh
+from renderer.frame.terrain_data import HeightField
 
 REACH = 24.0  # terrain widths: past this the haze has long hidden the land
 FIRST_STEP = 1.0  # the first ring's distance from the edge, in the grid's quads

@@ -13,10 +13,10 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import CappaError, SceneError
-from .jobs import SceneSource
-from .load import load_yaml
-from .scene import Scene
+from renderer.batch.jobs import SceneSource
+from renderer.errors import CappaError, SceneError
+from renderer.scene.load import load_yaml
+from renderer.scene.model import Scene
 
 _PLACEHOLDER = re.compile(r"\{\{|\}\}|\{([^{}:]*)(?::([^{}]*))?\}")
 _UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from .commit import claim
-from .sinks import write_png
+from renderer.output.commit import claim
+from renderer.output.sinks import write_png
 
 LABEL_HEIGHT = 22
 GAP = 4

@@ -13,9 +13,9 @@ import os
 import signal
 from collections.abc import Callable, Sequence
 
-from .dask_address import scheduler_address
-from .errors import SceneError, raise_interrupted
-from .jobs import Job, Result, cancelled, failed, run_job, worker_init
+from renderer.batch.dask_address import scheduler_address
+from renderer.batch.jobs import Job, Result, cancelled, failed, run_job, worker_init
+from renderer.errors import SceneError, raise_interrupted
 
 OnResult = Callable[[int, Result], None]
 OnFrames = Callable[[int], None]  # frames rendered so far, all jobs together

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .camera import CameraState
+from renderer.frame.camera import CameraState
 
 # (longitudes, latitudes) of the envelope meshes, finest first.
 ENVELOPE_LODS = ((48, 32), (24, 16), (12, 8))

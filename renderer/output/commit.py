@@ -21,7 +21,7 @@ import threading
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from .errors import OutputBusy, OutputError, SceneError
+from renderer.errors import OutputBusy, OutputError, SceneError
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)

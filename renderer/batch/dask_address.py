@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import re
 
-from .errors import SceneError
+from renderer.errors import SceneError
 
 SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
 _LABEL = r"[A-Za-z0-9_](?:[A-Za-z0-9_-]{0,61}[A-Za-z0-9_])?"

@@ -7,7 +7,7 @@ import signal
 import subprocess
 from pathlib import Path
 
-from .errors import EncoderError
+from renderer.errors import EncoderError
 
 _ADDRESS = re.compile(r"^(\[[^\]]*@ 0x[0-9a-f]+\]\s*)+")  # "[mp4 @ 0x55d…] " before a message
 _NOISE = re.compile(  # what follows the cause: ffmpeg winding down, stats, stream listings

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import CameraState
+from renderer.frame.camera import CameraState
 
 TILE = 64
 SLICES = 64

@@ -25,10 +25,10 @@ from yaml.composer import Composer
 from yaml.constructor import SafeConstructor
 from yaml.resolver import Resolver
 
-from .errors import SceneError
-from .images import open_image, require_square
-from .resources import find_asset
-from .scene import Scene
+from renderer.errors import SceneError
+from renderer.resources import find_asset
+from renderer.scene.images import open_image, require_square
+from renderer.scene.model import Scene
 
 KeyPath = tuple[str | int, ...]
 _ADAPTER = pydantic.TypeAdapter(Scene)

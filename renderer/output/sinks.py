@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from . import ffmpeg
-from .commit import commit, temporary_beside, writing
-from .errors import EncoderError, SceneError
+from renderer.errors import EncoderError, SceneError
+from renderer.output import ffmpeg
+from renderer.output.commit import commit, temporary_beside, writing
 
 PNG_COMPRESSION = 1  # ~3× faster than Pillow's default 6 for ~20% larger files (benchmarks/)
 MIN_SEGMENT = 3  # frames: x264's largest B-frame delay (b-pyramid) + 1

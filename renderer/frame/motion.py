@@ -14,11 +14,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import CameraState, direction_from_angles, fit_camera, make_camera, sun_framing
-from .geometry import mouth_y
-from .scene import Scene
-from .terrain_data import HeightField, height_field
-from .tonemap import faintest_visible
+from renderer.frame.camera import (
+    CameraState,
+    direction_from_angles,
+    fit_camera,
+    make_camera,
+    sun_framing,
+)
+from renderer.frame.geometry import mouth_y
+from renderer.frame.terrain_data import HeightField, height_field
+from renderer.frame.tonemap import faintest_visible
+from renderer.scene.model import Scene
 
 CIRCLE, WAYPOINTS, PHYSICS = "circle", "waypoints", "physics"
 STREAM_BALLOON, STREAM_WAYPOINTS, STREAM_PHYSICS, STREAM_FLEET, STREAM_LIGHT = 1, 2, 3, 4, 5

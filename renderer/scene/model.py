@@ -19,7 +19,7 @@ from typing import Annotated, Literal
 
 from pydantic import AfterValidator, ConfigDict, Field
 
-from .errors import SceneError
+from renderer.errors import SceneError
 
 MAX_PIXELS = 7680 * 4320  # 8K: a bigger frame is a typo, not a wish
 MAX_FRAMES = 1_000_000
@@ -278,7 +278,7 @@ class Light:
     """[low, high] light intensity, each balloon a seeded value between."""
     # How far a light reaches (its falloff is windowed to exactly 0 there). None (the default):
     # each light's own range from the picture, where even on a white surface it adds less than
-    # half an 8-bit step after tone mapping (renderer/lights.py, light_reach). A number: every
+    # half an 8-bit step after tone mapping (renderer/frame/lights.py, light_reach). A number: every
     # light's range.
     range: Annotated[float, Field(ge=MIN_LENGTH, le=1e4)] | None = None
     """null (default): each light's own, where it adds under 1/2 an 8-bit step; a number: all's."""

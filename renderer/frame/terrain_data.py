@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .images import load_image, require_square
-from .noise import fbm
-from .scene import Noise, Terrain
+from renderer.frame.noise import fbm
+from renderer.scene.images import load_image, require_square
+from renderer.scene.model import Noise, Terrain
 
 NOISE_STREAM = 101
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .motion import CIRCLE, FrameState, fleet
-from .scene import Scene
+from renderer.frame.motion import CIRCLE, FrameState, fleet
+from renderer.scene.model import Scene
 
 
 def _v(a) -> list[float]:

@@ -16,7 +16,7 @@ import warnings
 
 from PIL import Image
 
-from .errors import SceneError
+from renderer.errors import SceneError
 
 MAX_SIDE = 8192  # pixels on a side: a long strip may be wider than the total allows square
 MAX_PIXELS = 4096 * 4096  # 64 MB as RGBA: every image the renderer uses fits, with room

@@ -16,8 +16,15 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import SceneError
-from .sinks import PNG_COMPRESSION, FrameSink, GifSink, Mp4Sink, PngSequence, frame_name
+from renderer.errors import SceneError
+from renderer.output.sinks import (
+    PNG_COMPRESSION,
+    FrameSink,
+    GifSink,
+    Mp4Sink,
+    PngSequence,
+    frame_name,
+)
 
 
 @dataclass(frozen=True)

@@ -20,19 +20,19 @@ from pathlib import Path
 
 import numpy as np
 
-from . import manifest
-from .commit import claim, commit, discard, remove_temporaries
-from .errors import CappaError, Interrupted, SceneError, raise_interrupted
-from .formats import (
+from renderer.errors import CappaError, Interrupted, SceneError, raise_interrupted
+from renderer.output import manifest
+from renderer.output.commit import claim, commit, discard, remove_temporaries
+from renderer.output.formats import (
     check_not_inputs,
     check_output,
     files_of,
     format_of,
     manifest_path,
 )
-from .load import load_scene_text, read_scene_file
-from .scene import Scene
-from .sinks import MIN_SEGMENT
+from renderer.output.sinks import MIN_SEGMENT
+from renderer.scene.load import load_scene_text, read_scene_file
+from renderer.scene.model import Scene
 
 
 @dataclass(frozen=True)
@@ -148,7 +148,7 @@ _local = threading.local()
 
 def context_for(device: int | None):
     """One EGL context per thread and device, kept for the next job (contexts cost ~0.1 s)."""
-    from .gl.context import create_context
+    from renderer.gl.context import create_context
 
     contexts = getattr(_local, "contexts", None)
     if contexts is None:
@@ -178,9 +178,9 @@ def execute(job: Job, on_frame=None, started: float | None = None) -> Result:
 
 
 def _render_claimed(job, scene, output, frames, manifest_file, on_frame, started) -> Result:
-    from .gl.context import context_info
-    from .gl.renderer import Renderer
-    from .pipeline import render_to_sink
+    from renderer.gl.context import context_info
+    from renderer.gl.renderer import Renderer
+    from renderer.pipeline import render_to_sink
 
     o, kind = scene.output, format_of(output)
     expected = manifest.work(scene, frames, job.pass_name)
@@ -234,7 +234,7 @@ def _render_claimed(job, scene, output, frames, manifest_file, on_frame, started
 def _thumbnail(scene: Scene, renderer, frame: int, width: int) -> np.ndarray:
     from PIL import Image
 
-    from .motion import frame_state
+    from renderer.frame.motion import frame_state
 
     frame = min(max(frame, 0), scene.output.frames - 1)
     width = min(width, renderer.width)  # never blown up past the render

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import Terrain
-from .terrain_data import HeightField, height_field
+from renderer.frame.terrain_data import HeightField, height_field
+from renderer.scene.model import Terrain
 
 OUTSIDE = -1e9  # the height beyond the map's edge: nothing there rises above anything
 MAX_BAKE = 512  # texels per side: a finer map is averaged down (the penumbrae are wider)

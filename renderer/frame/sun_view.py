@@ -1,7 +1,7 @@
 """The sun's view of the balloons (numpy): the orthographic projection the balloons' shadow map is
 rendered with, fitted each frame around the balloons so that its texels are spent on them.
 
-Only the balloons cast into the map (the ridges' shadows are baked, renderer/bakes.py), so the
+Only the balloons cast into the map (the ridges' shadows are baked, renderer/frame/bakes.py), so the
 map covers their bounding spheres across the sun's rays and, along them, reaches from the
 nearest balloon to the farthest point of the terrain that could lie in their shadow.
 """
@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import look_at
-from .geometry import mouth_y
+from renderer.frame.camera import look_at
+from renderer.frame.geometry import mouth_y
 
 BASKET_BELOW_MOUTH = 0.72  # envelope radii from the mouth to the basket's floor (geometry.py)
 

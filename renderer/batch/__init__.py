@@ -1,0 +1,1 @@
+"""Batch work: jobs, where they run, and the plan that splits a render into them."""

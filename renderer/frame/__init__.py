@@ -1,0 +1,1 @@
+"""The frame's maths (numpy, no GL): where everything is at time t, and what it looks like."""

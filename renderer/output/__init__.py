@@ -1,0 +1,1 @@
+"""Output: formats, encoders, the commit step and manifests. Scene-agnostic."""

@@ -1,0 +1,1 @@
+"""The scene and its loading: dataclasses, YAML files, images they name, sweeps."""
