@@ -262,8 +262,8 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
              device, quiet):  # fmt: skip
     """Render the cartesian product of --matrix axes, one output per variant."""
     from renderer.batch.executors import run_jobs
+    from renderer.batch.variants import parse_axis, plan
     from renderer.output.formats import FORMATS, PNG
-    from renderer.scene.variants import parse_axis, plan
 
     if contact_sheet and FORMATS.get(Path(contact_sheet).suffix.lower()) is not PNG:
         raise SceneError(f"--contact-sheet {contact_sheet}: the sheet is a .png file")

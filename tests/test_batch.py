@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from renderer.batch.jobs import SceneSource, select_frames
+from renderer.batch.variants import parse_axis, plan
 from renderer.errors import EncoderError, SceneError
 from renderer.output import manifest
 from renderer.output.concat import count_frames
 from renderer.resources import DEFAULT_SCENE
-from renderer.scene.variants import parse_axis, plan
 from tests.conftest import SMALL, cappa, long_cappa, tiny
 
 SEGMENTS = [*SMALL, "output.segment=3"]  # MP4 segments of 3 frames: tiny clips split in several

@@ -9,9 +9,9 @@ import pytest
 
 from cli.batch import parse_shard
 from renderer.batch.dask_address import scheduler_address
+from renderer.batch.variants import MAX_SPEC_NUMBER, format_template
 from renderer.errors import SceneError
 from renderer.scene.load import load_scene_text
-from renderer.scene.variants import MAX_SPEC_NUMBER, format_template
 
 SCENE = load_scene_text("name: cappa\nseed: 42\n")
 
@@ -198,8 +198,8 @@ def test_the_cli_refuses_a_bad_address_and_shard_with_one_line_at_once():
 
 def test_a_sweep_too_big_to_plan_is_refused_before_loading_any_variant():
     from renderer.batch.jobs import SceneSource
+    from renderer.batch.variants import parse_axis, plan
     from renderer.resources import DEFAULT_SCENE
-    from renderer.scene.variants import parse_axis, plan
 
     axes = [
         parse_axis("seed=" + ",".join(map(str, range(200)))),
