@@ -92,7 +92,7 @@ def pick_frame(scene, time_s: float | None, frame: int | None) -> tuple[float, i
 
 
 def pass_option(func):
-    from renderer.gl.renderer import PASSES
+    from renderer.frame.passes import PASS_LIST, PASSES
 
     return click.option(
         "--pass",
@@ -100,7 +100,7 @@ def pass_option(func):
         type=click.Choice(PASSES),
         default="beauty",
         show_default=True,
-        help="What to draw: the picture or a debug view.",
+        help="What to draw: " + "; ".join(f"{p.name}, {p.shows}" for p in PASS_LIST) + ".",
     )(func)
 
 

@@ -15,8 +15,9 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 from renderer.frame.motion import frame_state  # noqa: E402
+from renderer.frame.passes import PASSES  # noqa: E402
 from renderer.gl.context import create_context  # noqa: E402
-from renderer.gl.renderer import PASSES, Renderer  # noqa: E402
+from renderer.gl.renderer import Renderer  # noqa: E402
 from renderer.resources import DEFAULT_SCENE  # noqa: E402
 from renderer.scene.load import load_scene  # noqa: E402
 

@@ -68,7 +68,8 @@ def test_a_frame_with_clusters_is_within_a_step_of_the_exact_sum(ctx):
         state = frame_state(scene, 2.0)
         renderer = Renderer(ctx, scene)
         culled = renderer.render(state).copy()
-        shared = np.frombuffer(renderer.tiles.read(), np.uint32)[2 * renderer.grid.count + 1]
+        grid = cluster_grid(state.camera, scene.output.width, scene.output.height)
+        shared = np.frombuffer(renderer.lights.tiles.read(), np.uint32)[2 * grid.count + 1]
         assert shared == (0 if reach else 60)
         exact = Renderer(ctx, scene, cull=False).render(state)
         assert np.abs(culled.astype(int) - exact).max() <= 1

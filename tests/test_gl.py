@@ -11,6 +11,7 @@ from PIL import Image
 
 from renderer.frame import geometry
 from renderer.frame.motion import frame_state, srgb_to_linear
+from renderer.frame.passes import PASSES
 from renderer.frame.terrain_data import height_field
 from renderer.gl.renderer import Renderer
 from renderer.gl.shaders import build_program, set_uniforms
@@ -342,9 +343,7 @@ def test_fxaa_blends_only_across_contrasty_edges(ctx):
     assert np.array_equal(render(ctx, albedo, "albedo"), render(ctx, scene, "albedo"))
 
 
-@pytest.mark.parametrize(
-    "pass_name", ["beauty", "sun-only", "points-only", "albedo", "normals", "height"]
-)
+@pytest.mark.parametrize("pass_name", PASSES)
 def test_every_pass_renders(ctx, pass_name):
     pixels = render(ctx, tiny(), pass_name)
     assert pixels[..., :3].max() > 20

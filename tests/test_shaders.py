@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 
 import moderngl
@@ -10,8 +11,11 @@ import pytest
 
 import renderer.gl.shaders as shaders
 from renderer.errors import ShaderError
+from renderer.frame import geometry
+from renderer.frame.passes import PASS_LIST, PASSES
+from renderer.gl.layouts import INSTANCE, POINT_LIGHT, fields, pack, vertex_format
 from renderer.gl.renderer import Renderer
-from renderer.gl.shaders import PASSES, Source, build_program, set_uniforms
+from renderer.gl.shaders import Source, build_program, set_uniforms
 from renderer.gl.textures import NORMAL_STEP
 from tests.conftest import tiny
 
@@ -69,7 +73,7 @@ def test_a_pass_name_that_python_does_not_define_fails_to_compile_where_it_is_us
 
 def test_the_shared_defines_reach_glsl_with_pythons_values(ctx, glsl):
     """GLSL sees each pass's number and the normals' texel step as Python has them."""
-    names = [f"PASS_{p.upper().replace('-', '_')}" for p in PASSES] + ["NORMAL_STEP"]
+    names = [p.define for p in PASS_LIST] + ["NORMAL_STEP"]
     outputs = "".join(f"out float v_{i};\n" for i in range(len(names)))
     body = "".join(f"    v_{i} = float({name});\n" for i, name in enumerate(names))
     glsl("defines.vert", f"{outputs}void main() {{\n{body}    gl_Position = vec4(0.0);\n}}\n")
@@ -116,3 +120,44 @@ def test_a_uniform_python_sets_but_no_shader_declares_fails_at_renderer_construc
     haze.write_text(haze.read_text().replace("u_haze", "u_hazy"))  # GLSL and Python disagree
     with pytest.raises(ShaderError, match="uniform u_haze: no shader program uses it"):
         Renderer(ctx, tiny())
+
+
+def test_the_light_table_layout_is_the_glsl_struct():
+    """POINT_LIGHT (what Python packs) and `struct PointLight` (what GLSL reads) name the same
+    vec4 members in the same order: std430 then puts them at the same offsets."""
+    text = (shaders.GLSL_DIR / "lighting.glsl").read_text()
+    body = re.search(r"struct PointLight\s*\{(.*?)\};", text, re.S).group(1)
+    members = re.findall(r"^\s*(vec4|vec3|vec2|float)\s+(\w+);", body, re.M)
+    size = {"vec4": 4, "vec3": 3, "vec2": 2, "float": 1}
+    assert [(name, size[kind]) for kind, name in members] == fields(POINT_LIGHT)
+    assert all(count == 4 for _, count in fields(POINT_LIGHT))  # std430: no hidden padding
+
+
+def test_instance_rows_are_what_the_balloon_shaders_read(ctx):
+    """Every program that draws balloons reads INSTANCE's attributes at INSTANCE's widths, and a
+    packed row puts each field where the format says."""
+    for fragment in ("balloon.frag", "depth.frag"):
+        for defines in ({"ENVELOPE": None}, {}):
+            program = build_program(ctx, "balloon.vert", fragment, defines)
+            assert vertex_format(INSTANCE, program, per_instance=True) == (
+                "4f 3f/i",
+                "in_placement",
+                "in_look",
+            )
+            program.release()
+    rows = pack(INSTANCE, in_placement=np.ones((2, 4)), in_look=np.full((2, 3), 2.0))
+    assert rows.dtype == np.float32 and rows.tolist() == [[1] * 4 + [2] * 3] * 2
+    with pytest.raises(ValueError, match="in_look: 2 floats, the layout has 3"):
+        pack(INSTANCE, in_placement=np.ones((2, 4)), in_look=np.ones((2, 2)))
+
+
+def test_a_mesh_layout_skips_what_a_program_does_not_read_and_refuses_a_wrong_width(ctx, glsl):
+    sphere = geometry.sphere(4, 3)
+    sun = build_program(ctx, "sun.vert", "sun.frag")  # reads positions only
+    assert vertex_format(sphere.layout, sun) == ("3f 2x4", "in_position")
+    glsl("wide.vert", "in vec4 in_position;\nvoid main() { gl_Position = in_position; }\n")
+    wide = build_program(ctx, "wide.vert")
+    with pytest.raises(ShaderError, match="in_position: the buffer has 3 floats, GLSL reads 4"):
+        vertex_format(sphere.layout, wide)
+    for program in (sun, wide):
+        program.release()

@@ -14,7 +14,9 @@ import numpy as np
 class Mesh:
     vertices: np.ndarray  # (n, k) float32: the attributes named in `layout`, in order
     indices: np.ndarray  # (m,) uint32
-    layout: tuple[str, ...]  # e.g. ("in_position:3", "in_normal:3", "in_uv:2")
+    # e.g. ("in_position:3", "in_normal:3", "in_uv:2"): gl/layouts.py makes the vertex format
+    # from it, the attributes a program does not read skipped.
+    layout: tuple[str, ...]
 
 
 def grid(quads: int) -> Mesh:

@@ -13,14 +13,13 @@ from collections.abc import Iterable
 import moderngl
 
 from renderer.errors import ShaderError
+from renderer.frame.passes import pass_defines
 from renderer.gl.textures import NORMAL_STEP
 from renderer.resources import GLSL_DIR
 
 VERSION = "#version 430 core"
-# What a frame draws: the picture or a debug view. GLSL reads u_pass against PASS_<NAME>.
-PASSES = ("beauty", "sun-only", "points-only", "albedo", "normals", "height")
 SHARED_DEFINES: dict[str, object] = {
-    **{"PASS_" + name.upper().replace("-", "_"): i for i, name in enumerate(PASSES)},
+    **pass_defines(),  # GLSL reads u_pass against PASS_<NAME> (frame/passes.py)
     "NORMAL_STEP": NORMAL_STEP,  # the height texture's neighbour offset (gl/textures.py)
 }
 _GENERATED = "(generated)"

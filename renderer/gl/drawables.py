@@ -1,0 +1,168 @@
+"""The things a frame draws, each with its own programs, buffers and draw: the balloons, the
+terrain, the land beyond it, the sun and the sky. The renderer holds them in draw order, sets the
+scene's and the frame's uniforms on their `programs`, and gives each draw the frame's shared data
+(`Frame`) explicitly; each sets the GL state it draws with."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import moderngl
+import numpy as np
+
+from renderer.frame import geometry, horizon
+from renderer.frame.lights import ClusterGrid
+from renderer.frame.lod import ENVELOPE_LODS
+from renderer.frame.motion import FrameState
+from renderer.frame.terrain_data import HeightField
+from renderer.gl.layouts import INSTANCE, row_bytes, vertex_format
+from renderer.gl.shaders import build_program, set_uniforms
+from renderer.scene.model import Scene
+
+TERRAIN_SURFACE = {"TERRAIN_SURFACE": None}  # terrain.frag's fragments are the ground
+ENVELOPE = {"ENVELOPE": None}  # balloon.vert/frag draw envelopes, else baskets and rigging
+
+
+@dataclass(frozen=True)
+class Frame:
+    """What one frame's drawables share, worked out before anything is drawn."""
+
+    state: FrameState
+    order: np.ndarray  # balloon indices nearest first: the order of instances and of lights
+    instances: np.ndarray  # INSTANCE rows, in that order
+    levels: np.ndarray  # each instance's envelope mesh (index into ENVELOPE_LODS)
+    grid: ClusterGrid  # the light clusters the light table is binned into
+
+
+class Drawable(Protocol):
+    programs: tuple[moderngl.Program, ...]
+
+    def draw(self, frame: Frame) -> None: ...
+
+
+def mesh_array(
+    ctx: moderngl.Context,
+    program: moderngl.Program,
+    mesh: geometry.Mesh,
+    instances: moderngl.Buffer | None = None,
+    indexed: bool = True,
+) -> moderngl.VertexArray:
+    """A vertex array of `mesh` (and per-instance rows) as `program` reads them."""
+    content = [(ctx.buffer(mesh.vertices.tobytes()), *vertex_format(mesh.layout, program))]
+    if instances is not None:
+        content.append((instances, *vertex_format(INSTANCE, program, per_instance=True)))
+    if not indexed:
+        return ctx.vertex_array(program, content)
+    return ctx.vertex_array(
+        program, content, ctx.buffer(mesh.indices.tobytes()), index_element_size=4
+    )
+
+
+def draw_state(ctx: moderngl.Context, cull: bool, depth_func: str = "<") -> None:
+    """Depth-tested, and back faces culled or not."""
+    ctx.enable(moderngl.DEPTH_TEST)
+    if cull:
+        ctx.enable(moderngl.CULL_FACE)
+        ctx.cull_face = "back"
+    else:
+        ctx.disable(moderngl.CULL_FACE)
+    ctx.depth_func = depth_func
+
+
+class Balloons:
+    """Envelopes (one instanced draw per envelope mesh in use), then all baskets and rigging in
+    one instanced draw; and the same meshes as depth only, for the sun's shadow map.
+
+    Balloons are closed meshes wound counter-clockwise outside: their back faces are hidden, and
+    culling them spares the rasteriser (a quarter of a 1,000-balloon frame on llvmpipe)."""
+
+    def __init__(self, ctx: moderngl.Context, scene: Scene):
+        self.ctx, n = ctx, scene.balloons.count
+        self.envelope = build_program(ctx, "balloon.vert", "balloon.frag", ENVELOPE)
+        self.rigging = build_program(ctx, "balloon.vert", "balloon.frag")
+        envelope_depth = build_program(ctx, "balloon.vert", "depth.frag", ENVELOPE)
+        rigging_depth = build_program(ctx, "balloon.vert", "depth.frag")
+        self.programs = (self.envelope, self.rigging)
+        self.depth_programs = (envelope_depth, rigging_depth)
+        set_uniforms(self.depth_programs, {"u_stretch": scene.balloons.stretch})
+        # One instance buffer for all baskets, one for each envelope mesh (LOD).
+        self.instances = ctx.buffer(reserve=n * row_bytes(INSTANCE))
+        self.placements = [ctx.buffer(reserve=n * row_bytes(INSTANCE)) for _ in ENVELOPE_LODS]
+        spheres = [geometry.sphere(*lod) for lod in ENVELOPE_LODS]
+        self.envelopes, self.envelope_depths = (
+            [mesh_array(ctx, p, s, i) for s, i in zip(spheres, self.placements, strict=True)]
+            for p in (self.envelope, envelope_depth)
+        )
+        rig = geometry.basket_and_rigging(scene.balloons.stretch)
+        self.rig, self.rig_depth = (
+            mesh_array(ctx, p, rig, self.instances, indexed=False)
+            for p in (self.rigging, rigging_depth)
+        )
+
+    def upload(self, frame: Frame) -> None:
+        """The frame's instances: all of them for the baskets, each envelope mesh its own."""
+        self.instances.write(frame.instances.tobytes())
+        for i, placements in enumerate(self.placements):
+            placements.write(frame.instances[frame.levels == i].tobytes())
+
+    def draw(self, frame: Frame) -> None:
+        draw_state(self.ctx, cull=True)
+        self._render(frame, self.envelopes, self.rig)
+
+    def draw_depth(self, frame: Frame) -> None:
+        self._render(frame, self.envelope_depths, self.rig_depth)
+
+    def _render(self, frame: Frame, envelopes: list, rig: moderngl.VertexArray) -> None:
+        for i, vao in enumerate(envelopes):
+            count = int(np.count_nonzero(frame.levels == i))
+            if count:
+                vao.render(instances=count)
+        rig.render(instances=len(frame.instances))
+
+
+class Solid:
+    """One program drawing one indexed mesh, both faces: the terrain (a ridge's far side is open
+    to view at the horizon), the land beyond it, the sun."""
+
+    def __init__(self, ctx: moderngl.Context, program: moderngl.Program, mesh: geometry.Mesh):
+        self.ctx, self.programs = ctx, (program,)
+        self.vao = mesh_array(ctx, program, mesh)
+
+    def draw(self, frame: Frame) -> None:
+        draw_state(self.ctx, cull=False)
+        self.vao.render()
+
+
+def terrain(ctx: moderngl.Context, scene: Scene) -> Solid:
+    """The height-mapped grid."""
+    program = build_program(ctx, "terrain.vert", "terrain.frag", TERRAIN_SURFACE)
+    return Solid(ctx, program, geometry.grid(scene.terrain.quads))
+
+
+def horizon_land(ctx: moderngl.Context, scene: Scene, field: HeightField) -> Solid:
+    """The land beyond the height map out to the horizon, shaded as the terrain (look.horizon)."""
+    program = build_program(ctx, "horizon.vert", "terrain.frag", TERRAIN_SURFACE)
+    set_uniforms([program], horizon.horizon_uniforms(field))
+    t = scene.terrain
+    return Solid(ctx, program, horizon.horizon_ring(t.quads, t.size))
+
+
+def sun(ctx: moderngl.Context) -> Solid:
+    """The sun's disc: the finest envelope sphere, scaled and placed in the vertex shader."""
+    program = build_program(ctx, "sun.vert", "sun.frag")
+    return Solid(ctx, program, geometry.sphere(*ENVELOPE_LODS[0]))
+
+
+class Sky:
+    """A full-screen triangle on the far plane: drawn last, only where nothing else is."""
+
+    def __init__(self, ctx: moderngl.Context):
+        self.ctx = ctx
+        self.program = build_program(ctx, "sky.vert", "sky.frag")
+        self.programs = (self.program,)
+        self.vao = ctx.vertex_array(self.program, [])
+
+    def draw(self, frame: Frame) -> None:
+        draw_state(self.ctx, cull=False, depth_func="<=")  # where the clear depth is
+        self.vao.render(moderngl.TRIANGLES, vertices=3)
