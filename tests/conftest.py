@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from renderer.resources import DEFAULT_SCENE
@@ -36,18 +38,52 @@ def ctx():
 
     context = create_context()
     # A standalone context has no default framebuffer; transform-feedback tests need one bound.
-    scratch = context.simple_framebuffer((4, 4))
-    scratch.use()
+    context.extra = context.simple_framebuffer((4, 4))
     yield context
     context.release()
 
 
+@pytest.fixture
+def glsl_probe(ctx, tmp_path, monkeypatch):
+    """Runs GLSL on rows of input by transform feedback: `run(main, inputs, uniforms)` compiles a
+    vertex shader `main` (with the library's chunks to include) that reads `vec3 in_a, in_b` and
+    writes `vec4 v_out`, and returns v_out for each row of `inputs` (n × 3, or n × 6 for both)."""
+    import moderngl
+
+    import renderer.gl.shaders as shaders
+
+    folder = tmp_path / "glsl"
+    shutil.copytree(shaders.GLSL_DIR, folder)
+    monkeypatch.setattr(shaders, "GLSL_DIR", folder)
+
+    def run(main: str, inputs, uniforms=None, defines=None) -> np.ndarray:
+        (folder / "probe.vert").write_text(main)
+        program = shaders.build_program(ctx, "probe.vert", defines=defines, varyings=("v_out",))
+        uniforms = uniforms or {}
+        shaders.set_uniforms([program], {k: v for k, v in uniforms.items() if k in program})
+        inputs = np.asarray(inputs, dtype="f4")
+        rows = np.c_[inputs, np.zeros((len(inputs), 6 - inputs.shape[1]))].astype("f4")
+        vbo = ctx.buffer(rows.tobytes())
+        vao = ctx.vertex_array(program, [(vbo, "3f 3f", "in_a", "in_b")], skip_errors=True)
+        out = ctx.buffer(reserve=len(rows) * 16)
+        vao.transform(out, moderngl.POINTS, vertices=len(rows))
+        result = np.frombuffer(out.read(), dtype="f4").reshape(-1, 4).copy()
+        for thing in (vao, vbo, out, program):
+            thing.release()
+        return result
+
+    return run
+
+
 @pytest.fixture(autouse=True)
 def _gl_stays_clean(request):
-    """Every GL test must leave the context without a pending error."""
+    """Every GL test starts with the scratch framebuffer bound (one an earlier test bound may be
+    released), and must leave the context without a pending error."""
+    context = request.getfixturevalue("ctx") if "ctx" in request.fixturenames else None
+    if context is not None:
+        context.extra.use()
     yield
-    if "ctx" in request.fixturenames:
-        context = request.getfixturevalue("ctx")
+    if context is not None:
         assert context.error == "GL_NO_ERROR"
 
 

@@ -3,13 +3,10 @@ them."""
 
 from __future__ import annotations
 
-import shutil
-
 import moderngl
 import numpy as np
 import pytest
 
-import renderer.gl.shaders as shaders
 from renderer.frame import horizon
 from renderer.frame.motion import direction_from_angles, frame_state
 from renderer.frame.terrain_data import height_field
@@ -34,27 +31,9 @@ void main() {
 
 
 @pytest.fixture
-def probe(ctx, tmp_path, monkeypatch):
-    """Runs a chunk's function on the GPU for rows of input (transform feedback)."""
-    folder = tmp_path / "glsl"
-    shutil.copytree(shaders.GLSL_DIR, folder)
-    (folder / "probe.vert").write_text(PROBE)
-    monkeypatch.setattr(shaders, "GLSL_DIR", folder)
-
-    def run(inputs: np.ndarray, uniforms: dict, defines=None) -> np.ndarray:
-        program = build_program(ctx, "probe.vert", defines=defines, varyings=("v_out",))
-        set_uniforms([program], {k: v for k, v in uniforms.items() if k in program})
-        rows = np.c_[inputs, np.zeros((len(inputs), 3))].astype("f4")
-        vbo = ctx.buffer(rows.tobytes())
-        vao = ctx.vertex_array(program, [(vbo, "3f 3f", "in_a", "in_b")], skip_errors=True)
-        out = ctx.buffer(reserve=len(rows) * 16)
-        vao.transform(out, moderngl.POINTS, vertices=len(rows))
-        result = np.frombuffer(out.read(), dtype="f4").reshape(-1, 4).copy()
-        for thing in (vao, vbo, out, program):
-            thing.release()
-        return result
-
-    return run
+def probe(glsl_probe):
+    """Runs the atmosphere chunk's functions on the GPU for rows of input."""
+    return lambda inputs, uniforms, defines=None: glsl_probe(PROBE, inputs, uniforms, defines)
 
 
 def test_haze_depth_is_the_integral_of_the_valleys_density(probe):

@@ -13,7 +13,8 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from renderer.batch.jobs import SceneSource, select_frames
+from cli import batch
+from renderer.batch.jobs import Job, SceneSource, select_frames
 from renderer.batch.variants import parse_axis, plan
 from renderer.errors import EncoderError, SceneError
 from renderer.output import manifest
@@ -365,12 +366,42 @@ def test_a_long_render_on_a_cpu_splits_itself_across_the_cores(tmp_path):
     result = cappa("render", *args)
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
-    cores = os.cpu_count() or 1
-    assert summary.get("chunks", 1) == (min(cores, 4, 64 // 30) if cores >= 2 else 1)
+    scene = tiny("output.segment=32", "output.frames=64")
+    expected, _ = batch.auto_jobs(scene, Job(SceneSource("", "test"), str(out)), "local")
+    assert summary.get("chunks", 1) == expected  # what auto_jobs picks on this machine
     assert summary["frames"] == 64 and len(decoded(out)) == 64
     assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4", "v.mp4.json"]
     short = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 12, "-o", out, "--json")
     assert "chunks" not in json.loads(short.stdout)  # not worth a second process
+
+
+@pytest.mark.parametrize("renderer_name", ["llvmpipe (LLVM 19.1.7, 256 bits)", "NVIDIA H100/PCIe"])
+@pytest.mark.parametrize("cores", [1, 2, 8])
+def test_auto_jobs_splits_only_long_splittable_renders_on_a_cpu(monkeypatch, renderer_name, cores):
+    """`--jobs auto` by behaviour, with the GL's name and the core count stubbed both ways."""
+    from renderer.batch import jobs
+    from renderer.gl import context
+
+    monkeypatch.setattr(context, "context_info", lambda ctx: {"renderer": renderer_name})
+    monkeypatch.setattr(jobs, "context_for", lambda device: None)
+    monkeypatch.setattr(os, "cpu_count", lambda: cores)
+    on_cpu = "llvmpipe" in renderer_name and cores >= 2
+
+    def auto(frames: int, output="v.mp4", executor="local", segment=32):
+        scene = tiny(f"output.frames={frames}", f"output.segment={segment}")
+        return batch.auto_jobs(scene, Job(SceneSource("", "test"), output), executor)
+
+    processes, threads = auto(300)
+    if on_cpu:
+        assert 2 <= processes <= min(cores, 4) and threads == max(1, cores // processes)
+    else:
+        assert (processes, threads) == (1, None)  # a GPU renders in this process
+    assert auto(300, output="v.gif") == (1, None)  # no lossless join for a GIF
+    assert auto(300, executor="dask") == (1, None)  # Dask plans its own workers
+    assert auto(20) == (1, None)  # a short clip: a second process costs more than it gives
+    assert auto(300, output="f_###.png")[0] == processes  # frames split as well as segments
+    # Chunks are whole segments: one segment of 300 frames cannot be shared.
+    assert auto(300, segment=300) == (1, None)
 
 
 def test_a_png_sequence_rendered_in_chunks_keeps_one_manifest_for_the_whole(tmp_path):

@@ -66,18 +66,23 @@ def test_bad_scene_exits_2_with_the_line_and_no_output(tmp_path):
     scene = tmp_path / "bad.yaml"
     scene.write_text("seed: 1\nballoons:\n  count: many\n")
     out = tmp_path / "v.mp4"
-    result = cappa("render", scene, "-o", out)
+    result = cappa("render", scene, *SMALL, "--frames", 2, "-o", out)
     assert result.returncode == 2
     assert "bad.yaml:3" in result.stderr and "balloons.count" in result.stderr
     assert "'many'" in result.stderr and "Traceback" not in result.stderr
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]
 
 
-def test_missing_scene_and_bad_flags_exit_2():
-    assert cappa("validate", "nowhere.yaml").returncode == 2
-    assert cappa("render", DEFAULT_SCENE, "--frame-range", "9-2").returncode == 2
-    result = cappa("render", DEFAULT_SCENE, "--size", "97x54", "-o", "x.mp4")
+def test_missing_scene_and_bad_flags_exit_2(tmp_path):
+    # Bounded and in a scratch folder: were a refusal to regress, a few tiny frames land there.
+    few = [*SMALL, "--frames", 3]
+    assert cappa("validate", "nowhere.yaml", cwd=tmp_path).returncode == 2
+    assert (
+        cappa("render", DEFAULT_SCENE, *few, "--frame-range", "2-1", cwd=tmp_path).returncode == 2
+    )
+    result = cappa("render", DEFAULT_SCENE, *few, "--size", "97x54", "-o", "x.mp4", cwd=tmp_path)
     assert result.returncode == 2 and "even" in result.stderr
+    assert list(tmp_path.iterdir()) == []  # refused before anything was written
 
 
 def long_render(out: Path, started) -> subprocess.Popen:
@@ -143,9 +148,11 @@ def test_help_is_h_too_and_shows_the_defaults():
 def test_jobs_takes_a_count_or_auto(tmp_path):
     auto = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 1, "--jobs", "auto", "-o", tmp_path)
     assert auto.returncode == 0, auto.stderr
+    written = sorted(tmp_path.iterdir())
     for bad in ("0", "many", "-1"):
-        result = cappa("render", DEFAULT_SCENE, "--jobs", bad)
+        result = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 1, "--jobs", bad, cwd=tmp_path)
         assert result.returncode == 2 and "'auto'" in result.stderr, bad
+    assert sorted(tmp_path.iterdir()) == written  # the refused ones wrote nothing
 
 
 def test_frame_range_takes_one_frame_an_open_end_or_both_ends():

@@ -10,7 +10,7 @@ import pytest
 from PIL import Image
 
 from renderer.frame import geometry
-from renderer.frame.motion import frame_state, srgb_to_linear
+from renderer.frame.motion import frame_state
 from renderer.frame.passes import PASSES
 from renderer.frame.terrain_data import height_field
 from renderer.gl.renderer import Renderer
@@ -354,10 +354,6 @@ def test_normals_pass_shows_world_normals(ctx):
     bottom = pixels[-10:].reshape(-1, 3)  # terrain fills the bottom of the frame
     assert np.all(bottom[:, 1] > 0.3)  # pointing up, mostly
     assert np.allclose(np.linalg.norm(bottom, axis=1), 1, atol=0.08)
-
-
-def test_srgb_helpers_agree_with_glsl_intent():
-    assert np.isclose(srgb_to_linear(1.0), 1.0) and np.isclose(srgb_to_linear(0.0), 0.0)
 
 
 def test_basket_and_connectors_share_one_texture_and_envelopes_their_own(ctx, tmp_path):

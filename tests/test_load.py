@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import os
+from pathlib import Path
 
 import pytest
+import yaml
 
 from renderer.errors import SceneError
 from renderer.resources import DEFAULT_SCENE
 from renderer.scene.load import MAX_SCENE_BYTES, json_schema, load_scene, load_scene_text
-from renderer.scene.model import Scene
+from renderer.scene.model import Balloons, Scene
 
 
 def error_of(text: str, overrides=()) -> str:
@@ -25,21 +29,27 @@ def test_empty_scene_gets_every_default():
 
 
 def test_default_scene_file_loads_with_its_fixed_keys():
+    """The values the file writes, not the defaults: each key read from where the file puts it."""
+    written = yaml.safe_load(DEFAULT_SCENE.read_text())
     scene = load_scene(DEFAULT_SCENE)
-    assert scene.name == "cappadocia"
-    for value in (
-        scene.seed,
-        scene.output.width,
-        scene.output.height,
-        scene.output.fps,
-        scene.output.frames,
-        scene.balloons.count,
-        scene.terrain.heightmap,
-        scene.terrain.limits.low,
-        scene.terrain.limits.high,
-        scene.sun.color,
+    for path in (
+        "name",
+        "seed",
+        "output.width",
+        "output.height",
+        "output.fps",
+        "output.frames",
+        "balloons.count",
+        "terrain.limits.low",
+        "terrain.limits.high",
+        "sun.color",
     ):
-        assert value is not None
+        keys = path.split(".")
+        value = functools.reduce(getattr, keys, scene)
+        expected = functools.reduce(dict.__getitem__, keys, written)
+        assert value == (tuple(expected) if isinstance(expected, list) else expected), path
+    heightmap = Path(scene.terrain.heightmap)  # resolved beside the scene file
+    assert heightmap.is_file() and heightmap.name == written["terrain"]["heightmap"]
 
 
 def test_overrides_are_yaml_typed_and_applied_before_validation():
@@ -114,7 +124,11 @@ def test_bad_override_syntax():
 def test_json_schema_lists_the_fixed_keys():
     schema = json_schema()
     assert "seed" in schema["properties"] and "balloons" in schema["properties"]
-    assert Scene.__name__ in schema.get("title", "Scene")
+    assert schema["title"] == Scene.__name__
+    # Every field of the scene, and of a nested part, is a property (editors complete them all).
+    assert set(schema["properties"]) == {f.name for f in dataclasses.fields(Scene)}
+    balloons = schema["$defs"][schema["properties"]["balloons"]["$ref"].rsplit("/", 1)[1]]
+    assert set(balloons["properties"]) == {f.name for f in dataclasses.fields(Balloons)}
 
 
 # --- untrusted scene files: bounded by construction ----------------------------------------------

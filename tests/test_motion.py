@@ -12,7 +12,6 @@ from renderer.frame.motion import (
     balloon_positions,
     fleet,
     frame_state,
-    motion_kind,
 )
 from renderer.frame.state_json import state_to_dict
 from renderer.frame.tonemap import display
@@ -168,9 +167,32 @@ def test_a_light_reaches_as_far_as_the_picture_can_show_it():
     assert np.all(fixed.light_range == 30)
 
 
-def test_motion_kinds_are_stable_per_index():
-    scene = tiny("balloons.count=20")
-    assert [motion_kind(scene, i) for i in range(20)] == list(fleet(scene).kinds)
+def test_the_first_balloon_flies_by_physics_and_every_fourth_after_it_on_waypoints():
+    """The README's pattern, read from how each balloon moves: a circling balloon keeps its
+    distance from the centre; a balloon whose path follows the wind is the physics one; one whose
+    path follows the waypoints' speed is on waypoints."""
+    base = ["balloons.count=13", "balloons.physics.count=1", "balloons.waypoints.every=4"]
+    times = TIMES[::8]
+
+    def paths(*extra):
+        scene = tiny(*base, *extra)
+        return np.stack([balloon_positions(scene, t) for t in times], axis=1), scene
+
+    path, scene = paths()
+    windy, _ = paths("balloons.physics.wind=9")
+    slow, _ = paths("balloons.waypoints.speed=[0.2,0.3]")
+    cx, cz = scene.balloons.center
+    distance = np.hypot(path[..., 0] - cx, path[..., 2] - cz)
+    circles = np.ptp(distance, axis=1) < 1e-6
+    physics = np.abs(windy - path).max(axis=(1, 2)) > 0.1
+    waypoints = np.abs(slow - path).max(axis=(1, 2)) > 0.1
+    seen = [
+        {CIRCLE: c, PHYSICS: p, WAYPOINTS: w}
+        for c, p, w in zip(circles, physics, waypoints, strict=True)
+    ]
+    assert all(sum(kinds.values()) == 1 for kinds in seen)  # each moves one way only
+    kinds = [next(k for k, v in kinds.items() if v) for kinds in seen]
+    assert kinds == [PHYSICS] + [CIRCLE, CIRCLE, CIRCLE, WAYPOINTS] * 3
 
 
 def test_auto_camera_frames_balloons_and_sun():
