@@ -77,10 +77,12 @@ def glsl_probe(ctx, tmp_path, monkeypatch):
 
 @pytest.fixture(autouse=True)
 def _gl_stays_clean(request):
-    """Every GL test starts with the scratch framebuffer bound (one an earlier test bound may be
-    released), and must leave the context without a pending error."""
+    """Every GL test starts with the session's context current (an earlier test may have made
+    another one current: `execute`, `auto_jobs`) and its scratch framebuffer bound (one an earlier
+    test bound may be released), and must leave the context without a pending error."""
     context = request.getfixturevalue("ctx") if "ctx" in request.fixturenames else None
     if context is not None:
+        context.__enter__()  # makes it current (its __exit__ would leave none current)
         context.extra.use()
     yield
     if context is not None:

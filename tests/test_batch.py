@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from cli import batch
+from renderer.batch import jobs
 from renderer.batch.jobs import Job, SceneSource, select_frames
 from renderer.batch.variants import parse_axis, plan
 from renderer.errors import EncoderError, SceneError
@@ -360,13 +361,14 @@ def test_dask_cluster_renders_the_same_frames_as_the_local_path(tmp_path):
     assert not np.array_equal(decoded(tmp_path / "v8.mp4"), decoded(tmp_path / "local.mp4"))
 
 
-def test_a_long_render_on_a_cpu_splits_itself_across_the_cores(tmp_path):
+def test_a_long_render_on_a_cpu_splits_itself_across_the_cores(ctx, tmp_path, monkeypatch):
     out = tmp_path / "v.mp4"
     args = [DEFAULT_SCENE, *SMALL, "output.segment=32", "--frames", 64, "-o", out, "--json"]
     result = cappa("render", *args)
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
     scene = tiny("output.segment=32", "output.frames=64")
+    monkeypatch.setattr(jobs, "context_for", lambda device: ctx)  # this GL, not a second context
     expected, _ = batch.auto_jobs(scene, Job(SceneSource("", "test"), str(out)), "local")
     assert summary.get("chunks", 1) == expected  # what auto_jobs picks on this machine
     assert summary["frames"] == 64 and len(decoded(out)) == 64
@@ -379,7 +381,6 @@ def test_a_long_render_on_a_cpu_splits_itself_across_the_cores(tmp_path):
 @pytest.mark.parametrize("cores", [1, 2, 8])
 def test_auto_jobs_splits_only_long_splittable_renders_on_a_cpu(monkeypatch, renderer_name, cores):
     """`--jobs auto` by behaviour, with the GL's name and the core count stubbed both ways."""
-    from renderer.batch import jobs
     from renderer.gl import context
 
     monkeypatch.setattr(context, "context_info", lambda ctx: {"renderer": renderer_name})

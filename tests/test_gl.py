@@ -380,3 +380,19 @@ camera: {position: [0, 24, 9], target: [0, 26.5, 0], fov: 40}
     ex, ey, _ = state.camera.project(state.positions[:1], 160, 160)[0]
     assert not magenta[int(ey), int(ex)]  # the envelope is not
     assert magenta.sum() > 40  # basket and the connectors
+
+
+def test_a_cached_context_is_current_whenever_it_is_handed_out(ctx):
+    """Two contexts in one thread (the session's and a job's): GL calls go to the current one, so
+    the job's cached context must be made current again when handed out, after another was."""
+    from renderer.batch.jobs import context_for
+
+    mine = context_for(None)
+    fbo = mine.simple_framebuffer((3, 5))
+    fbo.use()
+    ctx.__enter__()  # another context made current since (as the next GL test's fixture does)
+    assert context_for(None) is mine
+    # The framebuffer bound in the current context: the 3x5 one in mine, the session's 4x4 else.
+    assert mine.detect_framebuffer().size == (3, 5)
+    del fbo
+    mine.gc()  # freed in mine (its objects are freed by gc(), in the thread it is current in)

@@ -147,7 +147,10 @@ _local = threading.local()
 
 
 def context_for(device: int | None):
-    """One EGL context per thread and device, kept for the next job (contexts cost ~0.1 s)."""
+    """One EGL context per thread and device, kept for the next job (contexts cost ~0.1 s).
+
+    It is made current each time it is handed out: GL calls go to the thread's current context,
+    and one made since (another device's, a test's) would otherwise receive them."""
     from renderer.gl.context import create_context
 
     contexts = getattr(_local, "contexts", None)
@@ -155,6 +158,7 @@ def context_for(device: int | None):
         contexts = _local.contexts = {}
     if device not in contexts:
         contexts[device] = create_context(device)
+    contexts[device].__enter__()  # makes it current (its __exit__ would leave none current)
     return contexts[device]
 
 
