@@ -23,6 +23,7 @@ import pydantic
 from renderer import __version__
 from renderer.errors import SceneError
 from renderer.output.commit import commit, temporary_beside, writing
+from renderer.scene.assets import asset_values, map_assets
 from renderer.scene.model import MAX_FRAMES, Scene
 
 MAX_BYTES = 4 << 20  # a manifest is a few KB; a bigger file is not one of ours
@@ -54,19 +55,13 @@ def content_digest(path: str | Path) -> str:
 
 def input_files(scene: Scene) -> list[str]:
     """The asset files a scene reads (an output must never replace one)."""
-    t, b = scene.terrain, scene.balloons
-    return [t.heightmap, *t.textures, b.basket_texture, *b.envelope_textures]
+    return asset_values(scene)
 
 
 def scene_hash(scene: Scene) -> str:
     """sha256 of the resolved scene, assets by content (not path); the name draws nothing."""
-    data = scene_dict(scene)
+    data = scene_dict(map_assets(scene, lambda path, _: file_digest(path)))
     data.pop("name", None)
-    t, b = data["terrain"], data["balloons"]
-    t["heightmap"] = file_digest(t["heightmap"])
-    t["textures"] = [file_digest(p) for p in t["textures"]]
-    b["basket_texture"] = file_digest(b["basket_texture"])
-    b["envelope_textures"] = [file_digest(p) for p in b["envelope_textures"]]
     canonical = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode()).hexdigest()
 

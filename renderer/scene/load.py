@@ -27,10 +27,10 @@ from yaml.resolver import Resolver
 
 from renderer.errors import SceneError
 from renderer.resources import find_asset
+from renderer.scene.assets import KeyPath, map_assets
 from renderer.scene.images import open_image, require_square
 from renderer.scene.model import Scene
 
-KeyPath = tuple[str | int, ...]
 _ADAPTER = pydantic.TypeAdapter(Scene)
 
 MAX_SCENE_BYTES = 1 << 20  # 1 MiB: the bundled scene is 2 KB
@@ -457,29 +457,18 @@ def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | Non
             raise SceneError(f"{at}: {exc}") from None
         return str(found)
 
-    t, b = scene.terrain, scene.balloons
-    terrain = dataclasses.replace(
-        t,
-        heightmap=find(t.heightmap, ("terrain", "heightmap")),
-        textures=tuple(find(n, ("terrain", "textures", i)) for i, n in enumerate(t.textures)),
-    )
-    balloons = dataclasses.replace(
-        b,
-        basket_texture=find(b.basket_texture, ("balloons", "basket_texture")),
-        envelope_textures=tuple(
-            find(n, ("balloons", "envelope_textures", i)) for i, n in enumerate(b.envelope_textures)
-        ),
-    )
+    resolved = map_assets(scene, find)
     # The envelopes are one texture array, every layer the first one's size.
     first = ("balloons", "envelope_textures", 0)
-    layers = len(b.envelope_textures) * sizes[first][0] * sizes[first][1]
+    count = len(scene.balloons.envelope_textures)
+    layers = count * sizes[first][0] * sizes[first][1]
     if layers > MAX_ARRAY_PIXELS:
         width, height = sizes[first]
         raise SceneError(
-            f"{_origin(first, where)}: balloons.envelope_textures: {len(b.envelope_textures)}"
+            f"{_origin(first, where)}: balloons.envelope_textures: {count}"
             f" layers of {width}x{height} are more than {MAX_ARRAY_PIXELS >> 20} Mpixels in all"
         )
-    return dataclasses.replace(scene, terrain=terrain, balloons=balloons)
+    return resolved
 
 
 # --- the JSON schema -----------------------------------------------------------------------------

@@ -62,6 +62,14 @@ RateRange = Annotated[tuple[Rate, Rate], AfterValidator(_ordered)]
 PositiveRange = Annotated[tuple[Length, Length], AfterValidator(_ordered)]
 Time = Annotated[float, Field(ge=0, le=MAX_TIME)]
 Text = Annotated[str, Field(min_length=1, max_length=4096), AfterValidator(_printable)]
+
+
+class AssetFile:
+    """Marks a field as a file the scene reads: resolved to a path on load, hashed by content in
+    manifests (renderer/scene/assets.py walks the marked fields)."""
+
+
+Asset = Annotated[Text, AssetFile]
 Preset = Literal[
     "ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow"
 ]
@@ -174,9 +182,9 @@ class Noise:
 class Terrain:
     """The ground: a height map displacing a grid, textured by height."""
 
-    heightmap: Text = "heightmap.png"
+    heightmap: Asset = "heightmap.png"
     """Grayscale PNG (8 or 16 bit), square: path absolute, beside the scene, or bundled."""
-    textures: tuple[Text, Text] = ("terrain_low.png", "terrain_high.png")
+    textures: tuple[Asset, Asset] = ("terrain_low.png", "terrain_high.png")
     """The valley and rock textures (image paths)."""
     texture_repeat: Annotated[float, Field(gt=0, le=256)] = 6.0
     """Texture repeats across the terrain."""
@@ -362,11 +370,11 @@ class Balloons:
     """[low, high] envelope radius, world units."""
     stretch: Annotated[float, Field(ge=0, le=2)] = 0.55
     """Envelope elongation below the equator."""
-    envelope_textures: Annotated[tuple[Text, ...], Field(min_length=5, max_length=MAX_LIST)] = (
+    envelope_textures: Annotated[tuple[Asset, ...], Field(min_length=5, max_length=MAX_LIST)] = (
         tuple(f"envelope_{i}.png" for i in range(6))
     )
     """Envelope fabric images, each balloon a seeded one (at least 5)."""
-    basket_texture: Text = "basket.png"
+    basket_texture: Asset = "basket.png"
     """Basket image."""
     light: Light = field(default_factory=Light)
     """The burner light each balloon carries."""
