@@ -23,7 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.run import scene_at  # noqa: E402
-from renderer.frame.motion import frame_state  # noqa: E402
+from renderer.frame.state import frame_state  # noqa: E402
 from renderer.gl.context import context_info, create_context  # noqa: E402
 from renderer.gl.renderer import Renderer  # noqa: E402
 

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from renderer.batch.jobs import unit_bounds  # noqa: E402
-from renderer.frame.motion import frame_state  # noqa: E402
+from renderer.frame.state import frame_state  # noqa: E402
 from renderer.gl.context import create_context  # noqa: E402
 from renderer.gl.renderer import Renderer  # noqa: E402
 from renderer.output.sinks import Mp4Sink  # noqa: E402

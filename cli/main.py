@@ -171,7 +171,7 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
 @device_option
 def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output, pass_name, device):
     """Render one frame to a PNG."""
-    from renderer.frame.motion import frame_state
+    from renderer.frame.state import frame_state
     from renderer.gl.context import create_context
     from renderer.gl.renderer import Renderer
     from renderer.output.commit import claim
@@ -253,7 +253,7 @@ def schema():
 )
 def state(scene_path, overrides, seed, size, fps, frames, time_s, frame):
     """Print the state of one frame as JSON (the same numbers the renderer draws)."""
-    from renderer.frame.motion import frame_state
+    from renderer.frame.state import frame_state
     from renderer.frame.state_json import state_to_dict
 
     _, scene = load(scene_path, overrides, seed, size, fps, frames)

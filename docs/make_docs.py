@@ -14,8 +14,8 @@ from PIL import Image, ImageDraw
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from renderer.frame.motion import frame_state  # noqa: E402
 from renderer.frame.passes import PASSES  # noqa: E402
+from renderer.frame.state import frame_state  # noqa: E402
 from renderer.gl.context import create_context  # noqa: E402
 from renderer.gl.renderer import Renderer  # noqa: E402
 from renderer.resources import DEFAULT_SCENE  # noqa: E402

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from renderer.errors import Interrupted, raise_interrupted
-from renderer.frame.motion import frame_state
+from renderer.frame.state import frame_state
 from renderer.output.sinks import FrameSink, Pairs
 from renderer.scene.model import Scene
 

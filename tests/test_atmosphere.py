@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from renderer.frame import horizon
-from renderer.frame.motion import direction_from_angles, frame_state
+from renderer.frame.camera import direction_from_angles
+from renderer.frame.state import frame_state
 from renderer.frame.terrain_data import height_field
 from renderer.gl.renderer import Renderer
 from renderer.gl.shaders import build_program, set_uniforms

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from renderer.frame.motion import direction_from_angles
+from renderer.frame.camera import direction_from_angles
 
 COLOUR = """
 #include "atmosphere.glsl"
@@ -52,7 +52,7 @@ def test_srgb_decoding_and_encoding_in_glsl_match_the_standard(glsl_probe):
     out = glsl_probe(COLOUR, [[-0.5, 1.5, 40.0]], defines={"ENCODE": None})[0, :3]
     assert np.allclose(out, [0.0, 1.0, 1.0])
     # ... and the renderer's numpy twin (the lights use it for their reach) agrees.
-    from renderer.frame.motion import srgb_to_linear
+    from renderer.frame.tonemap import srgb_to_linear
 
     assert np.allclose(srgb_to_linear(rows), srgb_decode(rows))
 

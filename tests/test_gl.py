@@ -10,8 +10,8 @@ import pytest
 from PIL import Image
 
 from renderer.frame import geometry
-from renderer.frame.motion import frame_state
 from renderer.frame.passes import PASSES
+from renderer.frame.state import frame_state
 from renderer.frame.terrain_data import height_field
 from renderer.gl.renderer import Renderer
 from renderer.gl.shaders import build_program, set_uniforms

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from renderer.frame.motion import frame_state
+from renderer.frame.state import frame_state
 from renderer.gl.renderer import PASSES, Renderer
 from tests.conftest import tiny
 

@@ -7,7 +7,8 @@ import colorsys
 import numpy as np
 from PIL import Image
 
-from renderer.frame.motion import fleet, frame_state
+from renderer.frame.motion import fleet
+from renderer.frame.state import frame_state
 from renderer.frame.terrain_data import height_field
 from renderer.gl.renderer import Renderer
 from tests.conftest import tiny

@@ -4,15 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from renderer.frame.motion import (
-    CIRCLE,
-    MAX_RESPONSE,
-    PHYSICS,
-    WAYPOINTS,
-    balloon_positions,
-    fleet,
-    frame_state,
-)
+from renderer.frame.light_reach import MAX_RESPONSE
+from renderer.frame.motion import CIRCLE, PHYSICS, WAYPOINTS, balloon_positions, fleet
+from renderer.frame.state import frame_state
 from renderer.frame.state_json import state_to_dict
 from renderer.frame.tonemap import display
 from renderer.scene.load import load_scene_text

@@ -15,7 +15,8 @@ from renderer.frame.bakes import (
     sun_visibility,
     terrain_light,
 )
-from renderer.frame.motion import direction_from_angles, frame_state
+from renderer.frame.camera import direction_from_angles
+from renderer.frame.state import frame_state
 from renderer.frame.sun_view import balloon_spheres, fit_sun_view, terrain_corners
 from renderer.frame.terrain_data import HeightField
 from renderer.gl.renderer import Renderer

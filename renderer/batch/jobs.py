@@ -238,7 +238,7 @@ def _render_claimed(job, scene, output, frames, manifest_file, on_frame, started
 def _thumbnail(scene: Scene, renderer, frame: int, width: int) -> np.ndarray:
     from PIL import Image
 
-    from renderer.frame.motion import frame_state
+    from renderer.frame.state import frame_state
 
     frame = min(max(frame, 0), scene.output.frames - 1)
     width = min(width, renderer.width)  # never blown up past the render

@@ -1,4 +1,5 @@
-"""frame_state(scene, t): where everything is at time t. Pure numpy; no GL, no clock.
+"""The balloons' motion: each balloon's kind (circle, waypoints, physics), its seeded draws, and
+where it is at time t. Pure numpy; no GL, no clock.
 
 Randomness is seeded per object (numpy.random.default_rng([seed, stream, index])), so adding a
 balloon never reshuffles the others. The physics balloons are integrated with a fixed step from
@@ -14,16 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from renderer.frame.camera import (
-    CameraState,
-    direction_from_angles,
-    fit_camera,
-    make_camera,
-    sun_framing,
-)
 from renderer.frame.geometry import mouth_y
 from renderer.frame.terrain_data import HeightField, height_field
-from renderer.frame.tonemap import faintest_visible
 from renderer.scene.model import Scene
 
 CIRCLE, WAYPOINTS, PHYSICS = "circle", "waypoints", "physics"
@@ -32,14 +25,6 @@ PHYSICS_DT = 1.0 / 120.0
 CHECKPOINT_STEPS = 1200  # one kept state per 10 s: seeking back costs at most this many steps
 _GOLDEN = (np.sqrt(5.0) - 1) / 2  # low-discrepancy spreads: every radius and height distinct
 _SILVER = np.sqrt(2.0) - 1
-# The largest a surface can reflect of a light: albedo 1 facing it plus the envelopes' highlight
-# (k_s = 0.22 in glsl/balloon.frag).
-MAX_RESPONSE = 1.25
-
-
-def srgb_to_linear(c) -> np.ndarray:
-    c = np.asarray(c, dtype=np.float64)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
 # --- the static part of the fleet ----------------------------------------------------------------
@@ -316,36 +301,6 @@ def _waypoint_path(scene: Scene, index: int) -> WaypointPath:
     return WaypointPath(points, np.concatenate([[0.0], np.cumsum(chords) / speed]))
 
 
-# --- per-frame state -----------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class SunState:
-    direction: np.ndarray  # the light's incident vector L, from the sun towards the scene
-    position: np.ndarray  # where the disc is drawn: `sun.distance` from the camera, towards the sun
-    radius: float
-    angular_radius: float  # the disc's radius seen from the camera, radians
-    color: np.ndarray  # display colour
-    intensity: float
-
-
-@dataclass(frozen=True)
-class FrameState:
-    time: float
-    frame: int | None
-    camera: CameraState
-    sun: SunState
-    kinds: tuple[str, ...]
-    positions: np.ndarray  # (n, 3) envelope centres, world space
-    yaw: np.ndarray  # (n,)
-    size: np.ndarray  # (n,) envelope radii
-    texture: np.ndarray  # (n,) envelope texture index
-    light_position: np.ndarray  # (n, 3)
-    light_color: np.ndarray  # (n, 3) display colour
-    light_intensity: np.ndarray  # (n,)
-    light_range: np.ndarray  # (n,) no light reaches further (see light_reach)
-
-
 def balloon_positions(scene: Scene, t: float) -> np.ndarray:
     f = fleet(scene)
     cx, cz = scene.balloons.center
@@ -360,132 +315,3 @@ def balloon_positions(scene: Scene, t: float) -> np.ndarray:
     for i, track in f.tracks.items():
         pos[i] = track.state(t)[:3]
     return pos
-
-
-def sun_state(scene: Scene, camera: CameraState) -> SunState:
-    """The sun is at infinity: its light arrives along one direction everywhere, so its disc is
-    drawn in that direction from the camera, wherever the camera is; disc, sky glow and shading
-    agree for every elevation and azimuth."""
-    s = scene.sun
-    towards_sun = direction_from_angles(s.azimuth, s.elevation)
-    position = camera.position + towards_sun * s.distance
-    return SunState(
-        -towards_sun,
-        position,
-        s.radius,
-        sun_angular_radius(scene),
-        np.asarray(s.color, float),
-        s.intensity,
-    )
-
-
-def sun_angular_radius(scene: Scene) -> float:
-    return float(np.arcsin(min(scene.sun.radius / scene.sun.distance, 1.0)))
-
-
-def scene_camera(scene: Scene, aspect: float) -> CameraState:
-    c = scene.camera
-    far = 2.5 * (scene.sun.distance + float(np.linalg.norm(np.subtract(c.position, c.target))))
-    return make_camera(c.position, c.target, c.fov, aspect, far)
-
-
-def points_of_interest(scene: Scene) -> np.ndarray:
-    """What the automatic camera keeps in frame: the terrain, every balloon's whole path (not its
-    position now, so the camera does not depend on time). The sun, a direction, is kept in
-    frame by the view's direction and width (camera.sun_framing)."""
-    f, b = fleet(scene), scene.balloons
-    field = height_field(scene.terrain, scene.seed)
-    angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
-    # The ground at the centre of the flight area (the terrain runs on out to the horizon).
-    cx, cz = b.center
-    pts = [np.array([[cx, float(field.world_height(cx, cz)), cz]])]
-    for i, kind in enumerate(f.kinds):
-        top = f.size[i] * 1.05
-        bottom = f.size[i] * (1.8 - mouth_y(b.stretch))
-        if kind == CIRCLE:
-            ring = np.stack(
-                [
-                    b.center[0] + f.radius[i] * np.cos(angles),
-                    np.full(24, f.height[i]),
-                    b.center[1] + f.radius[i] * np.sin(angles),
-                ],
-                1,
-            )
-            lift = f.bob_amplitude[i]
-        elif kind == WAYPOINTS:
-            lap = f.paths[i].times[-1]
-            ring = np.array([f.paths[i].position(t) for t in np.linspace(0, lap, 48)])
-            lift = f.bob_amplitude[i]
-        else:
-            track = f.tracks[i]
-            r = track.max_radius
-            ring = np.stack(
-                [
-                    track.center[0] + r * np.cos(angles),
-                    np.full(24, b.height[1]),
-                    track.center[1] + r * np.sin(angles),
-                ],
-                1,
-            )
-            lift = 0.0
-        pts += [ring + [0, top + lift, 0], ring - [0, bottom + lift, 0]]
-    return np.concatenate(pts)
-
-
-@functools.lru_cache(maxsize=16)
-def auto_camera(scene: Scene, aspect: float) -> CameraState:
-    fr, sun = scene.framing, scene.sun
-    forward, fov = sun_framing(
-        direction_from_angles(sun.azimuth, sun.elevation),
-        sun_angular_radius(scene),
-        sun.azimuth + fr.azimuth,  # towards the sunset, a little aside
-        fr.pitch,
-        fr.fov,
-        aspect,
-        fr.margin,
-    )
-    camera = fit_camera(points_of_interest(scene), forward, fov, aspect, fr.margin)
-    # The far plane behind the sun's disc, whose distance is from the camera.
-    far = max(camera.far, 1.05 * (sun.distance + sun.radius))
-    return make_camera(camera.position, camera.target, fov, aspect, far)
-
-
-def light_reach(scene: Scene, intensity: np.ndarray) -> np.ndarray:
-    """Each light's range: `balloons.light.range` if the scene sets one, else where the light
-    stops mattering to the picture. Its falloff is I · f² / (f² + d²) (inverse square beyond the
-    falloff distance f); on the brightest surface there is (MAX_RESPONSE: white albedo plus the
-    shiniest highlight) it adds less than half an 8-bit step after tone mapping beyond
-    d = f · sqrt(I · MAX_RESPONSE / faintest - 1). The window that takes it to 0 there changes no
-    pixel by more than that half step."""
-    light = scene.balloons.light
-    intensity = np.asarray(intensity, dtype=np.float64)
-    if light.range is not None:
-        return np.full(intensity.shape, float(light.range))
-    faintest = faintest_visible(scene.sky.exposure)
-    ratio = np.maximum(intensity * MAX_RESPONSE / faintest - 1.0, 1e-6)
-    return light.falloff * np.sqrt(ratio)
-
-
-def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
-    f = fleet(scene)
-    positions = balloon_positions(scene, t)
-    yaw = f.spin[:, 0] + f.spin[:, 1] * t
-    offset = scene.balloons.light.offset * f.size
-    light_position = positions + np.stack([np.zeros_like(offset), offset, np.zeros_like(offset)], 1)
-    aspect = scene.output.width / scene.output.height
-    camera = scene_camera(scene, aspect) if scene.camera else auto_camera(scene, aspect)
-    return FrameState(
-        time=t,
-        frame=frame,
-        camera=camera,
-        sun=sun_state(scene, camera),
-        kinds=f.kinds,
-        positions=positions,
-        yaw=yaw,
-        size=f.size,
-        texture=f.texture,
-        light_position=light_position,
-        light_color=f.light_color,
-        light_intensity=f.light_intensity,
-        light_range=light_reach(scene, f.light_intensity),
-    )

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from renderer.frame.motion import CIRCLE, FrameState, fleet
+from renderer.frame.motion import CIRCLE, fleet
+from renderer.frame.state import FrameState
 from renderer.scene.model import Scene
 
 

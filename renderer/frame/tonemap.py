@@ -16,6 +16,11 @@ def aces(c):
     return np.clip((c * (2.51 * c + 0.03)) / (c * (2.43 * c + 0.59) + 0.14), 0.0, 1.0)
 
 
+def srgb_to_linear(c) -> np.ndarray:
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
 def linear_to_srgb(c):
     c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
     return np.where(c < 0.0031308, c * 12.92, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)

@@ -14,7 +14,7 @@ import numpy as np
 from renderer.frame import geometry, horizon
 from renderer.frame.lights import ClusterGrid
 from renderer.frame.lod import ENVELOPE_LODS
-from renderer.frame.motion import FrameState
+from renderer.frame.state import FrameState
 from renderer.frame.terrain_data import HeightField
 from renderer.gl.layouts import INSTANCE, row_bytes, vertex_format
 from renderer.gl.shaders import build_program, set_uniforms

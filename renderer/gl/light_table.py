@@ -7,7 +7,8 @@ import moderngl
 import numpy as np
 
 from renderer.frame.lights import bin_lights, reaches_everything
-from renderer.frame.motion import FrameState, srgb_to_linear
+from renderer.frame.state import FrameState
+from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.drawables import Frame
 from renderer.gl.layouts import POINT_LIGHT, pack, row_bytes
 from renderer.scene.model import Scene

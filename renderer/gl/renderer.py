@@ -14,17 +14,15 @@ import numpy as np
 
 from renderer.errors import GpuError
 from renderer.frame.bakes import terrain_light
+from renderer.frame.camera import direction_from_angles
 from renderer.frame.lights import cluster_grid
 from renderer.frame.lod import draw_order, envelope_lod
-from renderer.frame.motion import (
-    FrameState,
-    direction_from_angles,
-    srgb_to_linear,
-    sun_angular_radius,
-)
 from renderer.frame.passes import PASS_LIST, PASSES, pass_index
+from renderer.frame.state import FrameState
+from renderer.frame.sun import sun_angular_radius
 from renderer.frame.sun_view import terrain_corners
 from renderer.frame.terrain_data import HeightField, height_field
+from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.canvas import Canvas
 from renderer.gl.drawables import Balloons, Drawable, Frame, Sky, horizon_land, sun, terrain
 from renderer.gl.layouts import INSTANCE, pack

@@ -286,7 +286,7 @@ class Light:
     """[low, high] light intensity, each balloon a seeded value between."""
     # How far a light reaches (its falloff is windowed to exactly 0 there). None (the default):
     # each light's own range from the picture, where even on a white surface it adds less than
-    # half an 8-bit step after tone mapping (renderer/frame/lights.py, light_reach). A number: every
+    # half an 8-bit step after tone mapping (renderer/frame/light_reach.py). A number: every
     # light's range.
     range: Annotated[float, Field(ge=MIN_LENGTH, le=1e4)] | None = None
     """null (default): each light's own, where it adds under 1/2 an 8-bit step; a number: all's."""

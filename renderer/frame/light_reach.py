@@ -1,0 +1,28 @@
+"""How far each balloon's light reaches: as far as the picture can show it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from renderer.frame.tonemap import faintest_visible
+from renderer.scene.model import Scene
+
+# The largest a surface can reflect of a light: albedo 1 facing it plus the envelopes' highlight
+# (k_s = 0.22 in glsl/balloon.frag).
+MAX_RESPONSE = 1.25
+
+
+def light_reach(scene: Scene, intensity: np.ndarray) -> np.ndarray:
+    """Each light's range: `balloons.light.range` if the scene sets one, else where the light
+    stops mattering to the picture. Its falloff is I · f² / (f² + d²) (inverse square beyond the
+    falloff distance f); on the brightest surface there is (MAX_RESPONSE: white albedo plus the
+    shiniest highlight) it adds less than half an 8-bit step after tone mapping beyond
+    d = f · sqrt(I · MAX_RESPONSE / faintest - 1). The window that takes it to 0 there changes no
+    pixel by more than that half step."""
+    light = scene.balloons.light
+    intensity = np.asarray(intensity, dtype=np.float64)
+    if light.range is not None:
+        return np.full(intensity.shape, float(light.range))
+    faintest = faintest_visible(scene.sky.exposure)
+    ratio = np.maximum(intensity * MAX_RESPONSE / faintest - 1.0, 1e-6)
+    return light.falloff * np.sqrt(ratio)
