@@ -39,7 +39,7 @@ def state(t: float) -> tuple[float, float, float]:
 
 
 def steps_per_second(seconds: float = 30.0) -> tuple[float, float]:
-    from renderer.frame.motion import PHYSICS_DT, fleet
+    from renderer.frame.motion import PHYSICS_DT, PhysicsMotion, fleet
     from renderer.scene.load import load_scene
     from tests.test_physics import ReferenceTrack
 
@@ -47,7 +47,7 @@ def steps_per_second(seconds: float = 30.0) -> tuple[float, float]:
     rates = []
     for make in (lambda tr: tr, ReferenceTrack):
         fleet.cache_clear()
-        track = make(next(iter(fleet(scene).tracks.values())))
+        track = make(fleet(scene).group(PhysicsMotion).tracks[0])
         started = time.process_time()
         track.state(seconds)
         rates.append(seconds / PHYSICS_DT / (time.process_time() - started))

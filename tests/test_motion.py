@@ -5,7 +5,18 @@ from __future__ import annotations
 import numpy as np
 
 from renderer.frame.light_reach import MAX_RESPONSE
-from renderer.frame.motion import CIRCLE, PHYSICS, WAYPOINTS, balloon_positions, fleet
+from renderer.frame.motion import (
+    CIRCLE,
+    PHYSICS,
+    STREAM_BALLOON,
+    WAYPOINTS,
+    BalloonDraws,
+    CircleMotion,
+    PhysicsMotion,
+    WaypointMotion,
+    balloon_positions,
+    fleet,
+)
 from renderer.frame.state import frame_state
 from renderer.frame.state_json import state_to_dict
 from renderer.frame.tonemap import display
@@ -23,43 +34,42 @@ def test_default_scene_has_every_kind_of_motion_also_with_12_balloons():
 
 def test_circling_balloons_keep_their_radius_and_have_distinct_r_and_h():
     scene = tiny("balloons.count=40")
-    f = fleet(scene)
-    circles = [i for i, k in enumerate(f.kinds) if k == CIRCLE]
+    c = fleet(scene).group(CircleMotion)
+    circles = c.indices
     assert len(circles) >= 25
     cx, cz = scene.balloons.center
     for t in TIMES:
         pos = balloon_positions(scene, t)[circles]
-        assert np.allclose(np.hypot(pos[:, 0] - cx, pos[:, 2] - cz), f.radius[circles])
-    assert len(np.unique(np.round(f.radius[circles], 6))) == len(circles)
-    assert len(np.unique(np.round(f.height[circles], 6))) == len(circles)
+        assert np.allclose(np.hypot(pos[:, 0] - cx, pos[:, 2] - cz), c.radius)
+    assert len(np.unique(np.round(c.radius, 6))) == len(circles)
+    assert len(np.unique(np.round(c.height, 6))) == len(circles)
     lo, hi = scene.balloons.radius
-    assert np.all((f.radius[circles] >= lo) & (f.radius[circles] <= hi))
+    assert np.all((c.radius >= lo) & (c.radius <= hi))
 
 
 def test_bob_is_a_sine_of_its_own_omega():
     scene = tiny()
-    f = fleet(scene)
-    i = f.kinds.index(CIRCLE)
+    c = fleet(scene).group(CircleMotion)
+    i, amplitude, omega = c.indices[0], c.bob.amplitude[0], c.bob.omega[0]
     ys = np.array([balloon_positions(scene, t)[i, 1] for t in TIMES])
-    expected = f.height[i] + f.bob_amplitude[i] * np.sin(f.bob_omega[i] * TIMES)
-    assert np.allclose(ys, expected)
-    assert 0 < f.bob_amplitude[i] < 2 and 0 < f.bob_omega[i] < 2  # gentle, like a real balloon
+    assert np.allclose(ys, c.height[0] + amplitude * np.sin(omega * TIMES))
+    assert 0 < amplitude < 2 and 0 < omega < 2  # gentle, like a real balloon
 
 
 def test_circles_turn_at_their_omega():
     scene = tiny()
-    f = fleet(scene)
-    i = f.kinds.index(CIRCLE)
+    c = fleet(scene).group(CircleMotion)
+    i = c.indices[0]
     a, b = balloon_positions(scene, 0.0)[i], balloon_positions(scene, 1.0)[i]
     cx, cz = scene.balloons.center
     turned = np.arctan2(b[2] - cz, b[0] - cx) - np.arctan2(a[2] - cz, a[0] - cx)
-    assert np.isclose((turned + np.pi) % (2 * np.pi) - np.pi, f.omega[i])
+    assert np.isclose((turned + np.pi) % (2 * np.pi) - np.pi, c.omega[0])
 
 
 def test_waypoint_balloons_pass_through_their_waypoints():
     scene = tiny("balloons.bob_amplitude=[0,0]")
-    f = fleet(scene)
-    for i, path in f.paths.items():
+    w = fleet(scene).group(WaypointMotion)
+    for i, path in zip(w.indices, w.paths, strict=True):
         for k, point in enumerate(path.points):
             assert np.allclose(balloon_positions(scene, path.times[k])[i], point)
         lap = path.times[-1]
@@ -93,9 +103,8 @@ def test_physics_frame_alone_equals_frame_after_stepping_from_zero():
 
 def test_physics_balloon_stays_in_a_sensible_volume():
     scene = tiny("balloons.physics.burner=[{at: 0, duration: 40, strength: 4}]")
-    f = fleet(scene)
-    i = f.kinds.index(PHYSICS)
-    track = f.tracks[i]
+    p = fleet(scene).group(PhysicsMotion)
+    i, track = p.indices[0], p.tracks[0]
     for t in np.linspace(0, 240, 120):
         x, y, z = balloon_positions(scene, t)[i]
         assert y >= track.floor(x, z) - 1e-6
@@ -103,14 +112,45 @@ def test_physics_balloon_stays_in_a_sensible_volume():
         assert np.hypot(x, z) < scene.balloons.radius[1] * 1.6
 
 
+PER_BALLOON = ("positions", "yaw", "size", "texture", "light_position", "light_color")
+PER_BALLOON += ("light_intensity", "light_range")
+
+
 def test_adding_a_balloon_reshuffles_no_other():
-    a, b = fleet(tiny("balloons.count=9")), fleet(tiny("balloons.count=10"))
-    pa, pb = (
-        balloon_positions(tiny("balloons.count=9"), 5.0),
-        balloon_positions(tiny("balloons.count=10"), 5.0),
-    )
-    assert np.array_equal(pa, pb[:9])
-    assert np.array_equal(a.texture, b.texture[:9])
+    """Every kind, every per-balloon value: balloon i is the same in a fleet of 9 as of 30."""
+    few, many = (tiny(f"balloons.count={n}", "balloons.waypoints.every=3") for n in (9, 30))
+    assert {CIRCLE, WAYPOINTS, PHYSICS} <= set(fleet(few).kinds)
+    for t in (0.0, 5.0, 33.3):
+        a, b = frame_state(few, t), frame_state(many, t)
+        assert a.kinds == b.kinds[:9]
+        for name in PER_BALLOON:
+            assert np.array_equal(getattr(a, name), getattr(b, name)[:9]), name
+
+
+def test_a_balloon_looks_the_same_whatever_its_neighbours_kinds():
+    """The kinds are chosen apart from the draws: changing which balloons fly waypoints or by
+    physics changes no balloon's size, texture, yaw or light, and no circling balloon's circle."""
+    base = tiny("balloons.count=20")
+    other = tiny("balloons.count=20", "balloons.waypoints.every=2", "balloons.physics.count=3")
+    a, b = fleet(base), fleet(other)
+    assert a.kinds != b.kinds
+    for name in ("size", "texture", "spin", "light_color", "light_intensity"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    both = [i for i in range(20) if a.kinds[i] == b.kinds[i] == CIRCLE]
+    assert len(both) >= 5
+    pa, pb = balloon_positions(base, 7.0), balloon_positions(other, 7.0)
+    assert np.array_equal(pa[both], pb[both])
+
+
+def test_the_draws_are_each_balloons_own_stream_in_field_order():
+    """BalloonDraws' order is the contract: balloon i's k-th field is the k-th draw of its stream,
+    and a fleet of any size draws the same values for it."""
+    seed = 5
+    small, large = BalloonDraws.draw(seed, 3), BalloonDraws.draw(seed, 12)
+    for i in (0, 2):
+        stream = np.random.default_rng([seed, STREAM_BALLOON, i]).uniform(0, 1, 64)
+        assert [column[i] for column in small] == stream[: len(BalloonDraws._fields)].tolist()
+        assert [column[i] for column in large] == [column[i] for column in small]
 
 
 def test_seeds_give_different_fleets_and_are_reproducible():

@@ -8,7 +8,13 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from renderer.frame.motion import CHECKPOINT_STEPS, PHYSICS_DT, PhysicsTrack, fleet
+from renderer.frame.motion import (
+    CHECKPOINT_STEPS,
+    PHYSICS_DT,
+    PhysicsMotion,
+    PhysicsTrack,
+    fleet,
+)
 from renderer.scene.load import load_scene_text
 
 
@@ -84,7 +90,7 @@ TIMES = [0.0, 1 / 240, 1.0, 3.4999, 7.3, 10.0, 19.99, 35.0, 61.0, 123.456]
 def tracks(overrides) -> list[PhysicsTrack]:
     scene = load_scene_text("seed: 5", overrides)
     fleet.cache_clear()
-    return list(fleet(scene).tracks.values())
+    return fleet(scene).group(PhysicsMotion).tracks
 
 
 @pytest.mark.parametrize("name", SCENES)

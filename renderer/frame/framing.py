@@ -15,7 +15,7 @@ from renderer.frame.camera import (
     sun_framing,
 )
 from renderer.frame.geometry import mouth_y
-from renderer.frame.motion import CIRCLE, WAYPOINTS, fleet
+from renderer.frame.motion import fleet
 from renderer.frame.sun import sun_angular_radius
 from renderer.frame.terrain_data import height_field
 from renderer.scene.model import Scene
@@ -33,39 +33,13 @@ def points_of_interest(scene: Scene) -> np.ndarray:
     frame by the view's direction and width (camera.sun_framing)."""
     f, b = fleet(scene), scene.balloons
     field = height_field(scene.terrain, scene.seed)
-    angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
     # The ground at the centre of the flight area (the terrain runs on out to the horizon).
     cx, cz = b.center
     pts = [np.array([[cx, float(field.world_height(cx, cz)), cz]])]
-    for i, kind in enumerate(f.kinds):
+    for i, motion in enumerate(f.motion):
         top = f.size[i] * 1.05
         bottom = f.size[i] * (1.8 - mouth_y(b.stretch))
-        if kind == CIRCLE:
-            ring = np.stack(
-                [
-                    b.center[0] + f.radius[i] * np.cos(angles),
-                    np.full(24, f.height[i]),
-                    b.center[1] + f.radius[i] * np.sin(angles),
-                ],
-                1,
-            )
-            lift = f.bob_amplitude[i]
-        elif kind == WAYPOINTS:
-            lap = f.paths[i].times[-1]
-            ring = np.array([f.paths[i].position(t) for t in np.linspace(0, lap, 48)])
-            lift = f.bob_amplitude[i]
-        else:
-            track = f.tracks[i]
-            r = track.max_radius
-            ring = np.stack(
-                [
-                    track.center[0] + r * np.cos(angles),
-                    np.full(24, b.height[1]),
-                    track.center[1] + r * np.sin(angles),
-                ],
-                1,
-            )
-            lift = 0.0
+        ring, lift = motion.extent(i)
         pts += [ring + [0, top + lift, 0], ring - [0, bottom + lift, 0]]
     return np.concatenate(pts)
 

@@ -1,6 +1,10 @@
 """The balloons' motion: each balloon's kind (circle, waypoints, physics), its seeded draws, and
 where it is at time t. Pure numpy; no GL, no clock.
 
+Each kind is one class of the `Motion` protocol (where its balloons are at t, and each one's
+whole path for framing), and `motion_of` is the one place that chooses a balloon's kind: a new
+kind of motion is a class and a line there.
+
 Randomness is seeded per object (numpy.random.default_rng([seed, stream, index])), so adding a
 balloon never reshuffles the others. The physics balloons are integrated with a fixed step from
 t = 0, so a frame is the same whether rendered alone, in a shard or in a full run.
@@ -12,6 +16,7 @@ import colorsys
 import functools
 import math
 from dataclasses import dataclass
+from typing import ClassVar, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 
@@ -199,74 +204,276 @@ class PhysicsTrack:
         return a + (b - a) * (step - k)
 
 
-@dataclass(frozen=True)
-class Fleet:
-    kinds: tuple[str, ...]
-    size: np.ndarray  # (n,) envelope radius
-    texture: np.ndarray  # (n,) index into balloons.envelope_textures
-    spin: np.ndarray  # (n, 2) yaw phase and rate (radians, radians/s)
-    light_color: np.ndarray  # (n, 3) display colour
-    light_intensity: np.ndarray  # (n,)
-    radius: np.ndarray  # (n,) circle R (circles only; NaN otherwise)
-    height: np.ndarray  # (n,) circle H
-    omega: np.ndarray  # (n,) circle ω
-    phase: np.ndarray  # (n,) circle starting angle
-    bob_amplitude: np.ndarray  # (n,) A
-    bob_omega: np.ndarray  # (n,) ω_b
-    paths: dict  # index → WaypointPath
-    tracks: dict  # index → PhysicsTrack
+# --- each balloon's own draws --------------------------------------------------------------------
 
 
-def motion_kind(scene: Scene, index: int) -> str:
-    b = scene.balloons
-    if index < b.physics.count:
-        return PHYSICS
-    every = b.waypoints.every
-    if every and (index - b.physics.count) % every == every - 1:
-        return WAYPOINTS
-    return CIRCLE
+class BalloonDraws(NamedTuple):
+    """Each balloon's own uniform draws in [0, 1), one (n,) column a field: balloon i's are drawn
+    from default_rng([seed, STREAM_BALLOON, i]) in the order of these fields. The order is the
+    contract that keeps every balloon as it was when balloons are added or kinds change: a new
+    draw goes at the end, never between."""
+
+    size: np.ndarray  # envelope radius within balloons.size
+    texture: np.ndarray  # which of balloons.envelope_textures
+    yaw: np.ndarray  # starting yaw, a fraction of a turn
+    yaw_rate: np.ndarray  # yaw rate within ±0.05 rad/s
+    light_color: np.ndarray  # a pick from balloons.light.colors
+    light_intensity: np.ndarray  # within balloons.light.intensity
+    omega: np.ndarray  # a circle's angular speed within balloons.omega
+    phase: np.ndarray  # a circle's starting angle, a fraction of a turn
+    bob_amplitude: np.ndarray  # within balloons.bob_amplitude
+    bob_omega: np.ndarray  # within balloons.bob_omega
+
+    @classmethod
+    def draw(cls, seed: int, count: int) -> BalloonDraws:
+        width = len(cls._fields)
+        rows = [
+            np.random.default_rng([seed, STREAM_BALLOON, i]).uniform(0, 1, width)
+            for i in range(count)
+        ]
+        return cls(*np.array(rows).reshape(count, width).T)
 
 
 def _lerp(bounds: tuple[float, float], u) -> np.ndarray:
     return bounds[0] + (bounds[1] - bounds[0]) * np.asarray(u)
 
 
+@dataclass(frozen=True)
+class Bob:
+    """The spec's Δy = A·sin(ω_b·t), for each of a group of balloons."""
+
+    amplitude: np.ndarray
+    omega: np.ndarray
+
+    @classmethod
+    def drawn(cls, scene: Scene, draws: BalloonDraws, indices: np.ndarray) -> Bob:
+        b = scene.balloons
+        return cls(
+            _lerp(b.bob_amplitude, draws.bob_amplitude[indices]),
+            _lerp(b.bob_omega, draws.bob_omega[indices]),
+        )
+
+    def at(self, t: float) -> np.ndarray:
+        return self.amplitude * np.sin(self.omega * t)
+
+
+# --- the kinds of motion -------------------------------------------------------------------------
+
+
+class Extent(NamedTuple):
+    """Where a balloon can be, for framing: points along its whole path (its envelope's centre)
+    and the most it rises or falls off them."""
+
+    path: np.ndarray  # (k, 3)
+    lift: float
+
+
+class Motion(Protocol):
+    """How the balloons of one kind move, as a group (so a kind can move them all at once)."""
+
+    kind: ClassVar[str]  # its name in the frame state and `cappa state`
+    indices: np.ndarray  # the fleet's balloons that move this way, ascending
+
+    def __init__(self, scene: Scene, indices: np.ndarray, draws: BalloonDraws, size: np.ndarray):
+        """`draws` and `size` (the envelope radii) are the whole fleet's."""
+
+    def positions(self, t: float) -> np.ndarray:
+        """(len(indices), 3): each one's envelope centre at time t."""
+        ...
+
+    def extent(self, index: int) -> Extent:
+        """Balloon `index`'s whole path, not its position now: the camera depends on no time."""
+        ...
+
+    def describe(self, index: int) -> dict | None:
+        """What `cappa state` shows of balloon `index`'s motion beyond its position, if anything."""
+        ...
+
+
+class CircleMotion(Motion):
+    """The spec's motion: round balloons.center at its own radius and height, bobbing. Radii and
+    heights are spread by low-discrepancy sequences over the fleet's index, so all differ."""
+
+    kind = CIRCLE
+
+    def __init__(self, scene: Scene, indices: np.ndarray, draws: BalloonDraws, size: np.ndarray):
+        b = scene.balloons
+        offsets = np.random.default_rng([scene.seed, STREAM_FLEET]).uniform(0, 1, 2)
+        self.indices = indices
+        self.center = b.center
+        self.radius = _lerp(b.radius, (offsets[0] + indices * _GOLDEN) % 1.0)
+        self.height = _lerp(b.height, (offsets[1] + indices * _SILVER) % 1.0)
+        self.omega = _lerp(b.omega, draws.omega[indices])
+        self.phase = draws.phase[indices] * 2 * np.pi
+        self.bob = Bob.drawn(scene, draws, indices)
+        self._row = {int(i): k for k, i in enumerate(indices)}
+
+    def positions(self, t: float) -> np.ndarray:
+        (cx, cz), angle = self.center, self.phase + self.omega * t
+        return np.stack(
+            [
+                cx + self.radius * np.cos(angle),
+                self.height + self.bob.at(t),
+                cz + self.radius * np.sin(angle),
+            ],
+            1,
+        )
+
+    def extent(self, index: int) -> Extent:
+        k, angles = self._row[index], np.linspace(0, 2 * np.pi, 24, endpoint=False)
+        ring = np.stack(
+            [
+                self.center[0] + self.radius[k] * np.cos(angles),
+                np.full(24, self.height[k]),
+                self.center[1] + self.radius[k] * np.sin(angles),
+            ],
+            1,
+        )
+        return Extent(ring, self.bob.amplitude[k])
+
+    def describe(self, index: int) -> dict:
+        k, (cx, cz) = self._row[index], self.center
+        return {
+            "center": [round(float(x), 6) for x in (cx, self.height[k], cz)],
+            "radius": float(self.radius[k]),
+            "omega": float(self.omega[k]),
+            "bob": {"amplitude": float(self.bob.amplitude[k]), "omega": float(self.bob.omega[k])},
+        }
+
+
+class WaypointMotion(Motion):
+    """A closed spline through seeded points around the centre, at a seeded speed, bobbing."""
+
+    kind = WAYPOINTS
+
+    def __init__(self, scene: Scene, indices: np.ndarray, draws: BalloonDraws, size: np.ndarray):
+        self.indices = indices
+        self.paths = [_waypoint_path(scene, int(i)) for i in indices]
+        self.bob = Bob.drawn(scene, draws, indices)
+        self._row = {int(i): k for k, i in enumerate(indices)}
+
+    def positions(self, t: float) -> np.ndarray:
+        positions = np.array([path.position(t) for path in self.paths]).reshape(-1, 3)
+        positions[:, 1] += self.bob.at(t)
+        return positions
+
+    def extent(self, index: int) -> Extent:
+        k = self._row[index]
+        path = self.paths[k]
+        ring = np.array([path.position(t) for t in np.linspace(0, path.times[-1], 48)])
+        return Extent(ring, self.bob.amplitude[k])
+
+    def describe(self, index: int) -> None:
+        return None
+
+
+class PhysicsMotion(Motion):
+    """Flown by gravity, buoyancy, wind and burner events (PhysicsTrack), within the fleet's area
+    and between the ground and a ceiling."""
+
+    kind = PHYSICS
+
+    def __init__(self, scene: Scene, indices: np.ndarray, draws: BalloonDraws, size: np.ndarray):
+        field = height_field(scene.terrain, scene.seed)
+        self.indices = indices
+        self.top = scene.balloons.height[1]
+        self.tracks = [PhysicsTrack(scene, int(i), field, size[i]) for i in indices]
+        self._row = {int(i): k for k, i in enumerate(indices)}
+
+    def positions(self, t: float) -> np.ndarray:
+        return np.array([track.state(t)[:3] for track in self.tracks]).reshape(-1, 3)
+
+    def extent(self, index: int) -> Extent:
+        track, angles = self.tracks[self._row[index]], np.linspace(0, 2 * np.pi, 24, endpoint=False)
+        r = track.max_radius
+        ring = np.stack(
+            [
+                track.center[0] + r * np.cos(angles),
+                np.full(24, self.top),
+                track.center[1] + r * np.sin(angles),
+            ],
+            1,
+        )
+        return Extent(ring, 0.0)
+
+    def describe(self, index: int) -> None:
+        return None
+
+
+def motion_of(scene: Scene, index: int) -> type[Motion]:
+    """The one place a balloon's kind is chosen: the first balloons.physics.count fly by physics,
+    then every balloons.waypoints.every-th follows waypoints, and the rest circle."""
+    b = scene.balloons
+    if index < b.physics.count:
+        return PhysicsMotion
+    every = b.waypoints.every
+    if every and (index - b.physics.count) % every == every - 1:
+        return WaypointMotion
+    return CircleMotion
+
+
+def motion_kind(scene: Scene, index: int) -> str:
+    return motion_of(scene, index).kind
+
+
+# --- the fleet -----------------------------------------------------------------------------------
+
+M = TypeVar("M", bound=Motion)
+
+
+@dataclass(frozen=True)
+class Fleet:
+    """The static part of the fleet: how each balloon looks and how it moves."""
+
+    motions: tuple[Motion, ...]  # one per kind present, each moving its own balloons
+    motion: tuple[Motion, ...]  # (n,) each balloon's
+    size: np.ndarray  # (n,) envelope radius
+    texture: np.ndarray  # (n,) index into balloons.envelope_textures
+    spin: np.ndarray  # (n, 2) yaw phase and rate (radians, radians/s)
+    light_color: np.ndarray  # (n, 3) display colour
+    light_intensity: np.ndarray  # (n,)
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        return tuple(m.kind for m in self.motion)
+
+    def positions(self, t: float) -> np.ndarray:
+        """(n, 3) envelope centres at time t."""
+        positions = np.empty((len(self.motion), 3))
+        for motion in self.motions:
+            positions[motion.indices] = motion.positions(t)
+        return positions
+
+    def group(self, kind: type[M]) -> M:
+        """The motion of the balloons of one kind (KeyError if there are none)."""
+        found = next((m for m in self.motions if isinstance(m, kind)), None)
+        if found is None:
+            raise KeyError(kind.kind)
+        return found
+
+
 @functools.lru_cache(maxsize=16)
 def fleet(scene: Scene) -> Fleet:
     b = scene.balloons
     n = b.count
-    field = height_field(scene.terrain, scene.seed)
-    offsets = np.random.default_rng([scene.seed, STREAM_FLEET]).uniform(0, 1, 2)
-    idx = np.arange(n)
-    per = [np.random.default_rng([scene.seed, STREAM_BALLOON, i]) for i in range(n)]
-    draws = np.array([g.uniform(0, 1, 10) for g in per]).reshape(n, 10)
-    kinds = tuple(motion_kind(scene, i) for i in range(n))
-    size = _lerp(b.size, draws[:, 0])
-    paths, tracks = {}, {}
-    for i, kind in enumerate(kinds):
-        if kind == WAYPOINTS:
-            paths[i] = _waypoint_path(scene, i)
-        elif kind == PHYSICS:
-            tracks[i] = PhysicsTrack(scene, i, field, size[i])
-    circle = np.array([k == CIRCLE for k in kinds])
-    nan = np.full(n, np.nan)
+    draws = BalloonDraws.draw(scene.seed, n)
+    size = _lerp(b.size, draws.size)
+    chosen = [motion_of(scene, i) for i in range(n)]
+    motions = tuple(
+        cls(scene, np.flatnonzero([c is cls for c in chosen]), draws, size)
+        for cls in dict.fromkeys(chosen)
+    )
+    by_kind = {type(m): m for m in motions}
     return Fleet(
-        kinds=kinds,
+        motions=motions,
+        motion=tuple(by_kind[c] for c in chosen),
         size=size,
         texture=np.minimum(
-            (draws[:, 1] * len(b.envelope_textures)).astype(int), len(b.envelope_textures) - 1
+            (draws.texture * len(b.envelope_textures)).astype(int), len(b.envelope_textures) - 1
         ),
-        spin=np.stack([draws[:, 2] * 2 * np.pi, (draws[:, 3] - 0.5) * 0.1], axis=1),
-        light_color=_light_colors(scene, draws[:, 4]),
-        light_intensity=_lerp(b.light.intensity, draws[:, 5]),
-        radius=np.where(circle, _lerp(b.radius, (offsets[0] + idx * _GOLDEN) % 1.0), nan),
-        height=np.where(circle, _lerp(b.height, (offsets[1] + idx * _SILVER) % 1.0), nan),
-        omega=np.where(circle, _lerp(b.omega, draws[:, 6]), nan),
-        phase=draws[:, 7] * 2 * np.pi,
-        bob_amplitude=_lerp(b.bob_amplitude, draws[:, 8]),
-        bob_omega=_lerp(b.bob_omega, draws[:, 9]),
-        paths=paths,
-        tracks=tracks,
+        spin=np.stack([draws.yaw * 2 * np.pi, (draws.yaw_rate - 0.5) * 0.1], axis=1),
+        light_color=_light_colors(scene, draws.light_color),
+        light_intensity=_lerp(b.light.intensity, draws.light_intensity),
     )
 
 
@@ -302,16 +509,4 @@ def _waypoint_path(scene: Scene, index: int) -> WaypointPath:
 
 
 def balloon_positions(scene: Scene, t: float) -> np.ndarray:
-    f = fleet(scene)
-    cx, cz = scene.balloons.center
-    angle = f.phase + f.omega * t
-    bob = f.bob_amplitude * np.sin(f.bob_omega * t)
-    pos = np.stack(
-        [cx + f.radius * np.cos(angle), f.height + bob, cz + f.radius * np.sin(angle)], 1
-    )
-    for i, path in f.paths.items():
-        pos[i] = path.position(t)
-        pos[i, 1] += bob[i]
-    for i, track in f.tracks.items():
-        pos[i] = track.state(t)[:3]
-    return pos
+    return fleet(scene).positions(t)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from renderer.frame.motion import CIRCLE, fleet
+from renderer.frame.motion import fleet
 from renderer.frame.state import FrameState
 from renderer.scene.model import Scene
 
@@ -15,7 +15,6 @@ def _v(a) -> list[float]:
 
 def state_to_dict(scene: Scene, state: FrameState) -> dict:
     f = fleet(scene)
-    cx, cz = scene.balloons.center
     balloons = []
     for i, kind in enumerate(state.kinds):
         entry = {
@@ -31,13 +30,9 @@ def state_to_dict(scene: Scene, state: FrameState) -> dict:
                 "range": round(float(state.light_range[i]), 6),
             },
         }
-        if kind == CIRCLE:
-            entry["circle"] = {
-                "center": _v([cx, f.height[i], cz]),
-                "radius": float(f.radius[i]),
-                "omega": float(f.omega[i]),
-                "bob": {"amplitude": float(f.bob_amplitude[i]), "omega": float(f.bob_omega[i])},
-            }
+        details = f.motion[i].describe(i)
+        if details is not None:
+            entry[kind] = details
         balloons.append(entry)
     cam, sun = state.camera, state.sun
     return {
