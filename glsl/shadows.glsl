@@ -4,15 +4,16 @@
 // behind its caster a point lies, the wider its penumbra (a blocker search, then PCF).
 uniform sampler2DShadow u_shadow_map;  // depth compared in hardware, bilinear
 uniform sampler2D u_shadow_depths;     // the same depths, read raw for the blocker search
+uniform sampler2D u_shadow_casters;    // per cell of the map: the nearest depth a blocker near it has
 uniform mat4 u_shadow_matrix;          // world → (u, v, depth) of the map, each in [0, 1]
 uniform float u_shadow_texel;          // a texel of the map, world units
 uniform float u_shadow_depth;          // world units from depth 0 to depth 1
 uniform float u_sun_spread;            // tan of the sun's angular radius
-uniform int u_balloon_shadows;
 #include "terrain_light.glsl"
 
 #define SHADOW_TAPS 12
-#define MAX_PENUMBRA 24.0  // texels: the widest filter (a caster far above the ground)
+// MAX_PENUMBRA (texels, shared with renderer/frame/sun_view.py): the widest filter, for a caster
+// far above the ground.
 
 // Tap i of a Vogel (sunflower) disk of unit radius, turned by `angle`: even cover, no rings.
 vec2 vogel(int i, float angle) {
@@ -22,13 +23,17 @@ vec2 vogel(int i, float angle) {
 }
 
 float balloon_shadow(vec3 P, vec3 N) {
-    if (u_balloon_shadows == 0) return 1.0;
     // Looked up a texel and a half off the surface (normal offset): no surface shadows itself.
     vec3 s = (u_shadow_matrix * vec4(P + N * (1.5 * u_shadow_texel), 1.0)).xyz;
-    // Outside the map across the rays, or nearer the sun than every balloon (depth 0 is the
-    // nearest balloon's near side): nothing can shadow it, and the searches below are spared.
-    if (s.z <= 0.0 || any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0))))
-        return 1.0;
+    // Outside the map across the rays, or nearer the sun than every balloon whose bounding
+    // sphere comes within the filter's reach (the casters' grid, renderer/frame/sun_view.py):
+    // nothing can shadow it, and the searches below would find no blocker. Most of the land is
+    // such a point, and one fetch spares it 24.
+    bool clear = any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0))) ||
+        s.z <= texture(u_shadow_casters, s.xy).r;
+    // A loop's count, not a return: llvmpipe runs both sides of a branch under a mask, but leaves
+    // a loop once no pixel of its block is still in it.
+    int taps = clear ? 0 : SHADOW_TAPS;
     // A per-pixel turn of the disk (interleaved gradient noise): the taps' pattern becomes a
     // fine grain instead of copies of the shadow's edge.
     float angle = 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056,
@@ -36,24 +41,27 @@ float balloon_shadow(vec3 P, vec3 N) {
     vec2 texel = vec2(1.0 / float(textureSize(u_shadow_map, 0).x));
     // Blocker search within the widest penumbra: the mean depth of what lies towards the sun.
     float blockers = 0.0, found = 0.0;
-    for (int i = 0; i < SHADOW_TAPS; ++i) {
+    for (int i = 0; i < taps; ++i) {
         float d = texture(u_shadow_depths, s.xy + vogel(i, angle) * MAX_PENUMBRA * texel).r;
         float nearer = float(d < s.z);
         blockers += d * nearer;
         found += nearer;
     }
-    if (found == 0.0) return 1.0;
-    float behind = (s.z - blockers / found) * u_shadow_depth;  // world units past the blockers
+    if (found == 0.0) taps = 0;
+    float behind = (s.z - blockers / max(found, 1.0)) * u_shadow_depth;  // world units past them
     float radius = clamp(behind * u_sun_spread / u_shadow_texel, 1.0, MAX_PENUMBRA);
     float lit = 0.0;
-    for (int i = 0; i < SHADOW_TAPS; ++i)
+    for (int i = 0; i < taps; ++i)
         lit += texture(u_shadow_map, vec3(s.xy + vogel(i, angle) * radius * texel, s.z));
-    return lit / float(SHADOW_TAPS);
+    return taps == 0 ? 1.0 : lit / float(SHADOW_TAPS);
 }
 
 // How much of the sun reaches P: the ridges' shadow (terrain only) times the balloons'.
 float sun_visibility(vec3 P, vec3 N) {
-    float v = balloon_shadow(P, N);
+    float v = 1.0;
+#ifdef BALLOON_SHADOWS  // look.balloon_shadows, in the passes that show the sun
+    v = balloon_shadow(P, N);
+#endif
 #ifdef TERRAIN_SURFACE
     v *= baked_terrain_light(P).x;
 #endif

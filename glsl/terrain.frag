@@ -7,7 +7,7 @@ uniform sampler2D u_texture_high;  // above HIGH_LIMIT
 uniform float u_low_limit;
 uniform float u_high_limit;
 uniform float u_texture_repeat;
-uniform bool u_detail;             // look.detail: rock on cliffs, broad light and dark patches
+uniform vec3 u_rock_mean;          // the rock texture's mean colour (its last mip level)
 in vec3 v_world;
 in vec3 v_normal;
 in vec2 v_uv;
@@ -28,16 +28,14 @@ void main() {
     vec3 low = texture(u_texture_low, uv).rgb;
     vec3 high = texture(u_texture_high, uv).rgb;
     vec3 albedo_display = mix(low, high, f);
-    if (u_detail) {
-        // Rock wherever the land is too steep for fields, at any height.
-        albedo_display = mix(albedo_display, high, smoothstep(0.85, 0.6, N.y) * (1.0 - f));
-        // Patches a few fields wide, lighter and darker as the rock texture is at that scale
-        // against its mean (its last mip level): the fields' tiling no longer repeats
-        // unchanged. A plain texture gives exactly 1.
-        vec3 broad = texture(u_texture_high, v_uv * 1.7).rgb;
-        vec3 mean = textureLod(u_texture_high, vec2(0.5), 16.0).rgb;
-        albedo_display *= clamp(dot(broad, vec3(1.0)) / dot(mean, vec3(1.0)), 0.75, 1.25);
-    }
+#ifdef DETAIL  // look.detail
+    // Rock wherever the land is too steep for fields, at any height.
+    albedo_display = mix(albedo_display, high, smoothstep(0.85, 0.6, N.y) * (1.0 - f));
+    // Patches a few fields wide, lighter and darker as the rock texture is at that scale against
+    // its mean: the fields' tiling no longer repeats unchanged. A plain texture gives exactly 1.
+    vec3 broad = texture(u_texture_high, v_uv * 1.7).rgb;
+    albedo_display *= clamp(dot(broad, vec3(1.0)) / dot(u_rock_mean, vec3(1.0)), 0.75, 1.25);
+#endif
     if (u_pass == PASS_ALBEDO) { f_color = vec4(albedo_display, 1.0); return; }
     Material m = Material(srgb_to_linear(albedo_display), 0.04, 12);
     vec3 color = shade(v_world, N, m);

@@ -17,8 +17,16 @@ from renderer.frame.bakes import (
 )
 from renderer.frame.camera import direction_from_angles
 from renderer.frame.state import frame_state
-from renderer.frame.sun_view import balloon_spheres, fit_sun_view, terrain_corners
+from renderer.frame.sun_view import (
+    CASTER_CELL,
+    MAX_PENUMBRA,
+    balloon_spheres,
+    fit_sun_view,
+    nearest_casters,
+    terrain_corners,
+)
 from renderer.frame.terrain_data import HeightField
+from renderer.gl import shadow_map
 from renderer.gl.renderer import Renderer
 from tests.conftest import tiny
 
@@ -112,6 +120,45 @@ def test_the_sun_view_holds_every_balloon_and_reaches_the_ground():
     depth = (np.c_[ground, np.ones(8)] @ m.T)[:, 2]
     assert depth.max() <= 1.0
     assert view.texel == pytest.approx(2 / (np.linalg.norm(m[0, :3]) * 1024))
+
+
+def test_the_casters_grid_holds_the_nearest_sphere_within_the_filters_reach():
+    rng = np.random.default_rng(5)
+    positions = rng.uniform([-40, 20, -40], [40, 36, 40], (12, 3))
+    centres, radii = balloon_spheres(positions, rng.uniform(1.7, 2.2, 12), 0.55)
+    side = 1024
+    ground = terrain_corners(170, 30)
+    view = fit_sun_view(direction_from_angles(30.0, 12.0), centres, radii, ground, side)
+    to_map = np.diag([0.5, 0.5, 0.5, 1.0]) @ view.matrix
+    to_map[:3, 3] += 0.5
+    grid = nearest_casters(to_map, view, centres, radii, side)
+    # Brute force, texel by texel: every sphere whose footprint comes within the filter's reach
+    # (its widest disc plus a bilinear tap's texel) of the texel's centre.
+    uv = (np.arange(side) + 0.5) / side
+    mapped = np.c_[centres, np.ones(12)] @ to_map.T
+    footprint = radii / (view.texel * side)
+    near_depth = mapped[:, 2] - radii / view.depth
+    brute = np.full((side, side), np.inf)
+    for (u, v, _, _), r, d in zip(mapped, footprint, near_depth, strict=True):
+        du, dv = np.abs(uv[None, :] - u), np.abs(uv[:, None] - v)
+        within = np.hypot(du, dv) <= r + (MAX_PENUMBRA + 1) / side
+        brute[within] = np.minimum(brute[within], d)
+    cells = np.repeat(np.repeat(grid, CASTER_CELL, 0), CASTER_CELL, 1)[:side, :side]
+    assert (cells <= brute + 1e-6).all()  # never more than the nearest caster that could be found
+    assert np.isinf(cells).mean() > 0.5  # ... and most of the map has none near it
+    assert np.isfinite(brute).sum() > 0.2 * np.isfinite(cells).sum()  # a tight cover
+
+
+@pytest.mark.parametrize("crowd", [(), ("balloons.count=60", "sun.elevation=25")])
+def test_skipping_the_filter_where_no_caster_is_near_changes_no_pixel(ctx, crowd, monkeypatch):
+    scene = tiny(*crowd, "output.width=320", "output.height=180")
+    state = frame_state(scene, 4.5, 0)
+    skipped = Renderer(ctx, scene, "sun-only").render(state).copy()
+    grid = shadow_map.nearest_casters
+    monkeypatch.setattr(shadow_map, "nearest_casters", lambda *a: np.full_like(grid(*a), -1.0))
+    searched = Renderer(ctx, scene, "sun-only").render(state)  # every point searches the map
+    assert np.array_equal(skipped, searched)
+    assert luminance(skipped).mean() > 5
 
 
 def render(ctx, scene, pass_name, t=4.5):

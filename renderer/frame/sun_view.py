@@ -16,6 +16,8 @@ from renderer.frame.camera import look_at
 from renderer.frame.geometry import mouth_y
 
 BASKET_BELOW_MOUTH = 0.72  # envelope radii from the mouth to the basket's floor (geometry.py)
+MAX_PENUMBRA = 24  # texels: the widest the shadow filter reaches (glsl/shadows.glsl)
+CASTER_CELL = 16  # texels of the shadow map a side per cell of its casters' grid
 
 
 @dataclass(frozen=True)
@@ -67,3 +69,32 @@ def terrain_corners(size: float, top: float) -> np.ndarray:
     """The 8 corners of the box the terrain lies in."""
     s = 0.5 * size
     return np.array([[x, y, z] for x in (-s, s) for y in (0.0, top) for z in (-s, s)])
+
+
+def caster_cells(resolution: int) -> int:
+    """Cells a side of the casters' grid over a shadow map of `resolution` texels a side."""
+    return -(-resolution // CASTER_CELL)
+
+
+def nearest_casters(
+    to_map: np.ndarray, view: SunView, centres: np.ndarray, radii: np.ndarray, resolution: int
+) -> np.ndarray:
+    """cells×cells float32 over the shadow map: the least depth (in the map's units, 0 at the
+    near plane, 1 at the far) of any caster whose bounding sphere, widened by the filter's reach,
+    touches the cell; +inf where none does. A point no farther from the sun than its cell's value
+    finds no blocker in the map, so its filter can be skipped with the same result.
+
+    `to_map`: world → (u, v, depth) of the map, each in [0, 1] (the matrix the shaders use).
+    """
+    cells = caster_cells(resolution)
+    nearest = np.full((cells, cells), np.inf, dtype=np.float32)
+    mapped = np.c_[centres, np.ones(len(centres))] @ to_map.T
+    # Bilinear compared taps reach a texel beyond their centre.
+    reach = radii / (view.texel * resolution) + (MAX_PENUMBRA + 1.0) / resolution
+    low = np.clip(np.floor((mapped[:, :2] - reach[:, None]) * cells), 0, cells).astype(int)
+    high = np.clip(np.floor((mapped[:, :2] + reach[:, None]) * cells) + 1, 0, cells).astype(int)
+    depth = mapped[:, 2] - radii / view.depth
+    for (u0, v0), (u1, v1), d in zip(low, high, depth, strict=True):
+        block = nearest[v0:v1, u0:u1]  # rows along v
+        np.minimum(block, d, out=block)
+    return nearest

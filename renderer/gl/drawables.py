@@ -24,6 +24,14 @@ TERRAIN_SURFACE = {"TERRAIN_SURFACE": None}  # terrain.frag's fragments are the 
 ENVELOPE = {"ENVELOPE": None}  # balloon.vert/frag draw envelopes, else baskets and rigging
 
 
+def look_defines(scene: Scene, sun_shadows: bool) -> dict[str, None]:
+    """The `look.*` features the lit programs are compiled with: a feature that is off is compiled
+    out, as llvmpipe runs both sides of a branch (a uniform switch would save nothing).
+    BALLOON_SHADOWS where the pass shows the sun's light; DETAIL on the ground only."""
+    defines = {"BALLOON_SHADOWS": None} if scene.look.balloon_shadows and sun_shadows else {}
+    return defines | ({"DETAIL": None} if scene.look.detail else {})
+
+
 @dataclass(frozen=True)
 class Frame:
     """What one frame's drawables share, worked out before anything is drawn."""
@@ -77,10 +85,10 @@ class Balloons:
     Balloons are closed meshes wound counter-clockwise outside: their back faces are hidden, and
     culling them spares the rasteriser (a quarter of a 1,000-balloon frame on llvmpipe)."""
 
-    def __init__(self, ctx: moderngl.Context, scene: Scene):
+    def __init__(self, ctx: moderngl.Context, scene: Scene, look: dict[str, None]):
         self.ctx, n = ctx, scene.balloons.count
-        self.envelope = build_program(ctx, "balloon.vert", "balloon.frag", ENVELOPE)
-        self.rigging = build_program(ctx, "balloon.vert", "balloon.frag")
+        self.envelope = build_program(ctx, "balloon.vert", "balloon.frag", look | ENVELOPE)
+        self.rigging = build_program(ctx, "balloon.vert", "balloon.frag", look)
         envelope_depth = build_program(ctx, "balloon.vert", "depth.frag", ENVELOPE)
         rigging_depth = build_program(ctx, "balloon.vert", "depth.frag")
         self.programs = (self.envelope, self.rigging)
@@ -134,15 +142,17 @@ class Solid:
         self.vao.render()
 
 
-def terrain(ctx: moderngl.Context, scene: Scene) -> Solid:
+def terrain(ctx: moderngl.Context, scene: Scene, look: dict[str, None]) -> Solid:
     """The height-mapped grid."""
-    program = build_program(ctx, "terrain.vert", "terrain.frag", TERRAIN_SURFACE)
+    program = build_program(ctx, "terrain.vert", "terrain.frag", look | TERRAIN_SURFACE)
     return Solid(ctx, program, geometry.grid(scene.terrain.quads))
 
 
-def horizon_land(ctx: moderngl.Context, scene: Scene, field: HeightField) -> Solid:
+def horizon_land(
+    ctx: moderngl.Context, scene: Scene, field: HeightField, look: dict[str, None]
+) -> Solid:
     """The land beyond the height map out to the horizon, shaded as the terrain (look.horizon)."""
-    program = build_program(ctx, "horizon.vert", "terrain.frag", TERRAIN_SURFACE)
+    program = build_program(ctx, "horizon.vert", "terrain.frag", look | TERRAIN_SURFACE)
     set_uniforms([program], horizon.horizon_uniforms(field))
     t = scene.terrain
     return Solid(ctx, program, horizon.horizon_ring(t.quads, t.size))

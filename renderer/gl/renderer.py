@@ -24,12 +24,27 @@ from renderer.frame.sun_view import terrain_corners
 from renderer.frame.terrain_data import HeightField, height_field
 from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.canvas import Canvas
-from renderer.gl.drawables import Balloons, Drawable, Frame, Sky, horizon_land, sun, terrain
+from renderer.gl.drawables import (
+    Balloons,
+    Drawable,
+    Frame,
+    Sky,
+    horizon_land,
+    look_defines,
+    sun,
+    terrain,
+)
 from renderer.gl.layouts import INSTANCE, pack
 from renderer.gl.light_table import LightTable
 from renderer.gl.shaders import set_uniforms
 from renderer.gl.shadow_map import ShadowMap, gl_matrix
-from renderer.gl.textures import color_texture, color_texture_array, data_texture, height_texture
+from renderer.gl.textures import (
+    color_texture,
+    color_texture_array,
+    data_texture,
+    height_texture,
+    last_mip_level,
+)
 from renderer.notices import warn
 from renderer.scene.model import Scene
 
@@ -39,7 +54,7 @@ __all__ = ["PASSES", "Renderer"]
 # readback needs no flip. Winding flips with it.
 _FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
 _UNIT = {"height": 0, "low": 1, "high": 2, "envelopes": 3, "basket": 4, "image": 5}
-_UNIT.update(terrain_light=6, shadow_map=7, shadow_depths=8)
+_UNIT.update(terrain_light=6, shadow_map=7, shadow_depths=8, shadow_casters=9)
 
 
 class Renderer:
@@ -54,11 +69,13 @@ class Renderer:
         ctx.front_face = "cw"  # meshes are counter-clockwise outside; _FLIP_Y mirrors them
         field = height_field(scene.terrain, scene.seed)
         self.textures = _scene_textures(ctx, scene, field)
-        self.balloons = Balloons(ctx, scene)
+        self.shadows = scene.look.balloon_shadows and shows.sun_shadows
+        look = look_defines(scene, shows.sun_shadows)
+        self.balloons = Balloons(ctx, scene, look)
         # Front to back: see the module's docstring.
-        self.drawables: list[Drawable] = [self.balloons, terrain(ctx, scene)]
+        self.drawables: list[Drawable] = [self.balloons, terrain(ctx, scene, look)]
         if scene.look.horizon:
-            self.drawables.append(horizon_land(ctx, scene, field))
+            self.drawables.append(horizon_land(ctx, scene, field, look))
         self.drawables += [sun(ctx), Sky(ctx)]
         self.programs = tuple(p for d in self.drawables for p in d.programs)  # the lit ones
         self.lights = LightTable(ctx, scene, cull)
@@ -70,7 +87,6 @@ class Renderer:
         fxaa = scene.output.fxaa and shows.fxaa
         self.used = {"samples": samples, "fxaa": fxaa}  # what the manifest records
         self.canvas = Canvas(ctx, (self.width, self.height), samples, fxaa, _UNIT["image"])
-        self.shadows = scene.look.balloon_shadows and shows.sun_shadows
         self.shadow_map = ShadowMap(
             ctx,
             scene.look.shadow_map if self.shadows else 1,
@@ -79,7 +95,17 @@ class Renderer:
         )
         self.pixels = np.empty((self.height, self.width, 4), dtype=np.uint8)
         # A name that no program uses fails here, at construction.
-        set_uniforms(self.programs, _scene_uniforms(scene, field, self.pass_index, self.shadows))
+        uniforms = _scene_uniforms(scene, field, self.pass_index)
+        if self.shadows:
+            uniforms |= {
+                "u_sun_spread": float(np.tan(sun_angular_radius(scene))),
+                "u_shadow_map": _UNIT["shadow_map"],
+                "u_shadow_depths": _UNIT["shadow_depths"],
+                "u_shadow_casters": _UNIT["shadow_casters"],
+            }
+        if scene.look.detail:
+            uniforms["u_rock_mean"] = last_mip_level(self.textures["high"])[:3]
+        set_uniforms(self.programs, uniforms)
 
     def draw(self, state: FrameState) -> None:
         """Draw a frame into the canvas (no readback)."""
@@ -92,7 +118,7 @@ class Renderer:
         self.canvas.begin()
         for name, texture in self.textures.items():
             texture.use(location=_UNIT[name])
-        self.shadow_map.bind(_UNIT["shadow_map"], _UNIT["shadow_depths"])
+        self.shadow_map.bind(_UNIT["shadow_map"], _UNIT["shadow_depths"], _UNIT["shadow_casters"])
         self.lights.bind()
         for drawable in self.drawables:
             drawable.draw(frame)
@@ -144,7 +170,7 @@ def _scene_textures(ctx: moderngl.Context, scene: Scene, field: HeightField) -> 
     }
 
 
-def _scene_uniforms(s: Scene, field: HeightField, pass_index: int, shadows: bool) -> dict:
+def _scene_uniforms(s: Scene, field: HeightField, pass_index: int) -> dict:
     """What the lit programs read that stays the same all clip long."""
     t, sky, sun, light = s.terrain, s.sky, s.sun, s.balloons.light
     return {
@@ -155,13 +181,8 @@ def _scene_uniforms(s: Scene, field: HeightField, pass_index: int, shadows: bool
         "u_sun_disc_gain": sun.disc_brightness,
         "u_ambient": tuple(srgb_to_linear(sky.ambient) * sky.ambient_intensity),
         "u_ground_bounce": tuple(srgb_to_linear(sky.ground) * sky.ambient_intensity),
-        "u_balloon_shadows": int(shadows),
-        "u_detail": s.look.detail,
-        "u_sun_spread": float(np.tan(sun_angular_radius(s))),
         "u_terrain_size": t.size,
         "u_terrain_light": _UNIT["terrain_light"],
-        "u_shadow_map": _UNIT["shadow_map"],
-        "u_shadow_depths": _UNIT["shadow_depths"],
         "u_sky_zenith": tuple(srgb_to_linear(sky.zenith)),
         "u_sky_horizon": tuple(srgb_to_linear(sky.horizon)),
         "u_sky_glow": tuple(srgb_to_linear(sky.glow) * sun.intensity),

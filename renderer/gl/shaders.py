@@ -14,6 +14,7 @@ import moderngl
 
 from renderer.errors import ShaderError
 from renderer.frame.passes import pass_defines
+from renderer.frame.sun_view import MAX_PENUMBRA
 from renderer.gl.textures import NORMAL_STEP
 from renderer.resources import GLSL_DIR
 
@@ -21,6 +22,7 @@ VERSION = "#version 430 core"
 SHARED_DEFINES: dict[str, object] = {
     **pass_defines(),  # GLSL reads u_pass against PASS_<NAME> (frame/passes.py)
     "NORMAL_STEP": NORMAL_STEP,  # the height texture's neighbour offset (gl/textures.py)
+    "MAX_PENUMBRA": f"{MAX_PENUMBRA:.1f}",  # texels: the shadow filter's reach (sun_view.py)
 }
 _GENERATED = "(generated)"
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')

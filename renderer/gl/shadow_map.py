@@ -1,5 +1,6 @@
 """The balloons' shadow map: their depth seen from the sun, drawn before the frame and read by
-every lit fragment twice, compared (PCF) and raw (the blocker search of glsl/shadows.glsl)."""
+every lit fragment twice, compared (PCF) and raw (the blocker search of glsl/shadows.glsl), with
+the grid of its nearest casters that lets most fragments skip both."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import moderngl
 import numpy as np
 
 from renderer.errors import GpuError
-from renderer.frame.sun_view import balloon_spheres, fit_sun_view
+from renderer.frame.sun_view import balloon_spheres, caster_cells, fit_sun_view, nearest_casters
 from renderer.gl.drawables import Balloons, Frame
 from renderer.gl.shaders import set_uniforms
 
@@ -40,6 +41,11 @@ class ShadowMap:
             repeat_y=False,
         )
         self.target = ctx.framebuffer(depth_attachment=self.depth)
+        # Per cell of the map, the nearest caster within the filter's reach (sun_view.py).
+        cells = caster_cells(side)
+        self.casters = ctx.texture((cells, cells), 1, dtype="f4")
+        self.casters.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.casters.repeat_x = self.casters.repeat_y = False
 
     def draw(self, frame: Frame, balloons: Balloons, flip: np.ndarray) -> dict[str, object]:
         """Draw the map, fitted around the balloons this frame; return the uniforms by which lit
@@ -59,12 +65,16 @@ class ShadowMap:
         ctx.cull_face = "front"
         balloons.draw_depth(frame)
         ctx.cull_face = "back"
+        to_map = _TO_UNIT @ clip
+        side = self.depth.width
+        self.casters.write(nearest_casters(to_map, view, centres, radii, side).tobytes())
         return {
-            "u_shadow_matrix": gl_matrix(_TO_UNIT @ clip),
+            "u_shadow_matrix": gl_matrix(to_map),
             "u_shadow_texel": view.texel,
             "u_shadow_depth": view.depth,
         }
 
-    def bind(self, compared: int, raw: int) -> None:
+    def bind(self, compared: int, raw: int, casters: int) -> None:
         self.depth.use(location=compared)
         self.raw.use(location=raw)
+        self.casters.use(location=casters)

@@ -40,6 +40,14 @@ def color_texture_array(
     return _finish(ctx.texture_array((size[0], size[1], len(layers)), 4, data))
 
 
+def last_mip_level(texture: moderngl.Texture) -> tuple[float, ...]:
+    """The mean colour of a mipmapped 8-bit texture as the GL filtered it: its last level's texel
+    (what textureLod(t, uv, 16.0) reads), display values in [0, 1]."""
+    level = int(np.log2(max(texture.size)))
+    texel = np.frombuffer(texture.read(level=level), np.uint8)[: texture.components]
+    return tuple(float(c) / 255.0 for c in texel)
+
+
 NORMAL_STEP = 2  # texels between a vertex and the neighbours its normal is taken from
 
 
