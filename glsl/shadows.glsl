@@ -1,7 +1,8 @@
-// Shadows from the sun. Terrain fragments (TERRAIN_SURFACE) read the ridges' shadows baked once
-// per scene (renderer/frame/bakes.py); every fragment reads the balloons' shadow map, rendered from the
-// sun each frame (renderer/frame/sun_view.py), filtered as the sun's disc would soften it: the farther
-// behind its caster a point lies, the wider its penumbra (a blocker search, then PCF).
+// Shadows from the sun. The ridges' shadows are baked once per scene (renderer/frame/bakes.py):
+// terrain fragments (TERRAIN_SURFACE) read the sun's visible fraction there, balloons the heights
+// the shadow reaches above the ground. Every fragment reads the balloons' shadow map, rendered
+// from the sun each frame (renderer/frame/sun_view.py), filtered as the sun's disc would soften
+// it: the farther behind its caster a point lies, the wider its penumbra (a blocker search, PCF).
 uniform sampler2DShadow u_shadow_map;  // depth compared in hardware, bilinear
 uniform sampler2D u_shadow_depths;     // the same depths, read raw for the blocker search
 uniform sampler2D u_shadow_casters;    // per cell of the map: the nearest depth a blocker near it has
@@ -56,7 +57,7 @@ float balloon_shadow(vec3 P, vec3 N) {
     return taps == 0 ? 1.0 : lit / float(SHADOW_TAPS);
 }
 
-// How much of the sun reaches P: the ridges' shadow (terrain only) times the balloons'.
+// How much of the sun reaches P: the ridges' shadow times the balloons'.
 float sun_visibility(vec3 P, vec3 N) {
     float v = 1.0;
 #ifdef BALLOON_SHADOWS  // look.balloon_shadows, in the passes that show the sun
@@ -64,6 +65,8 @@ float sun_visibility(vec3 P, vec3 N) {
 #endif
 #ifdef TERRAIN_SURFACE
     v *= baked_terrain_light(P).x;
+#else
+    v *= ridges_shadow(P);  // balloons low in the valley lose the sun behind the ridges
 #endif
     return v;
 }

@@ -3,6 +3,8 @@ the passes that show them."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -11,6 +13,7 @@ from renderer.frame.bakes import (
     OCCLUSION_DIRECTIONS,
     OCCLUSION_REACH,
     disc_above,
+    shadow_heights,
     sky_visibility,
     sun_visibility,
     terrain_light,
@@ -25,7 +28,7 @@ from renderer.frame.sun_view import (
     nearest_casters,
     terrain_corners,
 )
-from renderer.frame.terrain_data import HeightField
+from renderer.frame.terrain_data import HeightField, height_field
 from renderer.gl import shadow_map
 from renderer.gl.renderer import Renderer
 from tests.conftest import tiny
@@ -77,6 +80,44 @@ def test_the_penumbra_widens_with_the_suns_disc():
     soft = sun_visibility(field, towards_sun, np.radians(3.0))
     partial = lambda v: ((v > 0.05) & (v < 0.95)).sum()  # noqa: E731
     assert partial(soft) > 3 * max(partial(sharp), 1)
+
+
+def brute_shadow_height(field, towards_sun, elevation, rows, cols, step=0.05):
+    """S at texel centres by a fine march of the terrain's own bilinear sampler, within the map."""
+    dim, size = field.dim, field.size
+    across = np.hypot(towards_sun[0], towards_sun[2])
+    d = np.array([towards_sun[0], towards_sun[2]]) / across
+    cell = size / dim
+    x = ((cols + 0.5) / dim - 0.5) * size
+    z = ((rows + 0.5) / dim - 0.5) * size
+    best = field.world_height(x, z)
+    for t in np.arange(step, 1.5 * size, step * cell):
+        px, pz = x + t * d[0], z + t * d[1]
+        inside = (np.abs(px) <= 0.5 * size - 0.5 * cell) & (np.abs(pz) <= 0.5 * size - 0.5 * cell)
+        ahead = field.world_height(px, pz) - t * np.tan(elevation)
+        best = np.where(inside, np.maximum(best, ahead), best)
+    return best
+
+
+@pytest.mark.parametrize("azimuth, elevation", [(0.0, 4.5), (35.0, 8.0), (200.0, 15.0)])
+def test_the_shadow_height_matches_a_ray_march_above_the_terrain(azimuth, elevation):
+    scene = tiny("terrain.noise.amplitude=0.06")
+    field = height_field(scene.terrain, scene.seed)
+    towards_sun = direction_from_angles(azimuth, elevation)
+    (baked,) = shadow_heights(field, towards_sun, (np.radians(elevation),))
+    rng = np.random.default_rng(2)
+    rows, cols = rng.integers(0, field.dim, (2, 400))
+    true = brute_shadow_height(field, towards_sun, np.radians(elevation), rows, cols)
+    got = baked[rows, cols]
+    ground = field.heights[rows, cols] * field.size * field.y_offset
+    assert (got >= ground - 1e-4).all()
+    shadowed = true > ground + 0.5  # a ridge towards the sun rises over these
+    assert shadowed.mean() > 0.1 if elevation < 10 else True
+    # Points above the terrain: lit or not as the march says, but within a sliver of the edge.
+    heights = ground + rng.uniform(0.0, 15.0, 400)
+    clear = np.abs(heights - true) > 0.02 * field.size * field.y_offset
+    assert ((heights < got) == (heights < true))[clear].mean() > 0.99
+    assert np.median(np.abs(got - true)) < 0.05
 
 
 def test_sky_visibility_is_one_on_a_plain_and_less_in_a_pit():
@@ -227,3 +268,38 @@ def test_a_bake_is_kept_on_disk_and_read_back(tmp_path, monkeypatch):
     assert np.array_equal(np.load(path), first)
     other = terrain_light.__wrapped__(scene.terrain, 5, args[2], 0.02, True, False)
     assert len(list((tmp_path / "bakes").glob("*.npy"))) == 2 and not np.array_equal(other, first)
+
+
+def test_a_balloon_low_behind_a_ridge_loses_the_sun(ctx, tmp_path):
+    """A wall across a flat map between a low balloon and a low sun: the balloon is dark in the
+    sun-only pass, and lit when the ridges cast no shadows or when it flies above the shadow."""
+    heights = np.zeros((64, 64), np.uint8)
+    heights[44:48] = 255  # a wall 34 units high at z ≈ 33, between the balloon and the sun (+z)
+    Image.fromarray(heights).save(tmp_path / "wall.png")
+
+    def balloon_light(y, *extra):
+        scene = tiny(
+            f"terrain.heightmap={tmp_path / 'wall.png'}",
+            "terrain.noise.amplitude=0",
+            "balloons.count=1",
+            "sun.elevation=10",
+            "sun.azimuth=0",
+            f"camera.position=[-18,{y + 1},-4]",  # from the side: its sunlit half in view
+            f"camera.target=[0,{y},0]",
+            *extra,
+        )
+        state = frame_state(scene, 0.0, 0)
+        placed = lambda p: dataclasses.replace(  # noqa: E731
+            state, positions=np.array([p]), light_position=np.array([p]) + [0, -3, 0]
+        )
+        away = Renderer(ctx, scene, "albedo").render(placed([0.0, -500.0, 0.0])).copy()
+        here = Renderer(ctx, scene, "albedo").render(placed([0.0, y, 0.0])).copy()
+        balloon = np.abs(here.astype(int) - away.astype(int)).max(-1) > 0
+        assert balloon.mean() > 0.02  # the balloon is in view
+        return luminance(Renderer(ctx, scene, "sun-only").render(placed([0.0, y, 0.0])))[balloon]
+
+    shadowed = balloon_light(12.0)
+    unshadowed = balloon_light(12.0, "look.terrain_shadows=false")
+    high = balloon_light(70.0)  # 70 - 33·tan 10° is well above the wall's top
+    assert unshadowed.mean() > 20 and high.mean() > 20
+    assert shadowed.mean() < 0.1 * unshadowed.mean()

@@ -1,9 +1,13 @@
 """Light baked once per scene from the height field (numpy): where the fixed sun is hidden behind
-ridges, and how much sky each point of the terrain sees.
+ridges, how much sky each point of the terrain sees, and how high above the ground the ridges'
+shadow reaches (for what flies over it).
 
-Both march the height field along straight lines and keep the steepest rise seen (a horizon
-angle); the sun's shadow marches towards the sun, the occlusion in a ring of directions. Values
-sit at the height map's texel centres, so the terrain samples them at its own uv.
+The first two march the height field along straight lines and keep the steepest rise seen (a
+horizon angle); the sun's shadow marches towards the sun, the occlusion in a ring of directions.
+The shadow's height is exact for a height field under a directional sun: a point at height y
+over (x, z) sees the sun's centre at elevation e iff y >= S(x, z) = max over t >= 0 of
+H((x, z) + t·d) - t·tan(e), d the sun's direction across the ground. Values sit at the height
+map's texel centres, so the terrain samples them at its own uv.
 """
 
 from __future__ import annotations
@@ -110,6 +114,34 @@ def sun_visibility(
     return disc_above(elevation - np.arctan(rise), angular_radius).astype(np.float32)
 
 
+def shadow_heights(
+    field: HeightField, towards_sun: np.ndarray, elevations: tuple[float, ...]
+) -> np.ndarray:
+    """S(x, z) (world units) for the sun's direction across the ground at each elevation (radians):
+    below it a point cannot see a sun that high. Never below the ground itself (t = 0). Marched
+    at the distances the ground's own shadow is (_steps), so the two agree."""
+    heights, cell = _world_heights(field)
+    best = np.repeat(heights[None], len(elevations), axis=0)
+    across = float(np.hypot(towards_sun[0], towards_sun[2]))
+    if across < 1e-9:  # the sun overhead: no ridge hides it
+        return best
+    dx, dz = towards_sun[0] / across, towards_sun[2] / across
+    dim = heights.shape[0]
+    drops = [np.float32(cell * np.tan(min(e, 1.5))) for e in elevations]
+    steps = _steps(1.5 * dim)
+    pad = int(np.ceil(steps.max())) + 2
+    padded = np.full((dim + 2 * pad, dim + 2 * pad), OUTSIDE, dtype=np.float32)
+    padded[pad : pad + dim, pad : pad + dim] = heights
+    top = float(heights.max())
+    for s in steps:
+        if top - s * min(drops) < best.min():  # nothing further on rises above any S yet
+            break
+        ahead = _shift(padded, pad, dim, s * dz, s * dx)
+        for layer, drop in zip(best, drops, strict=True):
+            np.maximum(layer, ahead - np.float32(s) * drop, out=layer)
+    return best
+
+
 def sky_visibility(field: HeightField) -> np.ndarray:
     """The cosine-weighted share of the sky each texel sees past its neighbouring ridges (0..1):
     per direction cos²(horizon angle above the local slope), averaged around the circle."""
@@ -172,8 +204,10 @@ def terrain_light(
     shadows: bool,
     occlusion: bool,
 ) -> np.ndarray:
-    """dim×dim×2 float32: the sun's visible fraction and the sky's (1 where a bake is off);
-    cached in memory and on disk (the first frame of the next run of a scene need not wait)."""
+    """dim×dim×4 float32: on the ground, the sun's visible fraction and the sky's (1 where a bake
+    is off); above it, the heights over which the whole sun's disc is seen and under which none
+    of it is (the shadow height at the disc's lowest and highest edge; OUTSIDE where shadows are
+    off). Cached in memory and on disk (the first frame of the next run need not wait)."""
     field = height_field(terrain, seed)
 
     def bake() -> np.ndarray:
@@ -181,7 +215,15 @@ def terrain_light(
         sun = sun_visibility(field, np.array(towards_sun), angular_radius) if shadows else None
         sky = sky_visibility(field) if occlusion else None
         ones = np.ones_like(heights)
-        return np.stack([ones if sun is None else sun, ones if sky is None else sky], axis=-1)
+        layers = [ones if sun is None else sun, ones if sky is None else sky]
+        if shadows:
+            direction = np.array(towards_sun)
+            elevation = float(np.arctan2(direction[1], np.hypot(direction[0], direction[2])))
+            edges = (elevation - angular_radius, elevation + angular_radius)
+            layers += list(shadow_heights(field, direction, edges))
+        else:
+            layers += [np.full_like(heights, OUTSIDE)] * 2
+        return np.stack(layers, axis=-1)
 
     if not (shadows or occlusion):
         baked = bake()
