@@ -1,0 +1,173 @@
+"""How far can an error-bounded light tree go? The smallest light cuts an oracle finds.
+
+    python benchmarks/light_cuts.py [--counts 100,1000] [--pixels 300] [--size 320x180]
+
+Every burner light reaches the whole valley, so a fragment sums every light. A light tree (a
+binary tree over the frame's lights, each node a representative light: the node's summed colour
+at its intensity-weighted centroid, one per colour channel so that the first-order error cancels)
+lets a fragment sum a cut of it instead. This measures the best such a cut can do while the
+picture stays within half an 8-bit step of the exact sum, by cheating: per sampled pixel it knows
+every light's true contribution (diffuse, from the frame's own positions, normals and albedos
+read back from the GPU) and refines greedily, node with the largest true error first, until the
+errors' sum is under half a step at that pixel's brightness (`pixel`) or where the display curve
+is steepest (`dark`, a budget that holds whatever the pixel shows). A method that must bound its
+error conservatively (for every point of a cluster, every normal, the specular lobe) needs larger
+cuts than these.
+Prints, per balloon count and budget, the cut's median, mean and 90th percentile over the pixels.
+"""
+
+from __future__ import annotations
+
+import argparse
+import heapq
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.run import scene_at  # noqa: E402
+from renderer.frame.state import frame_state  # noqa: E402
+from renderer.frame.tonemap import STEP, display, srgb_to_linear  # noqa: E402
+from renderer.gl.context import create_context  # noqa: E402
+from renderer.gl.renderer import _FLIP_Y, Renderer  # noqa: E402
+
+
+def surface(ctx, scene, t: float):
+    """Per pixel: world position, normal, linear albedo, displayed beauty value; and the state."""
+    w, h = scene.output.width, scene.output.height
+    state = frame_state(scene, t, 0)
+    images = {}
+    for name in ("beauty", "normals", "albedo"):
+        renderer = Renderer(ctx, scene, name)
+        images[name] = renderer.render(state)[..., :3].reshape(-1, 3) / 255.0
+        if name == "normals":
+            raw = renderer.canvas.resolved.read(components=1, attachment=-1, dtype="f4")
+            depth = np.frombuffer(raw, "f4")
+    ys, xs = np.mgrid[0:h, 0:w]
+    ndc = np.stack([(xs + 0.5) / w * 2 - 1, (ys + 0.5) / h * 2 - 1], -1).reshape(-1, 2)
+    clip = np.c_[ndc, depth * 2 - 1, np.ones(len(depth))]
+    world = clip @ np.linalg.inv(_FLIP_Y @ state.camera.projection @ state.camera.view).T
+    normals = images["normals"] * 2 - 1
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True) + 1e-12
+    albedo = srgb_to_linear(images["albedo"])
+    return world[:, :3] / world[:, 3:], normals, albedo, images["beauty"], depth < 1.0, state
+
+
+def display_slope(shown: np.ndarray, exposure: float) -> np.ndarray:
+    """d display / d radiance at the radiance that displays as `shown` (bisection, then a
+    forward difference)."""
+    lo, hi = np.zeros_like(shown), np.full_like(shown, 50.0)
+    target = np.clip(shown, 0.0, 0.999)
+    for _ in range(50):
+        mid = (lo + hi) / 2
+        above = display(mid, exposure) > target
+        lo, hi = np.where(above, lo, mid), np.where(above, mid, hi)
+    x = (lo + hi) / 2
+    dx = 0.01 * x + 1e-5
+    return (display(x + dx, exposure) - display(x, exposure)) / dx
+
+
+def steepest_slope(exposure: float) -> float:
+    """The display curve's largest slope, anywhere (6.4 per unit radiance near 0.009 at
+    exposure 1): half a step over that holds whatever a pixel shows."""
+    x = np.geomspace(1e-5, 20, 20000)
+    return float(np.max(np.diff(display(x, exposure)) / np.diff(x)))
+
+
+def build_tree(positions: np.ndarray):
+    """Median splits along the widest axis: (order, nodes) with each node (lo, hi, kids) a range
+    of `order`."""
+    order, nodes = [], []
+
+    def split(ids: np.ndarray) -> int:
+        index = len(nodes)
+        nodes.append(None)
+        if len(ids) == 1:
+            nodes[index] = (len(order), len(order) + 1, ())
+            order.append(int(ids[0]))
+            return index
+        axis = np.argmax(np.ptp(positions[ids], axis=0))
+        ids = ids[np.argsort(positions[ids, axis], kind="stable")]
+        start = len(order)
+        kids = (split(ids[: len(ids) // 2]), split(ids[len(ids) // 2 :]))
+        nodes[index] = (start, len(order), kids)
+        return index
+
+    split(np.arange(len(positions)))
+    return np.array(order), nodes
+
+
+def cut_sizes(ctx, count: int, size, pixels: int, t: float = 4.0) -> dict[str, np.ndarray]:
+    scene = scene_at(size, f"balloons.count={count}")
+    world, normals, albedo, shown, covered, state = surface(ctx, scene, t)
+    order, nodes = build_tree(state.light_position)
+    pos = state.light_position[order]
+    color = (srgb_to_linear(state.light_color) * state.light_intensity[:, None])[order]
+    inv_r2 = 1.0 / state.light_range[order] ** 2
+    inv_f2 = 1.0 / scene.balloons.light.falloff**2
+    # Per node and channel: summed colour, centroid, and the window's polynomial terms (the sum of
+    # c·(1 - d⁴/R⁴)² at one distance d is C - 2d⁴·Σc/R⁴ + d⁸·Σc/R⁸ while d is inside every range).
+    prefix = lambda v: np.concatenate([np.zeros((1, *v.shape[1:])), np.cumsum(v, 0)])  # noqa: E731
+    sums = [prefix(color), prefix(color[:, :, None] * pos[:, None, :])]
+    sums += [prefix(color * inv_r2[:, None] ** 2), prefix(color * inv_r2[:, None] ** 4)]
+    rng = np.random.default_rng(1)
+    sample = rng.choice(np.flatnonzero(covered), pixels, replace=False)
+    exposure = scene.sky.exposure
+    pixel = 0.5 * STEP / display_slope(shown[sample], exposure)
+    budgets = {"pixel": pixel, "dark": np.full_like(pixel, 0.5 * STEP / steepest_slope(exposure))}
+    result = {name: [] for name in budgets}
+
+    def error(node: int, P: np.ndarray, N: np.ndarray, A: np.ndarray, exact) -> np.ndarray:
+        """|the node's lights - its representatives| at P (per channel, diffuse, albedo A)."""
+        lo, hi, kids = nodes[node]
+        if not kids:
+            return np.zeros(3)
+        c, moment, k4, k8 = (s[hi] - s[lo] for s in sums)
+        centroid = moment / np.maximum(c, 1e-12)[:, None]  # (channel, xyz)
+        ray = centroid - P
+        d2 = np.einsum("ij,ij->i", ray, ray)
+        cos = np.maximum(ray @ N, 0) / np.sqrt(d2)
+        approx = (c - 2 * d2**2 * k4 + d2**4 * k8) * cos / (1 + d2 * inv_f2) * A
+        return np.abs(exact[hi] - exact[lo] - approx)
+
+    for k, i in enumerate(sample):
+        P, N, A = world[i], normals[i], albedo[i]
+        ray = pos - P
+        d2 = np.einsum("ij,ij->i", ray, ray)
+        window = np.clip(1 - (d2 * inv_r2) ** 2, 0, 1) ** 2
+        cos = np.maximum(ray @ N, 0) / np.sqrt(d2)
+        exact = prefix(color * (window * cos / (1 + d2 * inv_f2))[:, None] * A)
+        for name, allowed in budgets.items():
+            # A heap of (-worst channel's error / budget, node); the errors' sum kept alongside.
+            first = error(0, P, N, A, exact)
+            cut, total = [(-float(np.max(first / allowed[k])), 0, first)], first.copy()
+            while np.any(total > allowed[k] * (1 + 1e-9)):
+                _, worst, err = heapq.heappop(cut)
+                total -= err
+                for kid in nodes[worst][2]:
+                    e = error(kid, P, N, A, exact)
+                    total += e
+                    heapq.heappush(cut, (-float(np.max(e / allowed[k])), kid, e))
+            result[name].append(len(cut))
+    return {name: np.array(v) for name, v in result.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--counts", default="100,1000")
+    parser.add_argument("--pixels", type=int, default=300)
+    parser.add_argument("--size", default="320x180")
+    args = parser.parse_args()
+    size = tuple(map(int, args.size.split("x")))
+    ctx = create_context()
+    for count in map(int, args.counts.split(",")):
+        for name, cuts in cut_sizes(ctx, count, size, args.pixels).items():
+            stats = f"median {np.median(cuts):.0f}, mean {cuts.mean():.1f}"
+            print(f"{count} balloons, {name} budget: {stats}, p90 {np.percentile(cuts, 90):.0f}")
+
+
+if __name__ == "__main__":
+    main()
