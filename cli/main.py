@@ -29,7 +29,8 @@ from cli.options import (
     worker_path,
 )
 from renderer import __version__
-from renderer.errors import CappaError, SceneError
+from renderer.batch.plan import auto_jobs, shard_output
+from renderer.errors import CappaError
 from renderer.output.formats import MP4, check_output, default_output, format_of
 from renderer.scene.model import Output
 
@@ -131,11 +132,11 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
                 warn(f"{flag} {value}: ignored, only an MP4 output is H.264 (-o {path})")
     warn_unused_scheduler(executor, scheduler)
     if part is not None:
-        path = batch.shard_output(path, *part)
+        path = shard_output(path, *part)
     job = batch.Job(source, worker_path(path, executor), span, part, pass_name, device, resume)
     threads = None
     if jobs is None and not chunks:
-        jobs, threads = batch.auto_jobs(scene, job, executor)
+        jobs, threads = auto_jobs(scene, job, executor)
     jobs = jobs or 1
     if jobs > 1 or executor == "dask" or chunks:
         summary = batch.render_chunked(
@@ -171,24 +172,12 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
 @device_option
 def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output, pass_name, device):
     """Render one frame to a PNG."""
-    from renderer.frame.state import frame_state
-    from renderer.gl.context import create_context
-    from renderer.gl.renderer import Renderer
-    from renderer.output.commit import claim
-    from renderer.output.formats import FORMATS, PNG, check_not_inputs
-    from renderer.output.manifest import input_files
-    from renderer.output.sinks import write_png
+    from renderer.batch.still import write_still
 
     source, scene = load(scene_path, overrides, seed, size, fps, frames)
     t, k = pick_frame(scene, time_s, frame)
     path = Path(output)
-    if FORMATS.get(path.suffix.lower()) is not PNG:
-        raise SceneError(f"-o {output}: a still is a .png file")
-    check_not_inputs(path, path, [source.source, *input_files(scene)])
-    with claim(path):
-        renderer = Renderer(create_context(device), scene, pass_name)
-        pixels = renderer.render(frame_state(scene, t, k))
-        write_png(path, pixels, compress_level=6)
+    write_still(source, scene, t, k, path, pass_name, device)
     click.echo(f"wrote {path} ({scene.output.width}x{scene.output.height}, t={t:g}s)")
 
 
@@ -268,14 +257,12 @@ def info(as_json, device):
     """The GL context, the EGL devices and ffmpeg this machine gives cappa."""
     import imageio_ffmpeg
 
-    from renderer.gl.context import context_info, create_context, egl_devices
+    from renderer.batch.machine import egl_devices, gl_info
 
     report: dict = {"cappa": __version__}
     failure = None
     try:
-        ctx = create_context(device)
-        report["gl"] = context_info(ctx)
-        ctx.release()
+        report["gl"] = gl_info(device)
     except CappaError as exc:
         failure = exc
         report["gl"] = {"error": str(exc)}

@@ -12,12 +12,13 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 import pytest
+from PIL import Image
 
-from cli import batch
 from renderer.batch import jobs
-from renderer.batch.jobs import Job, SceneSource, select_frames
+from renderer.batch.jobs import Job, Result, SceneSource, select_frames
+from renderer.batch.plan import auto_jobs, plan_render, run_chunks
 from renderer.batch.variants import parse_axis, plan
-from renderer.errors import EncoderError, SceneError
+from renderer.errors import CappaError, EncoderError, SceneError
 from renderer.output import manifest
 from renderer.output.concat import count_frames
 from renderer.resources import DEFAULT_SCENE
@@ -369,7 +370,7 @@ def test_a_long_render_on_a_cpu_splits_itself_across_the_cores(ctx, tmp_path, mo
     summary = json.loads(result.stdout)
     scene = tiny("output.segment=32", "output.frames=64")
     monkeypatch.setattr(jobs, "context_for", lambda device: ctx)  # this GL, not a second context
-    expected, _ = batch.auto_jobs(scene, Job(SceneSource("", "test"), str(out)), "local")
+    expected, _ = auto_jobs(scene, Job(SceneSource("", "test"), str(out)), "local")
     assert summary.get("chunks", 1) == expected  # what auto_jobs picks on this machine
     assert summary["frames"] == 64 and len(decoded(out)) == 64
     assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4", "v.mp4.json"]
@@ -390,7 +391,7 @@ def test_auto_jobs_splits_only_long_splittable_renders_on_a_cpu(monkeypatch, ren
 
     def auto(frames: int, output="v.mp4", executor="local", segment=32):
         scene = tiny(f"output.frames={frames}", f"output.segment={segment}")
-        return batch.auto_jobs(scene, Job(SceneSource("", "test"), output), executor)
+        return auto_jobs(scene, Job(SceneSource("", "test"), output), executor)
 
     processes, threads = auto(300)
     if on_cpu:
@@ -414,3 +415,112 @@ def test_a_png_sequence_rendered_in_chunks_keeps_one_manifest_for_the_whole(tmp_
     record = json.loads((pattern.parent / "f_###.png.json").read_text())
     assert record["frames"] == {"first": 0, "last": 63, "count": 64} and record["complete"]
     assert len(record["timings"]["parts"]) == 2
+
+
+# --- the plan of a chunked render, in this process (renderer/batch/plan.py) ----------------------
+
+
+def chunk_plan(output: Path, *overrides: str, frame_range=None):
+    small = ["output.width=96", "output.height=54", "output.samples=1"]
+    source = SceneSource.from_path(DEFAULT_SCENE, [*small, *overrides])
+    job = Job(source, str(output), frame_range)
+    return plan_render(source.load(), job)
+
+
+def test_a_plan_splits_an_mp4_into_whole_segments_in_a_hidden_parts_folder(tmp_path):
+    plan = chunk_plan(tmp_path / "v.mp4", "output.frames=20", "output.segment=6")
+    assert plan.frames == range(20) and plan.align == 6
+    assert plan.parts_dir == tmp_path / ".v.mp4.parts"
+    assert plan.record_file == tmp_path / "v.mp4.json"
+    units = plan.units(3)
+    # Segments start at 0, 6, 12, 18; the last (18-19) is shorter than 3 frames, so joins 12-.
+    assert [u.frame_range for u in units] == [(0, 5), (6, 11), (12, 19)]
+    assert [Path(u.output).name for u in units] == [
+        "part-0000000-0000005.mp4",
+        "part-0000006-0000011.mp4",
+        "part-0000012-0000019.mp4",
+    ]  # frame order is the join order
+    assert {Path(u.output).parent for u in units} == {plan.parts_dir}
+    assert [u.label for u in units] == ["chunk 1/3", "chunk 2/3", "chunk 3/3"]
+    assert len(plan.units(50)) == 3  # never more chunks than segments
+    assert not plan.parts_dir.exists()  # planning touches no file
+
+
+def test_a_plan_of_a_sequence_writes_into_the_pattern_and_names_its_range(tmp_path):
+    pattern = tmp_path / "f_####.png"
+    plan = chunk_plan(pattern, "output.frames=30", frame_range=(10, 29))
+    assert plan.frames == range(10, 30) and plan.align == 1
+    assert plan.record_file == tmp_path / "f_####.png.10-29.json"
+    units = plan.units(4)
+    assert [u.frame_range for u in units] == [(10, 14), (15, 19), (20, 24), (25, 29)]
+    assert {u.output for u in units} == {str(pattern)}
+
+
+def test_a_plan_refuses_a_gif_and_an_output_that_is_an_input(tmp_path):
+    with pytest.raises(SceneError, match="a GIF cannot be split into chunks"):
+        chunk_plan(tmp_path / "a.gif")
+    texture = tmp_path / "t_7.png"
+    Image.new("RGB", (8, 8), (90, 80, 70)).save(texture)
+    with pytest.raises(SceneError, match=r"t_#\.png: would overwrite the input .*t_7\.png"):
+        chunk_plan(tmp_path / "t_#.png", f"terrain.textures=[{texture},{texture}]")
+
+
+def test_chunks_of_a_sequence_leave_one_merged_manifest_and_every_frame(ctx, tmp_path):
+    pattern = tmp_path / "f_##.png"
+    plan = chunk_plan(pattern, "output.frames=6")
+    units, results = run_chunks(plan, workers=1, chunks=3)  # one after another, here
+    assert [r.status for r in results] == ["ok"] * 3 and len(units) == 3
+    names = {p.name for p in tmp_path.iterdir()}
+    # the chunks' own manifests (f_##.png.0-1.json, …) are gone, merged into the whole's
+    assert names == {*(f"f_{k:02d}.png" for k in range(6)), "f_##.png.json"}
+    record = manifest.read(tmp_path / "f_##.png.json")
+    assert record["complete"] and record["frames"]["count"] == 6
+
+
+def test_chunks_of_an_mp4_join_into_the_one_process_bytes_and_drop_the_parts(ctx, tmp_path):
+    plan = chunk_plan(tmp_path / "v.mp4", "output.frames=9", "output.segment=3")
+    units, results = run_chunks(plan, workers=1, chunks=3)
+    assert [u.frame_range for u in units] == [(0, 2), (3, 5), (6, 8)]
+    assert not plan.parts_dir.exists()
+    whole = chunk_plan(tmp_path / "w.mp4", "output.frames=9", "output.segment=3")
+    run_chunks(whole, workers=1, chunks=1)
+    assert sha256(tmp_path / "v.mp4") == sha256(tmp_path / "w.mp4")
+    assert count_frames(tmp_path / "v.mp4") == 9
+
+
+def test_a_failed_chunk_is_the_renders_failure_and_nothing_is_joined(tmp_path):
+    plan = chunk_plan(tmp_path / "v.mp4", "output.frames=9", "output.segment=3")
+    units = plan.units(3)
+    results = [Result(u.label, u.output, "ok", frames=3) for u in units]
+    results[1] = Result(units[1].label, units[1].output, "failed", error="disk full", exit_code=1)
+    with pytest.raises(CappaError, match="chunk 2/3: disk full") as error:
+        plan.finish(units, results)
+    assert error.value.exit_code == 1 and not (tmp_path / "v.mp4").exists()
+
+
+@pytest.mark.parametrize(
+    "renderer,cores,frames,output,expected",
+    [
+        ("llvmpipe (LLVM 15.0.6, 256 bits)", 2, 300, "v.mp4", (2, 1)),
+        ("llvmpipe (LLVM 15.0.6, 256 bits)", 16, 300, "v.mp4", (4, 4)),
+        ("llvmpipe (LLVM 15.0.6, 256 bits)", 1, 300, "v.mp4", (1, None)),  # one core
+        ("llvmpipe (LLVM 15.0.6, 256 bits)", 2, 59, "v.mp4", (1, None)),  # too short
+        ("llvmpipe (LLVM 15.0.6, 256 bits)", 2, 300, "v.gif", (1, None)),  # no lossless join
+        ("llvmpipe (LLVM 15.0.6, 256 bits)", 4, 90, "v.mp4", (2, 2)),  # 2 segments: 2 chunks
+        ("llvmpipe (LLVM 15.0.6, 256 bits)", 4, 120, "f_###.png", (4, 1)),  # 30 frames each
+        ("NVIDIA H100 80GB HBM3/PCIe/SSE2", 16, 300, "v.mp4", (1, None)),  # a GPU
+    ],
+)
+def test_auto_jobs_by_renderer_cores_and_clip(renderer, cores, frames, output, expected):
+    source = SceneSource.from_path(DEFAULT_SCENE, [f"output.frames={frames}"])
+    job = Job(source, output)
+    asked = []
+
+    def gl_renderer() -> str:
+        asked.append(True)
+        return renderer
+
+    assert auto_jobs(source.load(), job, "local", cores, gl_renderer) == expected
+    assert auto_jobs(source.load(), job, "dask", cores, gl_renderer) == (1, None)
+    # the GL (a context to make) is asked only when nothing else has decided
+    assert bool(asked) == (cores >= 2 and frames >= 60 and output != "v.gif")

@@ -54,3 +54,11 @@ def test_the_check_sees_a_backward_import(tmp_path):
     bad = tmp_path / "m.py"
     bad.write_text("from renderer.batch.jobs import Job\nimport renderer.gl.context\n")
     assert imported_rooms(bad) == {"batch", "gl"}
+
+
+def test_the_cli_parses_calls_and_reports_and_never_touches_the_gl_itself():
+    """Batch planning, stills and the GL report live in renderer/: cli/ imports no renderer.gl."""
+    cli = ROOT.parent / "cli"
+    wrong = [p.name for p in cli.glob("*.py") if "gl" in imported_rooms(p)]
+    assert not wrong, wrong
+    assert imported_rooms(cli / "batch.py") >= {"batch"}  # the check sees cli's imports at all

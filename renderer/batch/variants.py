@@ -11,10 +11,12 @@ import itertools
 import math
 import re
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from renderer.batch.jobs import SceneSource
 from renderer.errors import CappaError, SceneError
+from renderer.output.formats import check_distinct, inside, resolve_output, template_folder
 from renderer.scene.load import load_yaml
 from renderer.scene.model import Scene
 
@@ -197,3 +199,22 @@ def _plain(value: Any) -> str:
     if isinstance(value, (list, tuple)):
         return "-".join(_plain(v) for v in value)
     return str(value)
+
+
+def total_frames(scene: Scene, planned: list[Variant], axes: tuple[str, ...]) -> int:
+    """Frames all variants render together (each loads again only if the sweep varies them)."""
+    if any(axis.partition("=")[0].strip() == "output.frames" for axis in axes):
+        return sum(v.source.load().output.frames for v in planned)
+    return scene.output.frames * len(planned)
+
+
+def check_outputs(planned: list[Variant], template: str, contact_sheet: str | None) -> None:
+    """Every variant's output stays in the template's folder, and no two outputs (or a variant
+    and the contact sheet) are one file, even where case does not count."""
+    base = template_folder(template)
+    for v in planned:
+        inside(v.output, base, f"variant {v.index} ({v.label})")
+    outputs = [(f"variant {v.index} ({v.label})", resolve_output(v.output)) for v in planned]
+    if contact_sheet:
+        outputs.append(("--contact-sheet", Path(contact_sheet)))
+    check_distinct(outputs)

@@ -1,0 +1,201 @@
+"""A chunked render as a plan of work units: `render --jobs N`, `--chunks K` and `--executor dask`.
+
+`plan_render` works out, touching no file, what the CLI asked for: the output and its format, the
+frames, the manifest of the whole, and the hidden `.NAME.parts/` folder where finished MP4 chunks
+wait for their join. `ChunkPlan.units(k)` splits the frames into k contiguous chunks of whole
+segments, one Job each, in frame order (the join order). `run_chunks` claims the output, runs the
+units on an executor, and joins the parts (MP4, losslessly) or merges the chunks' manifests (a PNG
+sequence); finished parts stay until the join succeeds, so `--resume` reuses them.
+`auto_jobs` picks the local process count for `--jobs auto`.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from renderer.batch.executors import OnFrames, OnResult, dask_client, run_dask, run_local
+from renderer.batch.jobs import Job, Result, select_frames, split
+from renderer.errors import CappaError, SceneError
+from renderer.output import manifest
+from renderer.output.commit import claim
+from renderer.output.concat import join_parts
+from renderer.output.formats import (
+    Format,
+    check_not_inputs,
+    format_of,
+    manifest_path,
+    resolve_output,
+)
+from renderer.scene.model import Scene
+
+MIN_FRAMES_PER_PROCESS = 30  # below this, starting another render process costs more than it gives
+
+
+@dataclass(frozen=True)
+class ChunkPlan:
+    job: Job  # the whole render as the CLI asked for it
+    output: Path  # resolved: a file, or a PNG sequence's pattern
+    kind: Format
+    frames: range
+    total: int  # the clip's frame count (a sequence's manifest names its range by it)
+    align: int  # chunks are whole units of this many frames (an MP4's segments)
+
+    @property
+    def record_file(self) -> Path:
+        """The manifest of the whole render."""
+        return manifest_path(self.output, self.frames, self.total)
+
+    @property
+    def parts_dir(self) -> Path:
+        return self.output.with_name(f".{self.output.name}.parts")
+
+    def units(self, count: int) -> list[Job]:
+        """`count` contiguous chunks of whole units (fewer if there are fewer units), in frame
+        order: an MP4's into the parts folder, a sequence's into the pattern itself."""
+        spans = split(self.frames, count, self.align)
+        return [
+            Job(self.job.scene, self._part(span), (span[0], span[-1]), None, self.job.pass_name,
+                self.job.device, self.job.resume, f"chunk {n}/{len(spans)}")
+            for n, span in enumerate(spans, start=1)
+        ]  # fmt: skip
+
+    def _part(self, span: range) -> str:
+        if not self.kind.joinable:
+            return str(self.output)
+        return str(self.parts_dir / f"part-{span[0]:07d}-{span[-1]:07d}{self.kind.suffix}")
+
+    def finish(self, units: list[Job], results: list[Result]) -> None:
+        """After every unit ran: the first failure is the render's; else join the MP4 parts in
+        frame order (then drop the parts folder), or leave one manifest for a whole sequence."""
+        failed = [r for r in results if r.status == "failed"]
+        if failed:
+            worst = failed[0]
+            error = CappaError(f"{worst.label or worst.output}: {worst.error}")
+            error.exit_code = worst.exit_code or 1
+            raise error
+        if self.kind.joinable:
+            join_parts([Path(u.output) for u in units], self.output)
+            shutil.rmtree(self.parts_dir, ignore_errors=True)
+        else:
+            self._merge_manifests(units)
+
+    def _merge_manifests(self, units: list[Job]) -> None:
+        """Chunks of a sequence each wrote PATTERN.A-B.json; leave one manifest for the whole."""
+        files = [
+            manifest_path(self.output, range(u.frame_range[0], u.frame_range[1] + 1), self.total)
+            for u in units
+        ]
+        records = [manifest.read(f) for f in files]
+        if not all(records):
+            return
+        target = self.record_file
+        manifest.write(target, manifest.merge(records, self.output))
+        for f in files:
+            if f != target:
+                f.unlink(missing_ok=True)
+
+
+def plan_render(scene: Scene, job: Job) -> ChunkPlan:
+    """What a chunked render of `job` covers; refused here if its output cannot be split or would
+    replace one of its inputs."""
+    output = resolve_output(Path(job.output))
+    kind = format_of(output)
+    if not kind.splittable:
+        raise SceneError(f"-o {output}: a {kind.name.upper()} cannot be split into chunks")
+    total, align = scene.output.frames, kind.segment(scene.output.segment)
+    frames = select_frames(total, job.frame_range, job.shard, align)
+    plan = ChunkPlan(job, output, kind, frames, total, align)
+    check_not_inputs(output, plan.record_file, [job.scene.source, *manifest.input_files(scene)])
+    return plan
+
+
+def run_chunks(
+    plan: ChunkPlan,
+    workers: int,
+    executor: str = "local",
+    scheduler: str | None = None,
+    chunks: int | None = None,
+    on_result: OnResult | None = None,
+    on_frames: OnFrames | None = None,
+    render_threads: int | None = None,
+) -> tuple[list[Job], list[Result]]:
+    """Claim the output, run the plan's units (`chunks` of them, else one per worker: local
+    processes or a Dask cluster's threads) and finish it. Returns the units and their results."""
+    output, record_file = plan.output, plan.record_file
+    with claim(
+        record_file if plan.kind.sequence else output, stale=[output.name, record_file.name]
+    ):
+        client = dask_client(scheduler) if executor == "dask" else None
+        try:
+            if client:
+                workers = sum(client.nthreads().values())
+            units = plan.units(chunks or workers)
+            if client:
+                results = run_dask(units, client, on_result=on_result)
+            else:
+                results = run_local(units, workers, False, on_result, on_frames, render_threads)
+        finally:
+            if client:
+                client.close()
+            try:
+                plan.parts_dir.rmdir()  # only if no finished part is left for --resume
+            except OSError:
+                pass
+        plan.finish(units, results)
+    return units, results
+
+
+def auto_jobs(
+    scene: Scene,
+    job: Job,
+    executor: str,
+    cores: int | None = None,
+    gl_renderer: Callable[[], str] | None = None,
+) -> tuple[int, int | None]:
+    """(processes, llvmpipe threads each) for `--jobs auto`. `cores`: default os.cpu_count();
+    `gl_renderer`: the GL's renderer string, asked only when it decides (it makes a context).
+
+    On a CPU, llvmpipe runs each frame's vertex work on one thread and only its rasterization on
+    all, so one process leaves cores idle: two single-threaded processes on 2 cores render about
+    1.2× as fast (benchmarks/README.md). A GPU, a GIF (no lossless join) or a short clip (each
+    process costs about a second to start) renders in this process.
+    """
+    cores = cores if cores is not None else os.cpu_count() or 1
+    kind = format_of(resolve_output(Path(job.output)))
+    align = kind.segment(scene.output.segment)
+    frames = select_frames(scene.output.frames, job.frame_range, job.shard, align)
+    if executor != "local" or cores < 2 or not kind.splittable:
+        return 1, None
+    if len(frames) < 2 * MIN_FRAMES_PER_PROCESS:
+        return 1, None
+    name = gl_renderer() if gl_renderer else gl_renderer_name(job.device)
+    if "llvmpipe" not in name.lower():
+        return 1, None
+    processes = min(cores, 4, len(frames) // MIN_FRAMES_PER_PROCESS)
+    processes = len(split(frames, processes, align))  # no more than there are whole segments
+    # Chunks are whole segments: fewer processes where one would get most of the frames anyway.
+    while processes > 1 and max(map(len, split(frames, processes, align))) > 0.75 * len(frames):
+        processes -= 1
+    return processes, (max(1, cores // processes) if processes > 1 else None)
+
+
+def gl_renderer_name(device: int | None) -> str:
+    """The GL renderer on `device`; the context is kept for the render that follows here."""
+    from renderer.batch.jobs import context_for
+    from renderer.gl.context import context_info
+
+    return context_info(context_for(device))["renderer"]
+
+
+def shard_output(path: Path, i: int, n: int) -> Path:
+    """A video shard gets its own file: `{shard}` in the name, else NAME.partIofN.mp4. Sequence
+    shards write into the same numbered pattern as a full run."""
+    width = len(str(n))
+    name = path.name.replace("{shard}", f"{i:0{width}d}").replace("{shards}", str(n))
+    if name != path.name or format_of(resolve_output(path)).sequence:
+        return path.with_name(name)
+    return path.with_name(f"{path.stem}.part{i:0{width}d}of{n}{path.suffix}")
