@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from renderer.output.formats import FORMATS
 from renderer.resources import DEFAULT_SCENE
 from tests.conftest import SMALL, _command, _env, cappa
 
@@ -203,7 +204,9 @@ def _limit_file_size(size: int):
     return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
 
 
-@pytest.mark.parametrize("output", ["v.mp4", "a.gif", "f/f_##.png"])
+@pytest.mark.parametrize(
+    "output", [f"f/f_##{f.suffix}" if f.sequence else f"v{f.suffix}" for f in FORMATS.values()]
+)
 def test_a_file_size_limit_is_one_line_naming_the_output_and_keeps_the_earlier_one(
     tmp_path, output
 ):

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from renderer.errors import EncoderError, SceneError
-from renderer.output.formats import open_sink
-from renderer.output.sinks import GifSink, Mp4Sink, PngSequence
+from renderer.output.formats import FORMATS, open_sink
+from renderer.output.sinks import Mp4Sink, PngSequence
 
 
 def frames(n: int, w: int = 64, h: int = 48):
@@ -60,12 +60,19 @@ def test_mp4_needs_even_dimensions(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
-def test_gif_is_written(tmp_path):
-    sink = GifSink(tmp_path / "a.gif", 64, 48, 10)
+@pytest.mark.parametrize("kind", FORMATS.values(), ids=lambda f: f.name)
+def test_every_format_writes_every_frame_readable_and_leaves_no_temporary(tmp_path, kind):
+    path = tmp_path / (f"f_##{kind.suffix}" if kind.sequence else f"a{kind.suffix}")
+    sink = open_sink(path, 64, 48, 10, 23, "ultrafast", (0,))
     for i, f in frames(4):
         sink.write(i, f)
     sink.close()
-    assert len(list(iio.imiter(tmp_path / "a.gif"))) == 4
+    files = sorted(tmp_path.iterdir())
+    decoded = [frame for p in files for frame in iio.imiter(p)]
+    assert len(decoded) == 4 and decoded[0].shape[:2] == (48, 64)
+    assert [p.name for p in files] == (
+        [f"f_{k:02d}{kind.suffix}" for k in range(4)] if kind.sequence else [path.name]
+    )
 
 
 def test_abort_keeps_an_earlier_good_file_and_leaves_no_temp(tmp_path):
@@ -278,7 +285,7 @@ def test_a_malformed_manifest_is_no_manifest(tmp_path, text):
 def test_every_format_is_one_entry_that_the_rest_reads(tmp_path):
     from renderer.output.formats import FORMATS, format_of, manifest_path, resolve_output
 
-    assert set(FORMATS) == {".mp4", ".gif", ".png"}
+    assert all(suffix == f.suffix for suffix, f in FORMATS.items())
     assert format_of("a/B.MP4").joinable and not format_of("x.gif").splittable
     assert format_of(resolve_output(tmp_path)).sequence
     pattern = tmp_path / "f_##.png"

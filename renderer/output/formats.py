@@ -2,7 +2,8 @@
 
 A format is one entry in FORMATS: its suffix, whether it is one file or a sequence of frame files,
 whether parts of it join losslessly (so a render may be split into chunks joined afterwards),
-whether it can be split at all, its encoder, and how to open a sink for it. Where outputs may go
+whether it can be split at all, its encoder, and how to open a sink for it (a file that ffmpeg
+encodes needs only its codec arguments and container: `EncodedFile`). Where outputs may go
 is decided here too: names from a scene are file names, never paths; an output never replaces an
 input; two outputs of one batch never share a file, even on a case-insensitive file system.
 """
@@ -19,8 +20,8 @@ from pathlib import Path
 from renderer.errors import SceneError
 from renderer.output.sinks import (
     PNG_COMPRESSION,
+    EncodedFile,
     FrameSink,
-    GifSink,
     Mp4Sink,
     PngSequence,
     frame_name,
@@ -48,9 +49,12 @@ MP4 = Format(
     even_sizes=True,  # H.264 in yuv420p: chroma is sampled in 2x2 blocks
     open=lambda path, w, h, fps, crf, preset, starts: Mp4Sink(path, w, h, fps, crf, preset, starts),
 )  # fmt: skip
+GIF_PALETTE = "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer"
 GIF = Format(
     "gif", ".gif", sequence=False, joinable=False, splittable=False, encoder="gif",
-    open=lambda path, w, h, fps, crf, preset, starts: GifSink(path, w, h, fps),
+    open=lambda path, w, h, fps, crf, preset, starts: EncodedFile(
+        path, w, h, fps, ["-vf", GIF_PALETTE, "-loop", "0"], "gif"  # one palette for the clip
+    ),
 )  # fmt: skip
 PNG = Format(
     "png", ".png", sequence=True, joinable=False, splittable=True, encoder="png (zlib)",

@@ -160,17 +160,16 @@ class _Encoder:
         self.log.close()
 
 
-class GifSink(FrameSink):
-    """An animated GIF with one palette made for the whole clip."""
+class EncodedFile(FrameSink):
+    """One file that one ffmpeg process encodes (`codec_args`, `container`) from every frame in
+    order, into a temporary name beside `path`: a GIF, or any format without segments."""
 
-    def __init__(self, path: Path, width: int, height: int, fps: float):
+    def __init__(self, path: Path, width: int, height: int, fps: float, codec_args: list[str],
+                 container: str):  # fmt: skip
         self.path = path
         self.temp = temporary_beside(path)
-        palette = "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer"
         try:
-            self.encoder = _Encoder(
-                self.temp, path, width, height, fps, ["-vf", palette, "-loop", "0"], "gif"
-            )
+            self.encoder = _Encoder(self.temp, path, width, height, fps, codec_args, container)
         except BaseException:
             self.temp.unlink(missing_ok=True)
             raise
