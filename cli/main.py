@@ -31,7 +31,7 @@ from cli.options import (
 from renderer import __version__
 from renderer.batch.plan import auto_jobs, shard_output
 from renderer.errors import CappaError
-from renderer.output.formats import MP4, check_output, default_output, format_of
+from renderer.output.formats import FORMATS, MP4, check_output, default_output, format_of
 from renderer.scene.model import Output
 
 
@@ -84,7 +84,10 @@ def main():
     "-o",
     "--output",
     type=click.Path(),
-    help="out.mp4, out.gif, frames/f_####.png or a folder; default out/<scene name>.mp4",
+    help=", ".join(
+        f"frames/f_####{f.suffix}" if f.sequence else f"out{f.suffix}" for f in FORMATS.values()
+    )
+    + " or a folder; default out/<scene name>.mp4",  # fmt: skip
 )
 @click.option(
     "--frame-range",

@@ -143,6 +143,11 @@ def test_help_is_h_too_and_shows_the_defaults():
     assert "[default: output.crf, 20]" in text and "[default: output.preset, veryfast]" in text
     assert "--jobs N|auto" in text and "[default: auto]" in text
     assert "[default: beauty]" in text
+    from renderer.output.formats import FORMATS
+
+    assert all(f"####{f.suffix}" in text or f"out{f.suffix}" in text for f in FORMATS.values())
+    passes = "beauty, the picture; sun-only, the sun's light alone"
+    assert passes in text  # the pass list's own words
 
 
 def test_jobs_takes_a_count_or_auto(tmp_path):
