@@ -2,7 +2,8 @@
 #   make render   set up .venv (and Mesa's EGL if missing), render scenes/cappadocia.yaml to out/
 #   make test     the whole test suite (CPU tier and GL tier on EGL)
 # `make setup` installs what rendering needs; `make dev` adds the test and lint tools (pytest,
-# ruff, imageio, dask's distributed), which test, lint and bench install by themselves.
+# ruff, mypy, imageio, dask's distributed), which test, lint and bench install by themselves.
+# `make lint` is ruff and the type check (`make typecheck`: mypy, configured in pyproject.toml).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -10,7 +11,7 @@ STAMP := $(VENV)/.installed
 DEV_STAMP := $(VENV)/.installed-dev
 APT_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
 
-.PHONY: setup dev render test lint docs bench assets goldens clean
+.PHONY: setup dev render test lint typecheck docs bench assets goldens clean
 
 setup: $(STAMP)
 
@@ -33,8 +34,11 @@ render: $(STAMP)
 test: $(DEV_STAMP)
 	$(BIN)/python -m pytest -q
 
-lint: $(DEV_STAMP)
+lint: typecheck
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .
+
+typecheck: $(DEV_STAMP)
+	$(BIN)/mypy
 
 docs: $(STAMP)
 	$(BIN)/python docs/make_docs.py

@@ -88,6 +88,7 @@ def pick_frame(scene, time_s: float | None, frame: int | None) -> tuple[float, i
         if not 0 <= frame <= MAX_FRAMES:
             raise SceneError(f"--frame {frame}: frames are numbered from 0 to {MAX_FRAMES}")
         return check_time(scene.frame_time(frame), f"--frame {frame}"), frame
+    assert time_s is not None  # neither given was made frame 0 above
     return check_time(time_s, f"--time {time_s}"), None
 
 

@@ -1,5 +1,10 @@
 """One error hierarchy; every message names where the problem is."""
 
+from __future__ import annotations
+
+from types import FrameType
+from typing import NoReturn
+
 
 class CappaError(Exception):
     """Base of every error cappa reports to a user (printed without a traceback)."""
@@ -40,7 +45,7 @@ class Interrupted(KeyboardInterrupt):
     exit_code = 130
 
 
-def raise_interrupted(signum, _frame):
+def raise_interrupted(signum: int, _frame: FrameType | None) -> NoReturn:
     """A signal handler: SIGTERM (or any) stops the work like Ctrl-C does."""
     import signal
 

@@ -45,9 +45,10 @@ def run_local(
         before = 0
         for i, job in enumerate(jobs):
             count = None if on_frames is None else (lambda done, b=before: on_frames(b + done))
-            if settle(i, run_job(job, in_worker=False, on_frame=count)):
+            result = run_job(job, in_worker=False, on_frame=count)
+            if settle(i, result):
                 break
-            before += results[i].frames
+            before += result.frames
         return [r or cancelled(j) for r, j in zip(results, jobs, strict=True)]
 
     spawn = multiprocessing.get_context("spawn")

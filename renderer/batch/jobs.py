@@ -294,8 +294,10 @@ def _die_with(parent: int) -> None:
 
 
 def _count_frame(_done: int) -> None:
-    with _frames_done.get_lock():
-        _frames_done.value += 1
+    counter = _frames_done
+    assert counter is not None, "set by worker_init"
+    with counter.get_lock():
+        counter.value += 1
 
 
 def _stop(signum, _frame) -> None:

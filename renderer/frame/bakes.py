@@ -162,7 +162,7 @@ def sky_visibility(field: HeightField) -> np.ndarray:
     return (total / OCCLUSION_DIRECTIONS).astype(np.float32)
 
 
-def _cache_path(key: bytes) -> Path | None:
+def _cache_path(key: bytes) -> Path:
     """Where a bake is kept between runs: $CAPPA_CACHE, else the user's cache folder; keyed by
     the heights, the sun and this module's own source (a changed bake never reads an old one)."""
     root = os.environ.get("CAPPA_CACHE") or os.path.join(

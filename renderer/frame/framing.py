@@ -23,6 +23,7 @@ from renderer.scene.model import Scene
 
 def scene_camera(scene: Scene, aspect: float) -> CameraState:
     c = scene.camera
+    assert c is not None, "scene_camera is for a scene that sets its camera"
     far = 2.5 * (scene.sun.distance + float(np.linalg.norm(np.subtract(c.position, c.target))))
     return make_camera(c.position, c.target, c.fov, aspect, far)
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,7 @@ def sphere(longitudes: int = 48, latitudes: int = 32) -> Mesh:
     return Mesh(vertices, indices, ("in_position:3", "in_uv:2"))
 
 
-def box(start: np.ndarray, end: np.ndarray, width: float, depth: float | None = None) -> np.ndarray:
+def box(start: ArrayLike, end: ArrayLike, width: float, depth: float | None = None) -> np.ndarray:
     """Triangles of a box whose axis runs from `start` to `end`: rows of position, normal, uv."""
     start, end = np.asarray(start, float), np.asarray(end, float)
     axis = end - start

@@ -15,8 +15,9 @@ from __future__ import annotations
 import colorsys
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar, NamedTuple, Protocol, TypeVar
+from typing import Any, ClassVar, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 
@@ -50,12 +51,13 @@ class WaypointPath:
         n = len(self.points)
         p0, p1, p2, p3 = (self.points[(k + j) % n] for j in (-1, 0, 1, 2))
         u2, u3 = u * u, u * u * u
-        return 0.5 * (
+        position: np.ndarray = 0.5 * (
             2 * p1
             + (-p0 + p2) * u
             + (2 * p0 - 5 * p1 + 4 * p2 - p3) * u2
             + (-p0 + 3 * p1 - 3 * p2 + p3) * u3
         )
+        return position
 
 
 class PhysicsTrack:
@@ -97,17 +99,17 @@ class PhysicsTrack:
         first = tuple(float(v) for v in np.concatenate([start, np.zeros(3)]))
         self._checkpoints: list[tuple[float, ...]] = [first]  # state at step j * CHECKPOINT_STEPS
         self._last = (0, first)  # the last step reached and its state
-        self._heights = memoryview(np.ascontiguousarray(field.heights, dtype=np.float32).ravel())
+        self._heights = np.ascontiguousarray(field.heights, dtype=np.float32).ravel().data
         self.steps_taken = 0  # integration steps done so far (seeking cost, for tests)
 
-    def wind(self, t):
+    def wind(self, t: float | np.ndarray) -> np.ndarray:
         """The wind at t (a scalar) or at each of the times t (an array): (..., 3)."""
         t = np.asarray(t, dtype=np.float64)[..., None, None]
         waves = self.wind_weight * np.sin(2 * np.pi * self.wind_freq * t + self.wind_phase)
         w = self.params.wind * waves.sum(axis=-1)
         return np.stack([w[..., 0], np.zeros_like(w[..., 0]), w[..., 1]], axis=-1)
 
-    def burner(self, t):
+    def burner(self, t: float | np.ndarray) -> np.ndarray:
         """The burners' extra lift at t (a scalar) or at each of the times t (an array)."""
         t = np.asarray(t, dtype=np.float64)
         lift = np.zeros_like(t)
@@ -119,7 +121,7 @@ class PhysicsTrack:
         """The lowest the balloon may fly above (x, z): field.world_height in plain floats."""
         return self._floor_at()(x, z)
 
-    def _floor_at(self):
+    def _floor_at(self) -> Callable[[float, float], float]:
         f, h, clearance = self.field, self._heights, float(self.floor_clearance)
         size, scale, dim, last, inner = f.size, f.size * f.y_offset, f.dim, f.dim - 1, f.dim - 2
         floor_ = math.floor
@@ -201,7 +203,8 @@ class PhysicsTrack:
         k = int(np.floor(step))
         a = np.array(self._state_at_step(k))
         b = np.array(self._state_at_step(k + 1))
-        return a + (b - a) * (step - k)
+        state: np.ndarray = a + (b - a) * (step - k)
+        return state
 
 
 # --- each balloon's own draws --------------------------------------------------------------------
@@ -234,7 +237,7 @@ class BalloonDraws(NamedTuple):
         return cls(*np.array(rows).reshape(count, width).T)
 
 
-def _lerp(bounds: tuple[float, float], u) -> np.ndarray:
+def _lerp(bounds: tuple[float, float], u: float | np.ndarray) -> np.ndarray:
     return bounds[0] + (bounds[1] - bounds[0]) * np.asarray(u)
 
 
@@ -285,7 +288,7 @@ class Motion(Protocol):
         """Balloon `index`'s whole path, not its position now: the camera depends on no time."""
         ...
 
-    def describe(self, index: int) -> dict | None:
+    def describe(self, index: int) -> dict[str, Any] | None:
         """What `cappa state` shows of balloon `index`'s motion beyond its position, if anything."""
         ...
 
@@ -331,7 +334,7 @@ class CircleMotion(Motion):
         )
         return Extent(ring, self.bob.amplitude[k])
 
-    def describe(self, index: int) -> dict:
+    def describe(self, index: int) -> dict[str, Any]:
         k, (cx, cz) = self._row[index], self.center
         return {
             "center": [round(float(x), 6) for x in (cx, self.height[k], cz)],
@@ -484,11 +487,15 @@ def _light_colors(scene: Scene, pick: np.ndarray) -> np.ndarray:
     light = scene.balloons.light
     if light.colors is not None:
         palette = np.asarray(light.colors, dtype=np.float64)
-        return palette[np.minimum((pick * len(palette)).astype(int), len(palette) - 1)]
+        picked: np.ndarray = palette[
+            np.minimum((pick * len(palette)).astype(int), len(palette) - 1)
+        ]
+        return picked
     colors = []
     for i in range(len(pick)):
         hue, s, v = np.random.default_rng([scene.seed, STREAM_LIGHT, i]).uniform(0, 1, 3)
-        colors.append(colorsys.hsv_to_rgb(hue, _lerp(light.saturation, s), _lerp(light.value, v)))
+        saturation, value = float(_lerp(light.saturation, s)), float(_lerp(light.value, v))
+        colors.append(colorsys.hsv_to_rgb(hue, saturation, value))
     return np.array(colors, dtype=np.float64).reshape(-1, 3)
 
 

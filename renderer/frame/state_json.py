@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from typing import Any
+
 import numpy as np
 
 from renderer.frame.motion import fleet
@@ -9,11 +12,11 @@ from renderer.frame.state import FrameState
 from renderer.scene.model import Scene
 
 
-def _v(a) -> list[float]:
+def _v(a: Iterable[float]) -> list[float]:
     return [round(float(x), 6) for x in a]
 
 
-def state_to_dict(scene: Scene, state: FrameState) -> dict:
+def state_to_dict(scene: Scene, state: FrameState) -> dict[str, Any]:
     f = fleet(scene)
     balloons = []
     for i, kind in enumerate(state.kinds):

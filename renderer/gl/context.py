@@ -5,6 +5,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import os
+from typing import Any
 
 import moderngl
 
@@ -19,7 +20,7 @@ _EGL_FIX = (
 
 def create_context(device: int | None = None) -> moderngl.Context:
     """A headless OpenGL ≥ 4.3 core context; `device` picks an EGL device by index."""
-    kwargs = {"standalone": True, "backend": "egl", "require": REQUIRED_GL}
+    kwargs: dict[str, Any] = {"standalone": True, "backend": "egl", "require": REQUIRED_GL}
     if device is not None:
         kwargs["device_index"] = device
     try:
@@ -72,7 +73,7 @@ def egl_devices() -> list[dict]:
         describe = ctypes.CFUNCTYPE(ctypes.c_char_p, ctypes.c_void_p, ctypes.c_int)(string_ptr)
     devices = []
     for index in range(count.value):
-        entry = {"index": index}
+        entry: dict[str, Any] = {"index": index}
         if describe:
             extensions = describe(handles[index], 0x3055) or b""  # EGL_EXTENSIONS
             entry["extensions"] = extensions.decode().split()

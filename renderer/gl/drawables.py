@@ -44,7 +44,8 @@ class Frame:
 
 
 class Drawable(Protocol):
-    programs: tuple[moderngl.Program, ...]
+    @property
+    def programs(self) -> tuple[moderngl.Program, ...]: ...
 
     def draw(self, frame: Frame) -> None: ...
 

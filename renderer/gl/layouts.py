@@ -9,6 +9,8 @@ the renderer is built, not a silently garbled mesh.
 
 from __future__ import annotations
 
+import typing
+
 import moderngl
 import numpy as np
 
@@ -57,7 +59,7 @@ def vertex_format(
         if name not in program:
             parts.append(f"{count}x4")
             continue
-        width = program[name].dimension
+        width = typing.cast(moderngl.Attribute, program[name]).dimension
         if width != count:
             raise ShaderError(
                 f"attribute {name}: the buffer has {count} floats, GLSL reads {width}"

@@ -8,7 +8,8 @@ The constants Python and GLSL share are written once, here, and prepended to eve
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+import typing
+from collections.abc import Iterable, Mapping
 
 import moderngl
 
@@ -33,7 +34,7 @@ _ERROR_AT = re.compile(r"\b0:(\d+)\(\d+\)|\b0\((\d+)\)")
 class Source:
     """One shader stage's text, and where each of its lines came from."""
 
-    def __init__(self, name: str, defines: dict[str, object] | None = None):
+    def __init__(self, name: str, defines: Mapping[str, object] | None = None):
         self.origin: list[tuple[str, int]] = [(_GENERATED, 0)]
         lines = [VERSION]
         for key, value in {**SHARED_DEFINES, **(defines or {})}.items():
@@ -78,14 +79,15 @@ def build_program(
     ctx: moderngl.Context,
     vertex: str,
     fragment: str | None = None,
-    defines: dict[str, object] | None = None,
+    defines: Mapping[str, object] | None = None,
     varyings: tuple[str, ...] = (),
 ) -> moderngl.Program:
     stages = {"vertex_shader": Source(vertex, defines)}
     if fragment:
         stages["fragment_shader"] = Source(fragment, defines)
     try:
-        return ctx.program(**{k: s.text for k, s in stages.items()}, varyings=varyings)
+        texts = {k: s.text for k, s in stages.items()}
+        return ctx.program(**texts, varyings=varyings)  # type: ignore[arg-type]  # shader texts
     except moderngl.Error as exc:
         message = str(exc)
         for source in stages.values():
@@ -95,7 +97,7 @@ def build_program(
         ) from None
 
 
-def set_uniforms(programs: Iterable[moderngl.Program], values: dict[str, object]) -> None:
+def set_uniforms(programs: Iterable[moderngl.Program], values: Mapping[str, object]) -> None:
     """Set each value in every program that uses it. A name that no program uses is an error: a
     misspelt or optimised-away uniform would otherwise leave the shader's value at 0 unnoticed."""
     programs = tuple(programs)
@@ -106,7 +108,8 @@ def set_uniforms(programs: Iterable[moderngl.Program], values: dict[str, object]
                 f"uniform {name}: no shader program uses it (misspelt, or unused in GLSL)"
             )
         for member in members:
+            uniform = typing.cast(moderngl.Uniform, member)
             if isinstance(value, (bytes, bytearray, memoryview)):
-                member.write(value)
+                uniform.write(value)
             else:
-                member.value = value
+                uniform.value = value

@@ -115,7 +115,7 @@ def manifest_path(output: Path, frames: range | None = None, total: int | None =
     into the same numbered pattern never overwrite each other's manifest."""
     output = Path(output)
     partial = frames is not None and total is not None and len(frames) != total
-    if format_of(output).sequence and partial:
+    if partial and frames is not None and format_of(output).sequence:
         return output.with_name(f"{output.name}.{frames[0]}-{frames[-1]}.json")
     return output.with_name(output.name + ".json")
 

@@ -17,6 +17,7 @@ import os
 import platform
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import TypeGuard
 
 import pydantic
 
@@ -218,7 +219,7 @@ def read(path: Path, strict: bool = False) -> dict | None:
     return None
 
 
-def same_work(manifest: dict | None, expected: dict) -> bool:
+def same_work(manifest: dict | None, expected: dict) -> TypeGuard[dict]:
     """Does this manifest describe the same work (scene, pass, version) as `expected` (`work`)?"""
     if manifest is None:
         return False

@@ -19,7 +19,9 @@ import re
 import shutil
 import subprocess
 import tempfile
+import typing
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 from PIL import Image
@@ -126,6 +128,7 @@ class _Encoder:
         except OSError as exc:
             self.log.close()
             raise EncoderError(f"cannot start ffmpeg for {target}: {exc}") from None
+        self._stdin = typing.cast(IO[bytes], self.process.stdin)  # a pipe: stdin=PIPE
 
     def _failure(self) -> EncoderError:
         self.log.seek(0)
@@ -134,14 +137,14 @@ class _Encoder:
 
     def write(self, frame: np.ndarray) -> None:
         try:
-            self.process.stdin.write(memoryview(frame).cast("B"))
+            self._stdin.write(frame.data.cast("B"))
         except OSError:
             self.process.wait()
             raise self._failure() from None
 
     def end_input(self) -> None:
         try:
-            self.process.stdin.close()
+            self._stdin.close()
         except OSError:
             pass
 

@@ -13,9 +13,10 @@ from typing import Any
 from renderer.scene.model import AssetFile
 
 KeyPath = tuple[str | int, ...]
+T = typing.TypeVar("T")
 
 
-def map_assets(obj: Any, change: Callable[[str, KeyPath], str], path: KeyPath = ()) -> Any:
+def map_assets(obj: T, change: Callable[[str, KeyPath], str], path: KeyPath = ()) -> T:
     """`obj` (a scene or any part of one) with each asset value replaced by `change(value,
     key path)`; everything else as it was."""
     if not dataclasses.is_dataclass(obj) or isinstance(obj, type):
@@ -32,17 +33,24 @@ def map_assets(obj: Any, change: Callable[[str, KeyPath], str], path: KeyPath = 
             new = map_assets(value, change, at)
         if new != value:
             changes[f.name] = new
-    return dataclasses.replace(obj, **changes) if changes else obj
+    return typing.cast(T, dataclasses.replace(obj, **changes)) if changes else obj
 
 
 def asset_values(obj: Any) -> list[str]:
     """Every asset value in `obj`, in field order."""
     found: list[str] = []
-    map_assets(obj, lambda value, _: found.append(value) or value)
+
+    def note(value: str, _: KeyPath) -> str:
+        found.append(value)
+        return value
+
+    map_assets(obj, note)
     return found
 
 
-def _each(values: tuple, change: Callable[[str, KeyPath], str], at: KeyPath) -> tuple:
+def _each(
+    values: tuple[str, ...], change: Callable[[str, KeyPath], str], at: KeyPath
+) -> tuple[str, ...]:
     return tuple(change(v, (*at, i)) for i, v in enumerate(values))
 
 

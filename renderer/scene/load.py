@@ -99,7 +99,7 @@ def load_scene_text(
     text: str,
     overrides: typing.Sequence[str] = (),
     source: str = "<scene>",
-    base_dir=None,
+    base_dir: str | Path | None = None,
     default_name: str | None = None,
 ) -> Scene:
     data, where = parse_yaml(text, source)
@@ -110,7 +110,10 @@ def load_scene_text(
 
 
 def build_scene(
-    data: dict, where: dict[KeyPath, str], overrides: typing.Sequence[str], base_dir: Path | None
+    data: dict[str, Any],
+    where: dict[KeyPath, str],
+    overrides: typing.Sequence[str],
+    base_dir: Path | None,
 ) -> Scene:
     for item in overrides:
         key_path, value = parse_override(item)
@@ -151,12 +154,13 @@ class _BoundedLoader(_SafeLoader):
         super().__init__(text)
         self.where, self.nodes, self.depth = where, 0, 0
 
-    def compose_node(self, parent, index):
+    def compose_node(self, parent: yaml.Node | None, index: int) -> yaml.Node | None:
         self.nodes += 1
         self.depth += 1
         try:
             if self.depth > MAX_DEPTH or self.nodes > MAX_NODES:
-                mark = self.peek_event().start_mark
+                event = self.peek_event()
+                mark = event.start_mark if event is not None else None
                 what = f"nested deeper than {MAX_DEPTH}" if self.depth > MAX_DEPTH else None
                 raise SceneError(
                     f"{_at(self.where, mark)}: YAML {what or f'of more than {MAX_NODES} nodes'}"
@@ -166,7 +170,14 @@ class _BoundedLoader(_SafeLoader):
             self.depth -= 1
 
 
-def _at(source: str, mark) -> str:
+class _Mark(typing.Protocol):
+    """A place in the text, from PyYAML's Python parser or libyaml's."""
+
+    line: int
+    column: int
+
+
+def _at(source: str, mark: _Mark | None) -> str:
     if mark is None:
         return source
     if source.startswith("override"):
@@ -174,7 +185,7 @@ def _at(source: str, mark) -> str:
     return f"{source}:{mark.line + 1}:{mark.column + 1}"
 
 
-def _one_line(text: str) -> str:
+def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 
 
@@ -185,8 +196,8 @@ def load_yaml(text: str, source: str) -> tuple[Any, dict[KeyPath, str]]:
     bad = _UNPRINTABLE.search(text)
     if bad:
         line = text.count("\n", 0, bad.start()) + 1
-        where = source if source.startswith("override") else f"{source}:{line}"
-        raise SceneError(f"{where}: character U+{ord(bad.group()):04X} is not allowed in YAML")
+        at = source if source.startswith("override") else f"{source}:{line}"
+        raise SceneError(f"{at}: character U+{ord(bad.group()):04X} is not allowed in YAML")
     loader = _BoundedLoader(text, source)
     where: dict[KeyPath, str] = {}
     try:
@@ -203,7 +214,7 @@ def load_yaml(text: str, source: str) -> tuple[Any, dict[KeyPath, str]]:
     return data, where
 
 
-def parse_yaml(text: str, source: str) -> tuple[dict, dict[KeyPath, str]]:
+def parse_yaml(text: str, source: str) -> tuple[dict[str, Any], dict[KeyPath, str]]:
     """A scene file's mapping of keys, and the line each key path came from."""
     data, where = load_yaml(text, source)
     if data is None:
@@ -217,17 +228,17 @@ class _Builder:
     """Nodes to plain data: aliases expanded within MAX_NODES (and refused when they contain
     themselves), `<<:` merge keys with explicit keys winning, duplicate keys refused."""
 
-    def __init__(self, loader: yaml.SafeLoader, source: str, where: dict[KeyPath, str]):
+    def __init__(self, loader: _BoundedLoader, source: str, where: dict[KeyPath, str]):
         self.loader, self.source, self.where = loader, source, where
         self.nodes = 0
         self.open: set[int] = set()  # the nodes being built: meeting one again is a cycle
 
-    def line(self, node) -> str:
+    def line(self, node: yaml.Node) -> str:
         if self.source.startswith("override"):
             return self.source
         return f"{self.source}:{node.start_mark.line + 1}"
 
-    def build(self, node, path: KeyPath) -> Any:
+    def build(self, node: yaml.Node, path: KeyPath) -> Any:
         self.nodes += 1
         if self.nodes > MAX_NODES:
             raise SceneError(f"{self.line(node)}: YAML of more than {MAX_NODES} nodes (aliases)")
@@ -247,12 +258,13 @@ class _Builder:
         try:
             if isinstance(node, yaml.SequenceNode):
                 return [self.build(n, path + (i,)) for i, n in enumerate(node.value)]
-            return self.mapping(node, path)
+            return self.mapping(typing.cast(yaml.MappingNode, node), path)
         finally:
             self.open.discard(id(node))
 
-    def mapping(self, node, path: KeyPath) -> dict:
-        explicit, merged = [], []
+    def mapping(self, node: yaml.MappingNode, path: KeyPath) -> dict[str, Any]:
+        explicit: list[tuple[yaml.Node, yaml.Node]] = []
+        merged: list[yaml.MappingNode] = []
         for key_node, value_node in node.value:
             if key_node.tag == _MERGE:
                 sources = (
@@ -263,7 +275,7 @@ class _Builder:
                 merged += sources
             else:
                 explicit.append((key_node, value_node))
-        out: dict = {}
+        out: dict[str, Any] = {}
         for source in reversed(merged):  # earlier mappings win over later ones
             if id(source) in self.open:
                 raise SceneError(f"{self.line(source)}: an alias that contains itself")
@@ -281,10 +293,11 @@ class _Builder:
             out[key] = self.build(value_node, path + (key,))
         return out
 
-    def key(self, node, path: KeyPath) -> str:
+    def key(self, node: yaml.Node, path: KeyPath) -> str:
         key = self.loader.construct_object(node) if isinstance(node, yaml.ScalarNode) else node
         if not isinstance(key, str):
-            shown = key if isinstance(node, yaml.ScalarNode) else f"a {node.id}"
+            collection = typing.cast(yaml.SequenceNode | yaml.MappingNode, node)
+            shown = key if isinstance(node, yaml.ScalarNode) else f"a {collection.id}"
             raise SceneError(f"{self.line(node)}: keys must be strings, not {shown!r}")
         return key
 
@@ -292,7 +305,7 @@ class _Builder:
 # --- overrides -----------------------------------------------------------------------------------
 
 
-def parse_override(item: str) -> tuple[KeyPath, Any]:
+def parse_override(item: str) -> tuple[tuple[str, ...], Any]:
     key, sep, raw = item.partition("=")
     if not sep or not key.strip():
         raise SceneError(f"{_override(item)}: expected key.path=value")
@@ -311,7 +324,7 @@ def _override(item: str) -> str:
     return f"override '{shown if len(shown) <= 80 else shown[:77] + '...'}'"
 
 
-def set_path(data: dict, key_path: KeyPath, value: Any, item: str) -> None:
+def set_path(data: dict[str, Any], key_path: tuple[str, ...], value: Any, item: str) -> None:
     node = data
     for depth, part in enumerate(key_path[:-1]):
         child = node.get(part)
@@ -341,7 +354,9 @@ def _dotted(path: KeyPath) -> str:
     return out or "(top level)"
 
 
-def _origin(path: KeyPath, where: dict[KeyPath, str], overrides: dict | None = None) -> str:
+def _origin(
+    path: KeyPath, where: dict[KeyPath, str], overrides: dict[KeyPath, str] | None = None
+) -> str:
     """Where the value at path came from: the last override that set it or a key inside it (an
     override changes a group's check too, e.g. limits.low against the file's limits.high), else
     the line of the nearest key given. `overrides`: where's override entries, if known."""
@@ -357,7 +372,7 @@ def _origin(path: KeyPath, where: dict[KeyPath, str], overrides: dict | None = N
     return deeper[0] if deeper else where.get((), "<scene>")
 
 
-def _clean_loc(loc: tuple, data: Any) -> KeyPath:
+def _clean_loc(loc: tuple[str | int, ...], data: Any) -> KeyPath:
     """The keys of an error's location: pydantic adds union-branch tags ('Camera', 'none',
     'tuple[...]') that are not in the data; walking the data tells them apart from keys."""
     path: list[str | int] = []
@@ -476,7 +491,7 @@ def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | Non
 JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
 
 
-def json_schema() -> dict:
+def json_schema() -> dict[str, Any]:
     """The scene file's JSON schema: every field described, its range added from its bounds."""
     schema = _ADAPTER.json_schema()
     for definition in [schema, *schema.get("$defs", {}).values()]:
@@ -490,7 +505,7 @@ def json_schema() -> dict:
     return {"$schema": JSON_SCHEMA_DIALECT, **schema}
 
 
-def _bounds_text(prop: dict) -> str:
+def _bounds_text(prop: dict[str, Any]) -> str:
     """'[16, 16384]', '(0, 240]', 'each in [0, 1]' or '' from a property's JSON-schema bounds."""
     if any(k in prop for k in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum")):
         low = _bound(prop, "minimum", "[") or _bound(prop, "exclusiveMinimum", "(") or "(-inf"
@@ -506,7 +521,7 @@ def _bounds_text(prop: dict) -> str:
     return ""
 
 
-def _bound(prop: dict, key: str, bracket: str) -> str:
+def _bound(prop: dict[str, Any], key: str, bracket: str) -> str:
     if key not in prop:
         return ""
     value = prop[key]

@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import field
-from typing import Annotated, Literal
+from typing import Annotated, Literal, TypeVar, dataclass_transform
 
 from pydantic import AfterValidator, ConfigDict, Field
 
@@ -75,11 +75,15 @@ Preset = Literal[
 ]
 
 
-def scene_type(cls):
+_T = TypeVar("_T")
+
+
+@dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field,))
+def scene_type(cls: type[_T]) -> type[_T]:
     """A frozen dataclass whose unknown keys are errors, whose floats are finite and whose
     attribute docstrings are the schema's descriptions."""
     cls = dataclasses.dataclass(frozen=True)(cls)
-    cls.__pydantic_config__ = ConfigDict(
+    cls.__pydantic_config__ = ConfigDict(  # type: ignore[attr-defined]  # pydantic reads it
         extra="forbid", allow_inf_nan=False, use_attribute_docstrings=True
     )
     return cls
