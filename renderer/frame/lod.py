@@ -19,7 +19,7 @@ OUTLINE_ERROR_PX = 0.3
 
 def largest_radius_px(longitudes: int) -> float:
     """The largest on-screen radius a mesh of this many sides draws within OUTLINE_ERROR_PX."""
-    return OUTLINE_ERROR_PX / (1.0 - np.cos(np.pi / longitudes))
+    return float(OUTLINE_ERROR_PX / (1.0 - np.cos(np.pi / longitudes)))
 
 
 def draw_order(positions: np.ndarray, camera: CameraState) -> np.ndarray:

@@ -6,7 +6,9 @@ import numpy as np
 
 
 def _fade(t: np.ndarray) -> np.ndarray:
-    return t * t * t * (t * (t * 6 - 15) + 10)  # quintic: smooth value and slope at cell edges
+    # quintic: smooth value and slope at cell edges
+    faded: np.ndarray = t * t * t * (t * (t * 6 - 15) + 10)
+    return faded
 
 
 def value_noise(
@@ -31,7 +33,8 @@ def value_noise(
     y0, x0 = y0 % wrap, x0 % wrap
     a, b = lattice[y0, x0], lattice[y0, x1]
     c, d = lattice[y1, x0], lattice[y1, x1]
-    return (a + (b - a) * fx) * (1 - fy) + (c + (d - c) * fx) * fy
+    mixed: np.ndarray = (a + (b - a) * fx) * (1 - fy) + (c + (d - c) * fx) * fy
+    return mixed
 
 
 def fbm(

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 from pathlib import Path
+from typing import Any
 
 from renderer.errors import EncoderError, SceneError
 from renderer.output import ffmpeg, manifest
@@ -19,7 +20,7 @@ from renderer.output.formats import check_not_inputs, format_of, manifest_path
 _STREAM_KEYS = ("codec", "size", "fps", "pix_fmt")
 
 
-def stream_info(path: Path) -> dict:
+def stream_info(path: Path) -> dict[str, Any]:
     import imageio_ffmpeg
 
     if not path.is_file():
@@ -37,7 +38,7 @@ def stream_info(path: Path) -> dict:
 count_frames = ffmpeg.count_frames
 
 
-def check_parts(parts: list[Path]) -> list[dict | None]:
+def check_parts(parts: list[Path]) -> list[dict[str, Any] | None]:
     """The parts' manifests (None where a part has none), after checking the parts fit together."""
     if len(parts) < 1:
         raise SceneError("concat: give at least one part")
@@ -74,7 +75,7 @@ def check_parts(parts: list[Path]) -> list[dict | None]:
     return manifests
 
 
-def concat(parts: list[Path], output: Path) -> dict:
+def concat(parts: list[Path], output: Path) -> dict[str, Any]:
     """Join `parts` into `output` atomically; returns the joined file's manifest data."""
     parts, output = [Path(p) for p in parts], Path(output)
     if not format_of(output).joinable:
@@ -85,7 +86,7 @@ def concat(parts: list[Path], output: Path) -> dict:
         return join_parts(parts, output)
 
 
-def join_parts(parts: list[Path], output: Path) -> dict:
+def join_parts(parts: list[Path], output: Path) -> dict[str, Any]:
     """`concat` for a caller that has claimed `output` already."""
     record_file = manifest_path(output)
     manifests = check_parts(parts)
@@ -118,9 +119,16 @@ def join_parts(parts: list[Path], output: Path) -> dict:
     return record
 
 
-def _joined_manifest(parts, manifests, output: Path, counts: list[int], content: Path) -> dict:
-    if all(m is not None for m in manifests):
-        record = manifest.merge(manifests, output, content)
+def _joined_manifest(
+    parts: list[Path],
+    manifests: list[dict[str, Any] | None],
+    output: Path,
+    counts: list[int],
+    content: Path,
+) -> dict[str, Any]:
+    known = [m for m in manifests if m is not None]
+    if len(known) == len(manifests):
+        record = manifest.merge(known, output, content)
     else:  # parts from elsewhere: what is known is what the file holds
         total = sum(counts)
         record = {"output": str(output), "complete": True, **manifest.describe_content(content)}

@@ -16,7 +16,7 @@ GAP = 4
 BACKGROUND = (18, 18, 22)
 
 
-def _font(size: int):
+def _font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
     try:
         return ImageFont.load_default(size=size)  # a scalable font where FreeType is available
     except (TypeError, OSError):

@@ -27,7 +27,8 @@ BITEXACT = ["-fflags", "+bitexact", "-flags:v", "+bitexact"]
 def exe() -> str:
     import imageio_ffmpeg
 
-    return imageio_ffmpeg.get_ffmpeg_exe()
+    path: str = imageio_ffmpeg.get_ffmpeg_exe()
+    return path
 
 
 def reason(stderr: str, returncode: int | None) -> str:
@@ -48,7 +49,7 @@ def reason(stderr: str, returncode: int | None) -> str:
     return said or f"ffmpeg exit status {returncode}"
 
 
-def run(args: list[str], what: str) -> subprocess.CompletedProcess:
+def run(args: list[str], what: str) -> subprocess.CompletedProcess[str]:
     """ffmpeg with `args`; an EncoderError saying `what` failed, and why, if it does."""
     done = subprocess.run([exe(), "-hide_banner", *args], capture_output=True, text=True)
     if done.returncode != 0:

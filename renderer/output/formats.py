@@ -104,7 +104,7 @@ def check_output(path: Path | str, width: int, height: int) -> Path:
 
 
 def open_sink(path: Path, width: int, height: int, fps: float, crf: int = 20,
-              preset: str = "veryfast", starts=(0,)) -> FrameSink:  # fmt: skip
+              preset: str = "veryfast", starts: Iterable[int] = (0,)) -> FrameSink:  # fmt: skip
     """The sink a path asks for: *.mp4, *.gif, a '#' pattern *.png, or a folder of PNGs."""
     path = check_output(path, width, height)
     return format_of(path).open(path, width, height, fps, crf, preset, starts)

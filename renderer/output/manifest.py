@@ -15,9 +15,10 @@ import hashlib
 import json
 import os
 import platform
+from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import TypeGuard
+from typing import Any, TypeGuard
 
 import pydantic
 
@@ -27,12 +28,14 @@ from renderer.output.commit import commit, temporary_beside, writing
 from renderer.scene.assets import asset_values, map_assets
 from renderer.scene.model import MAX_FRAMES, Scene
 
+Record = dict[str, Any]  # a manifest, as JSON data
 MAX_BYTES = 4 << 20  # a manifest is a few KB; a bigger file is not one of ours
 
 
-def scene_dict(scene: Scene) -> dict:
+def scene_dict(scene: Scene) -> Record:
     """The resolved scene as plain JSON data (asset paths absolute)."""
-    return json.loads(json.dumps(dataclasses.asdict(scene)))
+    data: Record = json.loads(json.dumps(dataclasses.asdict(scene)))
+    return data
 
 
 @functools.lru_cache(maxsize=64)
@@ -73,11 +76,11 @@ def manifest_path(output: Path, frames: range | None = None, total: int | None =
     return path_of(output, frames, total)
 
 
-def frames_entry(frames: range) -> dict:
+def frames_entry(frames: range) -> Record:
     return {"first": frames[0], "last": frames[-1], "count": len(frames)}
 
 
-def work(scene: Scene, frames: range, pass_name: str) -> dict:
+def work(scene: Scene, frames: range, pass_name: str) -> Record:
     """What identifies a render's work: cappa version, scene hash, pass and frames."""
     return {
         "cappa": __version__,
@@ -87,7 +90,14 @@ def work(scene: Scene, frames: range, pass_name: str) -> dict:
     }
 
 
-def new_manifest(scene: Scene, source: str, overrides, output: Path, key: dict, gl: dict) -> dict:
+def new_manifest(
+    scene: Scene,
+    source: str,
+    overrides: Sequence[str],
+    output: Path,
+    key: Record,
+    gl: Record,
+) -> Record:
     """An incomplete manifest for the work `key` (from `work`)."""
     return {
         **key,
@@ -105,8 +115,8 @@ def new_manifest(scene: Scene, source: str, overrides, output: Path, key: dict, 
 
 
 def finish(
-    manifest: dict, output: Path, wall_s: float, first_frame_s: float, content: Path | None = None
-) -> dict:
+    manifest: Record, output: Path, wall_s: float, first_frame_s: float, content: Path | None = None
+) -> Record:
     """The complete manifest; `content`: the finished file of a single-file output (still under
     its temporary name), whose size and sha256 it records."""
     frames = manifest["frames"]["count"]
@@ -121,11 +131,11 @@ def finish(
     return manifest
 
 
-def describe_content(content: Path) -> dict:
+def describe_content(content: Path) -> Record:
     return {"size_bytes": content.stat().st_size, "sha256": content_digest(content)}
 
 
-def merge(parts: list[dict], output: Path, content: Path | None = None) -> dict:
+def merge(parts: list[Record], output: Path, content: Path | None = None) -> Record:
     """One manifest for consecutive parts of the same work (a join, or a chunked render)."""
     head, tail = parts[0], parts[-1]
     record = dict(head, output=str(output), complete=all(p.get("complete") for p in parts))
@@ -144,7 +154,7 @@ def merge(parts: list[dict], output: Path, content: Path | None = None) -> dict:
     return record
 
 
-def write_temporary(path: Path, manifest: dict) -> Path:
+def write_temporary(path: Path, manifest: Record) -> Path:
     """The manifest, complete, in a temporary file beside `path` (committed with its output)."""
     temp = temporary_beside(path)
     try:
@@ -156,7 +166,7 @@ def write_temporary(path: Path, manifest: dict) -> Path:
     return temp
 
 
-def write(path: Path, manifest: dict) -> None:
+def write(path: Path, manifest: Record) -> None:
     """Atomically, like every output."""
     commit([(write_temporary(path, manifest), path)])
 
@@ -168,7 +178,7 @@ class _Frames(pydantic.BaseModel):
     count: int = pydantic.Field(ge=1, le=MAX_FRAMES)
 
     @pydantic.model_validator(mode="after")
-    def _consistent(self):
+    def _consistent(self) -> _Frames:
         if self.count != self.last - self.first + 1:
             raise ValueError("count is not last - first + 1")
         return self
@@ -187,7 +197,7 @@ class _Manifest(pydantic.BaseModel):
     sha256: str | None = pydantic.Field(None, pattern="^[0-9a-f]{64}$")
 
 
-def check(data) -> str | None:
+def check(data: object) -> str | None:
     """None if `data` is a manifest cappa can trust the shape of, else the first problem."""
     try:
         _Manifest.model_validate(data)
@@ -198,7 +208,7 @@ def check(data) -> str | None:
     return None
 
 
-def read(path: Path, strict: bool = False) -> dict | None:
+def read(path: Path, strict: bool = False) -> Record | None:
     """The manifest at `path`, or None if there is none or (unless `strict`: a SceneError) it is
     not a valid one."""
     problem = None
@@ -206,7 +216,7 @@ def read(path: Path, strict: bool = False) -> dict | None:
         if Path(path).stat().st_size > MAX_BYTES:
             problem = f"larger than {MAX_BYTES >> 20} MB"
         else:
-            data = json.loads(Path(path).read_bytes())
+            data: Record = json.loads(Path(path).read_bytes())
             problem = check(data)
     except FileNotFoundError:
         return None
@@ -219,14 +229,14 @@ def read(path: Path, strict: bool = False) -> dict | None:
     return None
 
 
-def same_work(manifest: dict | None, expected: dict) -> TypeGuard[dict]:
+def same_work(manifest: Record | None, expected: Record) -> TypeGuard[Record]:
     """Does this manifest describe the same work (scene, pass, version) as `expected` (`work`)?"""
     if manifest is None:
         return False
     return all(manifest.get(k) == expected[k] for k in ("cappa", "scene_hash", "pass"))
 
 
-def is_complete_output(manifest: dict | None, expected: dict, output: Path) -> bool:
+def is_complete_output(manifest: Record | None, expected: Record, output: Path) -> bool:
     """A finished video/GIF of exactly the expected work and frames, intact on disk."""
     if not same_work(manifest, expected) or not manifest.get("complete"):
         return False
@@ -235,12 +245,12 @@ def is_complete_output(manifest: dict | None, expected: dict, output: Path) -> b
     try:
         if output.stat().st_size != manifest.get("size_bytes"):
             return False  # cheap to see; the hash below is what decides
-        return content_digest(output) == manifest["sha256"]
+        return bool(content_digest(output) == manifest["sha256"])
     except OSError:
         return False
 
 
-def frames_done(output: Path, expected: dict, frame_path) -> set[int]:
+def frames_done(output: Path, expected: Record, frame_path: Callable[[int], Path]) -> set[int]:
     """Frames of a PNG sequence already on disk from the same work: any manifest of this pattern
     (complete or not; each PNG is renamed into place only when whole) that covers them. Only the
     expected frames are looked at, whatever a manifest claims."""
