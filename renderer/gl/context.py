@@ -35,7 +35,7 @@ def create_context(device: int | None = None) -> moderngl.Context:
     return ctx
 
 
-def context_info(ctx: moderngl.Context) -> dict:
+def context_info(ctx: moderngl.Context) -> dict[str, Any]:
     return {
         "vendor": ctx.info["GL_VENDOR"],
         "renderer": ctx.info["GL_RENDERER"],
@@ -44,7 +44,7 @@ def context_info(ctx: moderngl.Context) -> dict:
     }
 
 
-def egl_devices() -> list[dict]:
+def egl_devices() -> list[dict[str, Any]]:
     """The EGL devices the driver offers (EGL_EXT_device_enumeration), with DRM paths if known."""
     name = os.environ.get("GLCONTEXT_LINUX_LIBEGL") or ctypes.util.find_library("EGL")
     if not name:

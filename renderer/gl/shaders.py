@@ -65,10 +65,10 @@ class Source:
     def locate(self, message: str) -> str:
         """Rewrite the driver's global line numbers as glsl/<file>:<line>."""
 
-        def swap(match: re.Match) -> str:
+        def swap(match: re.Match[str]) -> str:
             line = int(match.group(1) or match.group(2))
             if not 1 <= line <= len(self.origin):
-                return match.group(0)
+                return str(match.group(0))
             name, local = self.origin[line - 1]
             return "the generated #defines" if name == _GENERATED else f"glsl/{name}:{local}"
 

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from typing import TypeVar
+
 import moderngl
 import numpy as np
 from PIL import Image
 
 from renderer.scene.images import load_image
+
+_Mipmapped = TypeVar("_Mipmapped", moderngl.Texture, moderngl.TextureArray)
 
 
 def read_rgba(path: str, field: str, size: tuple[int, int] | None = None) -> np.ndarray:
@@ -17,7 +21,7 @@ def read_rgba(path: str, field: str, size: tuple[int, int] | None = None) -> np.
     return np.asarray(image)
 
 
-def _finish(texture, repeat: bool = True):
+def _finish(texture: _Mipmapped, repeat: bool = True) -> _Mipmapped:
     texture.build_mipmaps()
     texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
     texture.repeat_x = texture.repeat_y = repeat
