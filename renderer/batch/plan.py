@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import typing
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -85,12 +86,10 @@ class ChunkPlan:
 
     def _merge_manifests(self, units: list[Job]) -> None:
         """Chunks of a sequence each wrote PATTERN.A-B.json; leave one manifest for the whole."""
-        files = [
-            manifest_path(self.output, range(u.frame_range[0], u.frame_range[1] + 1), self.total)
-            for u in units
-        ]
-        records = [manifest.read(f) for f in files]
-        if not all(records):
+        spans = [typing.cast(tuple[int, int], u.frame_range) for u in units]  # chunks: all set
+        files = [manifest_path(self.output, range(a, b + 1), self.total) for a, b in spans]
+        records = [r for r in map(manifest.read, files) if r]
+        if len(records) < len(files):
             return
         target = self.record_file
         manifest.write(target, manifest.merge(records, self.output))
