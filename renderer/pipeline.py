@@ -13,6 +13,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from renderer.errors import Interrupted, raise_interrupted
 from renderer.frame.state import frame_state
 from renderer.output.sinks import FrameSink, Pairs
 from renderer.scene.model import Scene
+
+if TYPE_CHECKING:  # the renderer is handed in; its module is not needed at run time
+    from renderer.gl.renderer import Renderer
 
 _STOP = None
 
@@ -37,9 +41,9 @@ class RenderStats:
 
 
 class _Writers:
-    def __init__(self, sink: FrameSink, pool: queue.Queue, depth: int):
+    def __init__(self, sink: FrameSink, pool: queue.Queue[np.ndarray], depth: int):
         self.sink, self.pool = sink, pool
-        self.work: queue.Queue = queue.Queue(maxsize=depth)
+        self.work: queue.Queue[tuple[int, np.ndarray] | None] = queue.Queue(maxsize=depth)
         self.error: BaseException | None = None
         self.threads = [
             threading.Thread(target=self._run, daemon=True, name=f"cappa-writer-{i}")
@@ -85,7 +89,7 @@ class _Writers:
 
 def render_to_sink(
     scene: Scene,
-    renderer,
+    renderer: Renderer,
     frames: Iterable[int],
     sink: FrameSink,
     on_frame: Callable[[int], None] | None = None,
@@ -96,7 +100,7 @@ def render_to_sink(
     started = time.perf_counter() if started is None else started
     frames = list(frames)
     depth = 2 * sink.workers + 1
-    pool: queue.Queue = queue.Queue()
+    pool: queue.Queue[np.ndarray] = queue.Queue()
     for _ in range(depth + sink.workers + 1):
         pool.put(np.empty((renderer.height, renderer.width, 4), dtype=np.uint8))
     previous = {}

@@ -131,8 +131,8 @@ def format_template(template: str, values: dict[str, str], scene: Scene, index: 
     if "{" in leftover or "}" in leftover:
         raise SceneError(f"-o {_short(template)}: a lone '{{' or '}}' (write {{{{ or }}}} for one)")
 
-    def replace(match: re.Match) -> str:
-        whole = match.group(0)
+    def replace(match: re.Match[str]) -> str:
+        whole: str = match.group(0)
         if whole in ("{{", "}}"):
             return whole[0]
         name, spec = match.group(1).strip(), match.group(2)

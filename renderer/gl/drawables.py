@@ -122,7 +122,9 @@ class Balloons:
     def draw_depth(self, frame: Frame) -> None:
         self._render(frame, self.envelope_depths, self.rig_depth)
 
-    def _render(self, frame: Frame, envelopes: list, rig: moderngl.VertexArray) -> None:
+    def _render(
+        self, frame: Frame, envelopes: list[moderngl.VertexArray], rig: moderngl.VertexArray
+    ) -> None:
         for i, vao in enumerate(envelopes):
             count = int(np.count_nonzero(frame.levels == i))
             if count:

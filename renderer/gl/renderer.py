@@ -9,6 +9,8 @@ into a preallocated buffer.
 
 from __future__ import annotations
 
+import typing
+
 import moderngl
 import numpy as np
 
@@ -50,6 +52,7 @@ from renderer.scene.model import Scene
 
 __all__ = ["PASSES", "Renderer"]
 
+Uniforms = dict[str, object]  # name → value, as set_uniforms takes them
 # Rendering upside down (y flipped in clip space) makes GL's first row the image's top row, so
 # readback needs no flip. Winding flips with it.
 _FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
@@ -104,7 +107,8 @@ class Renderer:
                 "u_shadow_casters": _UNIT["shadow_casters"],
             }
         if scene.look.detail:
-            uniforms["u_rock_mean"] = last_mip_level(self.textures["high"])[:3]
+            rock = typing.cast(moderngl.Texture, self.textures["high"])
+            uniforms["u_rock_mean"] = last_mip_level(rock)[:3]
         set_uniforms(self.programs, uniforms)
 
     def draw(self, state: FrameState) -> None:
@@ -150,7 +154,9 @@ class Renderer:
         return Frame(state, order, instances, levels, grid)
 
 
-def _scene_textures(ctx: moderngl.Context, scene: Scene, field: HeightField) -> dict:
+def _scene_textures(
+    ctx: moderngl.Context, scene: Scene, field: HeightField
+) -> dict[str, moderngl.Texture | moderngl.TextureArray]:
     t, b, look, sun = scene.terrain, scene.balloons, scene.look, scene.sun
     baked = terrain_light(
         t,
@@ -170,7 +176,7 @@ def _scene_textures(ctx: moderngl.Context, scene: Scene, field: HeightField) -> 
     }
 
 
-def _scene_uniforms(s: Scene, field: HeightField, pass_index: int) -> dict:
+def _scene_uniforms(s: Scene, field: HeightField, pass_index: int) -> Uniforms:
     """What the lit programs read that stays the same all clip long."""
     t, sky, sun, light = s.terrain, s.sky, s.sun, s.balloons.light
     return {
@@ -206,7 +212,7 @@ def _scene_uniforms(s: Scene, field: HeightField, pass_index: int) -> dict:
     }
 
 
-def _frame_uniforms(frame: Frame) -> dict:
+def _frame_uniforms(frame: Frame) -> Uniforms:
     cam, sun, grid = frame.state.camera, frame.state.sun, frame.grid
     view_projection = _FLIP_Y @ cam.projection @ cam.view
     return {
