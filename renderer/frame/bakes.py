@@ -17,6 +17,7 @@ import functools
 import hashlib
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -50,7 +51,8 @@ def _shift(padded: np.ndarray, pad: int, dim: int, dy: float, dx: float) -> np.n
     a = padded[r + 1 : r + 1 + dim, c : c + dim]
     b = padded[r + 1 : r + 1 + dim, c + 1 : c + 1 + dim]
     bottom = a + (b - a) * fx
-    return top + (bottom - top) * fy
+    sampled: np.ndarray = top + (bottom - top) * fy
+    return sampled
 
 
 def max_rise(
@@ -172,12 +174,13 @@ def _cache_path(key: bytes) -> Path:
     return Path(root) / "bakes" / f"{digest[:32]}.npy"
 
 
-def _cached(key: bytes, bake) -> np.ndarray:
+def _cached(key: bytes, bake: Callable[[], np.ndarray]) -> np.ndarray:
     """bake(), or what an earlier run of the same bake left on disk (written atomically; a
     cache that cannot be read or written is only slower)."""
     path = _cache_path(key)
     try:
-        return np.load(path, allow_pickle=False)
+        cached: np.ndarray = np.load(path, allow_pickle=False)
+        return cached
     except (OSError, ValueError, EOFError):
         pass
     baked = bake()

@@ -3,9 +3,11 @@ framing that keeps the sun (a direction: it is at infinity) in frame for any ele
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -21,7 +23,8 @@ class CameraState:
     def to_view(self, points: np.ndarray) -> np.ndarray:
         """World points → view space (n, 3): the camera at the origin looking down -z."""
         points = np.atleast_2d(points)
-        return (np.c_[points, np.ones(len(points))] @ self.view.T)[:, :3]
+        view: np.ndarray = (np.c_[points, np.ones(len(points))] @ self.view.T)[:, :3]
+        return view
 
     def project(self, points: np.ndarray, width: int, height: int) -> np.ndarray:
         """World points → pixel (x, y) with y from the top row, and depth in front (+)."""
@@ -39,7 +42,7 @@ def direction_from_angles(azimuth_deg: float, elevation_deg: float) -> np.ndarra
     return np.array([np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)])
 
 
-def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
+def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 1.0, 0.0)) -> np.ndarray:
     eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
     f = target - eye
     f /= np.linalg.norm(f)
@@ -61,7 +64,9 @@ def perspective(fov_deg: float, aspect: float, near: float, far: float) -> np.nd
     return m
 
 
-def make_camera(position, target, fov: float, aspect: float, far: float) -> CameraState:
+def make_camera(
+    position: ArrayLike, target: ArrayLike, fov: float, aspect: float, far: float
+) -> CameraState:
     position, target = np.asarray(position, float), np.asarray(target, float)
     near = max(0.05, 0.002 * far)
     return CameraState(
@@ -107,7 +112,12 @@ def fit_camera(
 
 
 def disc_in_frame(
-    towards: np.ndarray, angular_radius: float, forward: np.ndarray, fov: float, aspect, margin
+    towards: np.ndarray,
+    angular_radius: float,
+    forward: np.ndarray,
+    fov: float,
+    aspect: float,
+    margin: float,
 ) -> bool:
     """Whether a disc (a cone of `angular_radius` radians around the unit vector `towards`) lies
     inside the frame of a camera looking along `forward`, clear of the margin: inside each of
@@ -124,7 +134,7 @@ def disc_in_frame(
         z * np.sin(half_x) - x * np.cos(half_x),
         z * np.sin(half_x) + x * np.cos(half_x),
     ]
-    return min(inside) >= np.sin(angular_radius)
+    return bool(min(inside) >= np.sin(angular_radius))
 
 
 def sun_framing(
@@ -155,7 +165,7 @@ def sun_framing(
         forward = direction_from_angles(azimuth, p)
         return disc_in_frame(towards_sun, angular_radius, forward, f, aspect, margin)
 
-    def lowest(lo: float, hi: float, ok) -> float:
+    def lowest(lo: float, hi: float, ok: Callable[[float], bool]) -> float:
         """The smallest x in [lo, hi] with ok(x), given ok(hi) (bisection: ok is monotone)."""
         for _ in range(40):
             mid = (lo + hi) / 2
@@ -167,6 +177,9 @@ def sun_framing(
         return direction_from_angles(azimuth, pitch), fov
     if fits(tilt, fov):
         return direction_from_angles(azimuth, lowest(pitch, tilt, lambda p: fits(p, fov))), fov
-    widened = lambda f: fits(max(pitch, highest_pitch(f)), f)  # noqa: E731
+
+    def widened(f: float) -> bool:
+        return fits(max(pitch, highest_pitch(f)), f)
+
     f = lowest(fov, widest, widened) if widened(widest) else widest
     return direction_from_angles(azimuth, max(pitch, highest_pitch(f))), f

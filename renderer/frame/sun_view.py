@@ -27,7 +27,9 @@ class SunView:
     depth: float  # world units from the near plane (depth 0) to the far one (depth 1)
 
 
-def balloon_spheres(positions: np.ndarray, size: np.ndarray, stretch: float):
+def balloon_spheres(
+    positions: np.ndarray, size: np.ndarray, stretch: float
+) -> tuple[np.ndarray, np.ndarray]:
     """A sphere around each balloon's envelope, rigging and basket: (centres, radii)."""
     bottom = mouth_y(stretch) - BASKET_BELOW_MOUTH  # envelope radii below the centre
     offset = 0.5 * (1.0 + bottom)  # the span [bottom, 1] around its middle

@@ -6,6 +6,7 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from renderer.frame.noise import fbm
 from renderer.scene.images import load_image, require_square
@@ -50,9 +51,9 @@ class HeightField:
 
     @property
     def dim(self) -> int:
-        return self.heights.shape[0]
+        return int(self.heights.shape[0])
 
-    def sample_uv(self, u, v) -> np.ndarray:
+    def sample_uv(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """Bilinear, clamp-to-edge: what GL's linear filter returns for texture(height_map, uv)."""
         h, dim = self.heights, self.dim
         x = np.clip(np.asarray(u, dtype=np.float64) * dim - 0.5, 0, dim - 1)
@@ -62,9 +63,10 @@ class HeightField:
         fx, fy = x - x0, y - y0
         top = h[y0, x0] * (1 - fx) + h[y0, x0 + 1] * fx
         bottom = h[y0 + 1, x0] * (1 - fx) + h[y0 + 1, x0 + 1] * fx
-        return top * (1 - fy) + bottom * fy
+        height: np.ndarray = top * (1 - fy) + bottom * fy
+        return height
 
-    def world_height(self, x, z) -> np.ndarray:
+    def world_height(self, x: ArrayLike, z: ArrayLike) -> np.ndarray:
         """World y of the terrain surface above world (x, z)."""
         u = np.asarray(x) / self.size + 0.5
         v = np.asarray(z) / self.size + 0.5
