@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from renderer.frame.camera import CameraState
 
@@ -55,7 +56,7 @@ class ClusterGrid:
     @property
     def slice_scale(self) -> float:
         """slice = floor(log(depth / near) · slice_scale): what the shader computes."""
-        return self.slices / np.log(self.far / self.near)
+        return float(self.slices / np.log(self.far / self.near))
 
     def slice_depths(self) -> np.ndarray:
         """The SLICES + 1 depths that bound the slices."""
@@ -63,7 +64,8 @@ class ClusterGrid:
 
     def slice_of(self, depth: np.ndarray) -> np.ndarray:
         s = np.floor(np.log(np.maximum(depth, 1e-9) / self.near) * self.slice_scale)
-        return np.clip(s, 0, self.slices - 1).astype(np.int64)
+        slices: np.ndarray = np.clip(s, 0, self.slices - 1).astype(np.int64)
+        return slices
 
 
 def cluster_grid(camera: CameraState, width: int, height: int) -> ClusterGrid:
@@ -73,7 +75,12 @@ def cluster_grid(camera: CameraState, width: int, height: int) -> ClusterGrid:
 
 
 def light_footprints(
-    positions: np.ndarray, depth: np.ndarray, reach: np.ndarray, camera: CameraState, width, height
+    positions: np.ndarray,
+    depth: np.ndarray,
+    reach: np.ndarray,
+    camera: CameraState,
+    width: int,
+    height: int,
 ) -> np.ndarray:
     """Per light (world position, and its distance in front of the camera), the pixel rectangle
     (x0, y0, x1, y1) its range sphere can cover (y from the top; empty rectangles for lights
@@ -95,7 +102,13 @@ def light_footprints(
     return rect
 
 
-def _boxes(positions, depth, reach, camera, grid: ClusterGrid):
+def _boxes(
+    positions: np.ndarray,
+    depth: np.ndarray,
+    reach: np.ndarray,
+    camera: CameraState,
+    grid: ClusterGrid,
+) -> tuple[np.ndarray, ...]:
     """Per light, the cluster index box [x0, x1) × [y0, y1) × [s0, s1) its sphere may touch."""
     rect = light_footprints(positions, depth, reach, camera, grid.width, grid.height) / grid.tile
     x0 = np.clip(np.floor(rect[:, 0]), 0, grid.tiles_x).astype(np.int64)
@@ -109,7 +122,9 @@ def _boxes(positions, depth, reach, camera, grid: ClusterGrid):
     return x0, x1, y0, y1, s0, s1
 
 
-def _expand(starts: list[np.ndarray], stops: list[np.ndarray]):
+def _expand(
+    starts: list[np.ndarray], stops: list[np.ndarray]
+) -> tuple[np.ndarray, list[np.ndarray]]:
     """Every integer point of each light's box: (light index, coordinates…), boxes row-major.
     Rows of the box (all axes but the last) are enumerated by division, then each row's run
     along the last axis by one subtraction: most points are in runs, so this is the cheap part."""
@@ -130,15 +145,22 @@ def _expand(starts: list[np.ndarray], stops: list[np.ndarray]):
     return light[point_row], [c[point_row] for c in row_coords[::-1]] + [last]
 
 
-def reaches_everything(positions: np.ndarray, reach, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def reaches_everything(
+    positions: np.ndarray, reach: ArrayLike, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
     """Per light, whether its range sphere holds the whole box [lo, hi] (all that it can light):
     such a light is in every cluster's list, so it goes in one shared list instead."""
     farthest = np.maximum(np.abs(positions - lo), np.abs(positions - hi))
-    return np.linalg.norm(farthest, axis=1) < np.broadcast_to(reach, len(positions))
+    inside: np.ndarray = np.linalg.norm(farthest, axis=1) < np.broadcast_to(reach, len(positions))
+    return inside
 
 
 def bin_lights(
-    positions: np.ndarray, reach, camera: CameraState, grid: ClusterGrid, everywhere=None
+    positions: np.ndarray,
+    reach: ArrayLike,
+    camera: CameraState,
+    grid: ClusterGrid,
+    everywhere: np.ndarray | None = None,
 ) -> np.ndarray:
     """The cluster buffer: (offset, count) per cluster, then one more (offset, count) for the
     lights listed `everywhere` (every fragment loops over those too), then the light ids.
@@ -169,7 +191,15 @@ def bin_lights(
     return data
 
 
-def _gap_to_cluster(view, camera, grid: ClusterGrid, light, x, y, s):
+def _gap_to_cluster(
+    view: np.ndarray,
+    camera: CameraState,
+    grid: ClusterGrid,
+    light: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    s: np.ndarray,
+) -> np.ndarray:
     """Distance from light[i] (view space) to the view-space bounding box of cluster
     (x[i], y[i], s[i]). In float32, as the shader works (3× faster than float64): bin_lights'
     margin on the reach covers the rounding."""
@@ -180,10 +210,11 @@ def _gap_to_cluster(view, camera, grid: ClusterGrid, light, x, y, s):
     dx = center[:, 0] - np.clip(center[:, 0], lo_x[column], hi_x[column])
     dy = center[:, 1] - np.clip(center[:, 1], lo_y[row], hi_y[row])
     dz = -center[:, 2] - np.clip(-center[:, 2], z0[s], z1[s])
-    return np.sqrt(dx * dx + dy * dy + dz * dz)
+    gap: np.ndarray = np.sqrt(dx * dx + dy * dy + dz * dz)
+    return gap
 
 
-def _cluster_bounds(camera, grid: ClusterGrid):
+def _cluster_bounds(camera: CameraState, grid: ClusterGrid) -> tuple[np.ndarray, ...]:
     """View-space box bounds of every cluster, as small tables: x bounds per (tile column, slice),
     y bounds per (tile row, slice), depth bounds per slice (distances in front of the camera)."""
     depths = grid.slice_depths()
