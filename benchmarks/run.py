@@ -133,7 +133,7 @@ def peak_rss_mb(size, frames: int) -> float:
     return int(out.stdout.strip().splitlines()[-1]) / 1024
 
 
-LOOK = ("terrain_shadows", "balloon_shadows", "occlusion", "horizon", "detail")
+LOOK = ("terrain_shadows", "balloon_shadows", "occlusion", "horizon", "detail", "chimneys")
 
 
 def look_costs(ctx, size, frames: int, reps: int, say) -> dict:

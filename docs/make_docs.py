@@ -24,6 +24,7 @@ from renderer.scene.load import load_scene  # noqa: E402
 TIME = 4.0
 
 
+NO_CHIMNEYS = "look.chimneys=false"
 # One balloon low over the valley, its light the only one: the normals figure.
 ONE_LIGHT = [
     "balloons.count=1",
@@ -67,7 +68,8 @@ def main() -> None:
     labelled(cells, list(PASSES), 3).save(HERE / "passes.png", optimize=True)
     still(ctx, "960x540", "points-only").save(HERE / "points.png", optimize=True)
     normals = [
-        still(ctx, "480x270", "points-only", [*ONE_LIGHT, f"terrain.normals={kind}"])
+        # The terrain's own normals: the chimneys (their own meshes) would only stand in front.
+        still(ctx, "480x270", "points-only", [*ONE_LIGHT, f"terrain.normals={kind}", NO_CHIMNEYS])
         for kind in ("flat", "recomputed")
     ]
     names = ["terrain.normals: flat (0, 1, 0)", "terrain.normals: recomputed"]

@@ -12,7 +12,7 @@ from PIL import Image
 from renderer.frame import geometry
 from renderer.frame.passes import PASSES
 from renderer.frame.state import frame_state
-from renderer.frame.terrain_data import height_field
+from renderer.frame.terrain_data import grid_quads, height_field
 from renderer.gl.renderer import Renderer
 from renderer.gl.shaders import build_program, set_uniforms
 from renderer.gl.textures import height_texture
@@ -350,8 +350,10 @@ def test_every_pass_renders(ctx, pass_name):
 
 
 def test_normals_pass_shows_world_normals(ctx):
-    pixels = render(ctx, tiny(), "normals")[..., :3].astype(float) / 255 * 2 - 1
-    bottom = pixels[-10:].reshape(-1, 3)  # terrain fills the bottom of the frame
+    pixels = (
+        render(ctx, tiny("look.chimneys=false"), "normals")[..., :3].astype(float) / 255 * 2 - 1
+    )
+    bottom = pixels[-10:].reshape(-1, 3)  # terrain fills the bottom of the frame (no chimney)
     assert np.all(bottom[:, 1] > 0.3)  # pointing up, mostly
     assert np.allclose(np.linalg.norm(bottom, axis=1), 1, atol=0.08)
 
@@ -396,3 +398,24 @@ def test_a_cached_context_is_current_whenever_it_is_handed_out(ctx):
     assert mine.detect_framebuffer().size == (3, 5)
     del fbo
     mine.gc()  # freed in mine (its objects are freed by gc(), in the thread it is current in)
+
+
+def test_a_1024_map_is_displaced_and_lit_texel_by_texel(ctx, tmp_path):
+    """The finest map the terrain is meant for: its grid follows the map (terrain.quads null),
+    one vertex per texel, displaced and given the spec's normals in the vertex shader."""
+    dim = 1024
+    y, x = np.mgrid[0:dim, 0:dim] / dim
+    heights = 0.5 + 0.2 * np.sin(40 * x) * np.cos(31 * y) + 0.1 * np.sin(170 * (x + y))
+    heights = heights.astype(np.float32)
+    path = tmp_path / "fine.png"
+    Image.fromarray(np.round(heights * 65535).astype(np.uint16)).save(path)
+    scene = tiny(f"terrain.heightmap={path}", "terrain.noise.amplitude=0")
+    field = height_field(scene.terrain, scene.seed)
+    assert field.dim == dim and grid_quads(scene.terrain, field) == dim
+    assert grid_quads(tiny("terrain.quads=64").terrain, field) == 64  # a scene's own count wins
+    uv, normals, h, world = capture_terrain(ctx, field.heights, quads=dim)
+    expected, expected_h = numpy_terrain_normals(field.heights, uv, 0.5, 80.0)
+    assert len(uv) == (dim + 1) ** 2
+    assert np.allclose(h, expected_h, atol=2e-3)
+    assert np.percentile(np.linalg.norm(normals - expected, axis=1), 99.9) < 0.02
+    assert np.std(normals[:, 0]) > 0.05  # the finest ripples (6 texels) tilt the normals

@@ -109,7 +109,7 @@ def test_points_only_lights_a_flat_ground_under_the_balloons(ctx, tmp_path):
 
 def test_flat_normals_leave_every_terrain_normal_straight_up(ctx):
     view = "camera={position: [0, 70, 90], target: [0, 0, 0], fov: 50}"
-    flat = tiny("terrain.normals=flat", view)
+    flat = tiny("terrain.normals=flat", "look.chimneys=false", view)  # the terrain alone
     state = frame_state(flat, 0.0)
     normals = Renderer(ctx, flat, "normals").render(state)[..., :3].astype(int)
     ground = terrain_mask(ctx, flat, state)

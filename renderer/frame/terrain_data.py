@@ -77,6 +77,12 @@ class HeightField:
         return float(self.size * self.y_offset * self.heights.max())
 
 
+def grid_quads(terrain: Terrain, field: HeightField) -> int:
+    """The terrain grid's quads per side: as the scene says, else one per height-map texel (the
+    mesh as fine as the map it displays, within the schema's 2048)."""
+    return terrain.quads if terrain.quads is not None else min(field.dim, 2048)
+
+
 def height_field(terrain: Terrain, seed: int) -> HeightField:
     return HeightField(
         _combined(terrain.heightmap, seed, terrain.noise), terrain.size, terrain.y_offset

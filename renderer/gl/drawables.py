@@ -12,11 +12,12 @@ import moderngl
 import numpy as np
 
 from renderer.frame import geometry, horizon
+from renderer.frame.chimneys import chimney_mesh, place_chimneys
 from renderer.frame.lights import ClusterGrid
 from renderer.frame.lod import ENVELOPE_LODS
 from renderer.frame.state import FrameState
-from renderer.frame.terrain_data import HeightField
-from renderer.gl.layouts import INSTANCE, row_bytes, vertex_format
+from renderer.frame.terrain_data import HeightField, grid_quads
+from renderer.gl.layouts import CHIMNEY, INSTANCE, Layout, pack, row_bytes, vertex_format
 from renderer.gl.shaders import build_program, set_uniforms
 from renderer.scene.model import Scene
 
@@ -56,11 +57,12 @@ def mesh_array(
     mesh: geometry.Mesh,
     instances: moderngl.Buffer | None = None,
     indexed: bool = True,
+    instance_layout: Layout = INSTANCE,
 ) -> moderngl.VertexArray:
     """A vertex array of `mesh` (and per-instance rows) as `program` reads them."""
     content = [(ctx.buffer(mesh.vertices.tobytes()), *vertex_format(mesh.layout, program))]
     if instances is not None:
-        content.append((instances, *vertex_format(INSTANCE, program, per_instance=True)))
+        content.append((instances, *vertex_format(instance_layout, program, per_instance=True)))
     if not indexed:
         return ctx.vertex_array(program, content)
     return ctx.vertex_array(
@@ -145,10 +147,12 @@ class Solid:
         self.vao.render()
 
 
-def terrain(ctx: moderngl.Context, scene: Scene, look: dict[str, None]) -> Solid:
+def terrain(
+    ctx: moderngl.Context, scene: Scene, field: HeightField, look: dict[str, None]
+) -> Solid:
     """The height-mapped grid."""
     program = build_program(ctx, "terrain.vert", "terrain.frag", look | TERRAIN_SURFACE)
-    return Solid(ctx, program, geometry.grid(scene.terrain.quads))
+    return Solid(ctx, program, geometry.grid(grid_quads(scene.terrain, field)))
 
 
 def horizon_land(
@@ -158,7 +162,32 @@ def horizon_land(
     program = build_program(ctx, "horizon.vert", "terrain.frag", look | TERRAIN_SURFACE)
     set_uniforms([program], horizon.horizon_uniforms(field))
     t = scene.terrain
-    return Solid(ctx, program, horizon.horizon_ring(t.quads, t.size))
+    return Solid(ctx, program, horizon.horizon_ring(grid_quads(t, field), t.size))
+
+
+class Chimneys:
+    """The fairy chimneys (look.chimneys): one instanced draw, both faces (the mesh is open at its
+    sunk foot), placed once per scene."""
+
+    def __init__(
+        self, ctx: moderngl.Context, scene: Scene, field: HeightField, look: dict[str, None]
+    ):
+        self.ctx = ctx
+        self.program = build_program(ctx, "chimney.vert", "chimney.frag", look)
+        self.programs = (self.program,)
+        c = place_chimneys(field, scene.seed)  # none on a map without lower slopes
+        self.count = len(c.height)
+        rows = np.zeros(row_bytes(CHIMNEY), np.uint8)  # a buffer is never empty
+        if self.count:
+            base, shape = np.column_stack([c.base, c.height]), np.column_stack([c.foot, c.yaw])
+            rows = pack(CHIMNEY, in_base=base, in_shape=shape)
+        instances = ctx.buffer(rows.tobytes())
+        self.vao = mesh_array(ctx, self.program, chimney_mesh(), instances, True, CHIMNEY)
+
+    def draw(self, frame: Frame) -> None:
+        if self.count:
+            draw_state(self.ctx, cull=False)
+            self.vao.render(instances=self.count)
 
 
 def sun(ctx: moderngl.Context) -> Solid:

@@ -21,6 +21,8 @@ Layout = tuple[str, ...]
 # Per balloon: its envelope's centre (xyz) and radius (w); yaw (radians), envelope texture layer,
 # index of its light in the light table.
 INSTANCE: Layout = ("in_placement:4", "in_look:3")
+# Per fairy chimney: its foot's centre (xyz) and height (w); the foot's radius, yaw (radians).
+CHIMNEY: Layout = ("in_base:4", "in_shape:2")
 # Per point light: position (xyz), 1 / range² (w); linear colour times intensity (rgb),
 # 1 / falloff² (w). std430 with vec4 members: no padding between rows.
 POINT_LIGHT: Layout = ("position_inv_range2:4", "color_inv_falloff2:4")

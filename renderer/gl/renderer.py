@@ -28,6 +28,7 @@ from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.canvas import Canvas
 from renderer.gl.drawables import (
     Balloons,
+    Chimneys,
     Drawable,
     Frame,
     Sky,
@@ -76,7 +77,10 @@ class Renderer:
         look = look_defines(scene, shows.sun_shadows)
         self.balloons = Balloons(ctx, scene, look)
         # Front to back: see the module's docstring.
-        self.drawables: list[Drawable] = [self.balloons, terrain(ctx, scene, look)]
+        self.drawables: list[Drawable] = [self.balloons]
+        if scene.look.chimneys:
+            self.drawables.append(Chimneys(ctx, scene, field, look))
+        self.drawables.append(terrain(ctx, scene, field, look))
         if scene.look.horizon:
             self.drawables.append(horizon_land(ctx, scene, field, look))
         self.drawables += [sun(ctx), Sky(ctx)]

@@ -196,8 +196,8 @@ class Terrain:
     """World width and depth of the terrain, world units."""
     y_offset: Annotated[float, Field(ge=0, le=10)] = 0.5
     """The spec's Y_OFFSET: a white texel's height as a fraction of the terrain size."""
-    quads: Annotated[int, Field(ge=1, le=2048)] = 256
-    """Grid quads per side."""
+    quads: Annotated[int, Field(ge=1, le=2048)] | None = None
+    """Grid quads per side; null (default): one per texel of the height map (at most 2048)."""
     limits: Limits = field(default_factory=Limits)
     """Texture blend limits."""
     noise: Noise = field(default_factory=Noise)
@@ -271,6 +271,8 @@ class Look:
     """The land goes on beyond the height map to the horizon, under the haze."""
     detail: bool = True
     """Rock on cliffs, broad light and dark patches across the fields."""
+    chimneys: bool = True
+    """Fairy chimneys on the valley's lower slopes: tuff columns with darker caps."""
 
 
 @scene_type
