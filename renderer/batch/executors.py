@@ -12,10 +12,14 @@ import multiprocessing
 import os
 import signal
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 from renderer.batch.dask_address import scheduler_address
 from renderer.batch.jobs import Job, Result, cancelled, failed, run_job, worker_init
 from renderer.errors import SceneError, raise_interrupted
+
+if TYPE_CHECKING:
+    from distributed import Client
 
 OnResult = Callable[[int, Result], None]
 OnFrames = Callable[[int], None]  # frames rendered so far, all jobs together
@@ -86,7 +90,7 @@ def run_local(
     return [r or cancelled(j) for r, j in zip(results, jobs, strict=True)]
 
 
-def _outcome(future, job: Job) -> Result:
+def _outcome(future: cf.Future[Result], job: Job) -> Result:
     if future.cancelled():
         return cancelled(job)
     try:
@@ -95,7 +99,7 @@ def _outcome(future, job: Job) -> Result:
         return failed(job, f"worker lost: {exc}")
 
 
-def dask_client(address: str | None):
+def dask_client(address: str | None) -> Client:
     try:
         from distributed import Client
     except ImportError:
@@ -109,7 +113,7 @@ def dask_client(address: str | None):
 
 def run_dask(
     jobs: Sequence[Job],
-    client,
+    client: Client,
     keep_going: bool = False,
     on_result: OnResult | None = None,
 ) -> list[Result]:

@@ -15,8 +15,11 @@ import sys
 import threading
 import time
 import traceback
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import FrameType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,6 +37,13 @@ from renderer.output.sinks import MIN_SEGMENT
 from renderer.scene.load import load_scene_text, read_scene_file
 from renderer.scene.model import Scene
 
+if TYPE_CHECKING:
+    import moderngl
+
+    from renderer.gl.renderer import Renderer
+
+OnFrame = Callable[[int], None]  # called with each frame rendered
+
 
 @dataclass(frozen=True)
 class SceneSource:
@@ -46,12 +56,12 @@ class SceneSource:
     overrides: tuple[str, ...] = ()
 
     @classmethod
-    def from_path(cls, path: str | Path, overrides=()) -> SceneSource:
+    def from_path(cls, path: str | Path, overrides: Iterable[str] = ()) -> SceneSource:
         path = Path(path)
         text = read_scene_file(path)  # bounded: size, encoding, regular file
         return cls(text, str(path), str(path.resolve().parent), path.stem, tuple(overrides))
 
-    def with_overrides(self, extra) -> SceneSource:
+    def with_overrides(self, extra: Iterable[str]) -> SceneSource:
         more = self.overrides + tuple(extra)
         return SceneSource(self.text, self.source, self.base_dir, self.name, more)
 
@@ -146,23 +156,24 @@ class Result:
 _local = threading.local()
 
 
-def context_for(device: int | None):
+def context_for(device: int | None) -> moderngl.Context:
     """One EGL context per thread and device, kept for the next job (contexts cost ~0.1 s).
 
     It is made current each time it is handed out: GL calls go to the thread's current context,
     and one made since (another device's, a test's) would otherwise receive them."""
     from renderer.gl.context import create_context
 
-    contexts = getattr(_local, "contexts", None)
+    contexts: dict[int | None, moderngl.Context] | None = getattr(_local, "contexts", None)
     if contexts is None:
         contexts = _local.contexts = {}
     if device not in contexts:
         contexts[device] = create_context(device)
-    contexts[device].__enter__()  # makes it current (its __exit__ would leave none current)
+    # Entering makes it current (its __exit__ would leave none current); the stub is unannotated.
+    contexts[device].__enter__()  # type: ignore[no-untyped-call]
     return contexts[device]
 
 
-def execute(job: Job, on_frame=None, started: float | None = None) -> Result:
+def execute(job: Job, on_frame: OnFrame | None = None, started: float | None = None) -> Result:
     """Render a job here and now; CappaErrors propagate (the CLI turns them into exit codes)."""
     started = time.perf_counter() if started is None else started
     scene = job.scene.load()
@@ -181,14 +192,22 @@ def execute(job: Job, on_frame=None, started: float | None = None) -> Result:
         return _render_claimed(job, scene, output, frames, manifest_file, on_frame, started)
 
 
-def _render_claimed(job, scene, output, frames, manifest_file, on_frame, started) -> Result:
+def _render_claimed(
+    job: Job,
+    scene: Scene,
+    output: Path,
+    frames: range,
+    manifest_file: Path,
+    on_frame: OnFrame | None,
+    started: float,
+) -> Result:
     from renderer.gl.context import context_info
     from renderer.gl.renderer import Renderer
     from renderer.pipeline import render_to_sink
 
     o, kind = scene.output, format_of(output)
     expected = manifest.work(scene, frames, job.pass_name)
-    todo = frames
+    todo: Sequence[int] = frames
     if job.resume and not kind.sequence:
         if manifest.is_complete_output(manifest.read(manifest_file), expected, output):
             todo = range(0)
@@ -235,7 +254,7 @@ def _render_claimed(job, scene, output, frames, manifest_file, on_frame, started
         ctx.gc()
 
 
-def _thumbnail(scene: Scene, renderer, frame: int, width: int) -> np.ndarray:
+def _thumbnail(scene: Scene, renderer: Renderer, frame: int, width: int) -> np.ndarray:
     from PIL import Image
 
     from renderer.frame.state import frame_state
@@ -253,7 +272,9 @@ _frames_done = None  # in a local worker process: the counter its parent shows p
 _busy = False  # a job is running in this process
 
 
-def worker_init(frames_done=None, render_threads: int | None = None, parent: int = 0) -> None:
+def worker_init(
+    frames_done: Any = None, render_threads: int | None = None, parent: int = 0
+) -> None:
     """For local worker processes: the first SIGINT or SIGTERM stops the job at hand cleanly (its
     sink aborted) and every job after it, and ends an idle worker at once; later signals are
     ignored, so clean-up runs to the end (a Ctrl-C reaches the whole process group, and the
@@ -300,7 +321,7 @@ def _count_frame(_done: int) -> None:
         counter.value += 1
 
 
-def _stop(signum, _frame) -> None:
+def _stop(signum: int, _frame: FrameType | None) -> None:
     global _stopping
     if not _busy:  # between jobs there is nothing to undo: an idle worker just ends
         os._exit(130)
@@ -309,7 +330,7 @@ def _stop(signum, _frame) -> None:
         raise_interrupted(signum, _frame)
 
 
-def run_job(job: Job, in_worker: bool = True, on_frame=None) -> Result:
+def run_job(job: Job, in_worker: bool = True, on_frame: OnFrame | None = None) -> Result:
     """`execute`, with every failure turned into a failed Result (what executors collect). Here in
     the main process (`in_worker=False`) an interrupt stops the whole batch instead."""
     global _stopping, _busy

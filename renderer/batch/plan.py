@@ -187,7 +187,7 @@ def gl_renderer_name(device: int | None) -> str:
     from renderer.batch.jobs import context_for
     from renderer.gl.context import context_info
 
-    return context_info(context_for(device))["renderer"]
+    return str(context_info(context_for(device))["renderer"])
 
 
 def shard_output(path: Path, i: int, n: int) -> Path:
