@@ -18,6 +18,11 @@ uniform int u_slices;
 uniform float u_cluster_near;
 uniform float u_slice_scale;  // slices / log(far / near)
 uniform vec3 u_camera_forward;
+// The box around every point light, and the longest light's range: a fragment farther than that
+// from the box is out of every light's range, where each adds exactly 0.
+uniform vec3 u_lights_lo;
+uniform vec3 u_lights_hi;
+uniform float u_lights_reach;
 
 #include "phong.glsl"
 #include "shadows.glsl"
@@ -49,6 +54,11 @@ vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {
         add_point_light(u_tiles[first + i], P, N, V, m, diffuse, specular);
     first = u_tiles[everywhere];
     count = u_tiles[everywhere + 1u];
+    // The shared lights reach all the terrain and the balloons, not the land beyond (the horizon
+    // ring): there the loop is skipped whole (llvmpipe skips a loop no pixel of its block runs,
+    // while a branch inside it costs both sides).
+    vec3 gap = max(max(u_lights_lo - P, P - u_lights_hi), 0.0);
+    if (dot(gap, gap) >= u_lights_reach * u_lights_reach) count = 0u;
     for (uint i = 0u; i < count; ++i)
         add_point_light(u_tiles[first + i], P, N, V, m, diffuse, specular);
     return m.albedo * diffuse + m.specular * specular;

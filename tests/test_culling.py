@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from renderer.frame.camera import make_camera
 from renderer.frame.lights import ClusterGrid, _expand, bin_lights, cluster_grid, reaches_everything
@@ -60,18 +61,20 @@ def test_every_light_that_reaches_a_visible_point_is_in_its_cluster():
     assert listed_total / len(points) < 0.1 * len(lights)
 
 
-def test_a_frame_with_clusters_is_within_a_step_of_the_exact_sum(ctx):
+@pytest.mark.parametrize("pass_name", ["beauty", "points-only"])
+def test_a_frame_with_clusters_is_within_a_step_of_the_exact_sum(ctx, pass_name):
     # Lights cut short (binned in clusters) and lights that reach the whole scene (the default:
-    # one shared list): each within 1 step (float sums in another order) of every light summed.
+    # one shared list, skipped where the land beyond is out of every light's range): each within
+    # 1 step (float sums in another order) of every light summed everywhere.
     for reach in (["balloons.light.range=14"], []):
         scene = tiny("balloons.count=60", "output.width=192", "output.height=108", *reach)
         state = frame_state(scene, 2.0)
-        renderer = Renderer(ctx, scene)
+        renderer = Renderer(ctx, scene, pass_name)
         culled = renderer.render(state).copy()
         grid = cluster_grid(state.camera, scene.output.width, scene.output.height)
         shared = np.frombuffer(renderer.lights.tiles.read(), np.uint32)[2 * grid.count + 1]
         assert shared == (0 if reach else 60)
-        exact = Renderer(ctx, scene, cull=False).render(state)
+        exact = Renderer(ctx, scene, pass_name, cull=False).render(state)
         assert np.abs(culled.astype(int) - exact).max() <= 1
 
 

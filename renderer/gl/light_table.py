@@ -11,6 +11,7 @@ from renderer.frame.state import FrameState
 from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.drawables import Frame
 from renderer.gl.layouts import POINT_LIGHT, pack, row_bytes
+from renderer.gl.shaders import Uniforms
 from renderer.scene.model import Scene
 
 LIGHTS_BINDING, CLUSTERS_BINDING = 1, 2  # the storage buffers of glsl/lighting.glsl
@@ -24,7 +25,8 @@ class LightTable:
         self.lights = ctx.buffer(reserve=max(scene.balloons.count, 1) * row_bytes(POINT_LIGHT))
         self.tiles = ctx.buffer(reserve=4096)
 
-    def upload(self, frame: Frame) -> None:
+    def upload(self, frame: Frame) -> Uniforms:
+        """Write the frame's lights and cluster lists; the uniforms that bound their reach."""
         state, order = frame.state, frame.order
         reach = state.light_range[order]
         color = srgb_to_linear(state.light_color[order]) * state.light_intensity[order, None]
@@ -41,6 +43,14 @@ class LightTable:
         if tiles.nbytes > self.tiles.size:
             self.tiles.orphan(int(tiles.nbytes * 1.5))
         self.tiles.write(tiles.tobytes())
+        if not len(positions) or not self.cull:  # the reference skips nothing
+            big = 1e30 if len(positions) else 0.0
+            return {"u_lights_lo": (-big,) * 3, "u_lights_hi": (big,) * 3, "u_lights_reach": 1.0}
+        return {
+            "u_lights_lo": tuple(positions.min(axis=0)),
+            "u_lights_hi": tuple(positions.max(axis=0)),
+            "u_lights_reach": float(reach.max()),
+        }
 
     def bind(self) -> None:
         self.lights.bind_to_storage_buffer(LIGHTS_BINDING)

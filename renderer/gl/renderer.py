@@ -39,7 +39,7 @@ from renderer.gl.drawables import (
 )
 from renderer.gl.layouts import INSTANCE, pack
 from renderer.gl.light_table import LightTable
-from renderer.gl.shaders import set_uniforms
+from renderer.gl.shaders import Uniforms, set_uniforms
 from renderer.gl.shadow_map import ShadowMap, gl_matrix
 from renderer.gl.textures import (
     color_texture,
@@ -53,7 +53,6 @@ from renderer.scene.model import Scene
 
 __all__ = ["PASSES", "Renderer"]
 
-Uniforms = dict[str, object]  # name → value, as set_uniforms takes them
 # Rendering upside down (y flipped in clip space) makes GL's first row the image's top row, so
 # readback needs no flip. Winding flips with it.
 _FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
@@ -120,7 +119,7 @@ class Renderer:
         frame = self._plan(state)
         set_uniforms(self.programs, _frame_uniforms(frame))
         self.balloons.upload(frame)
-        self.lights.upload(frame)
+        set_uniforms(self.programs, self.lights.upload(frame))
         if self.shadows:
             set_uniforms(self.programs, self.shadow_map.draw(frame, self.balloons, _FLIP_Y))
         self.canvas.begin()

@@ -97,6 +97,9 @@ def build_program(
         ) from None
 
 
+Uniforms = dict[str, object]  # name → value, as set_uniforms takes them
+
+
 def set_uniforms(programs: Iterable[moderngl.Program], values: Mapping[str, object]) -> None:
     """Set each value in every program that uses it. A name that no program uses is an error: a
     misspelt or optimised-away uniform would otherwise leave the shader's value at 0 unnoticed."""
