@@ -55,6 +55,15 @@ def _shift(padded: np.ndarray, pad: int, dim: int, dy: float, dx: float) -> np.n
     return sampled
 
 
+def _padded(heights: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, int]:
+    """The map inside a border of OUTSIDE wide enough for a march of `steps`, and its width."""
+    dim = heights.shape[0]
+    pad = int(np.ceil(steps.max() if len(steps) else 1)) + 2
+    padded = np.full((dim + 2 * pad, dim + 2 * pad), OUTSIDE, dtype=np.float32)
+    padded[pad : pad + dim, pad : pad + dim] = heights
+    return padded, pad
+
+
 def max_rise(
     heights: np.ndarray,
     cell: float,
@@ -68,9 +77,7 @@ def max_rise(
     `stop_below`: the march ends once no point further on could rise more steeply than this.
     """
     dim = heights.shape[0]
-    pad = int(np.ceil(steps.max() if len(steps) else 1)) + 2
-    padded = np.full((dim + 2 * pad, dim + 2 * pad), OUTSIDE, dtype=np.float32)
-    padded[pad : pad + dim, pad : pad + dim] = heights
+    padded, pad = _padded(heights, steps)
     span = float(heights.max() - heights.min())
     best = np.full(heights.shape, -np.inf, dtype=np.float32)
     dx, dz = direction
@@ -131,9 +138,7 @@ def shadow_heights(
     dim = heights.shape[0]
     drops = [np.float32(cell * np.tan(min(e, 1.5))) for e in elevations]
     steps = _steps(1.5 * dim)
-    pad = int(np.ceil(steps.max())) + 2
-    padded = np.full((dim + 2 * pad, dim + 2 * pad), OUTSIDE, dtype=np.float32)
-    padded[pad : pad + dim, pad : pad + dim] = heights
+    padded, pad = _padded(heights, steps)
     top = float(heights.max())
     for s in steps:
         if top - s * min(drops) < best.min():  # nothing further on rises above any S yet

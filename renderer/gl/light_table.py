@@ -43,9 +43,8 @@ class LightTable:
         if tiles.nbytes > self.tiles.size:
             self.tiles.orphan(int(tiles.nbytes * 1.5))
         self.tiles.write(tiles.tobytes())
-        if not len(positions) or not self.cull:  # the reference skips nothing
-            big = 1e30 if len(positions) else 0.0
-            return {"u_lights_lo": (-big,) * 3, "u_lights_hi": (big,) * 3, "u_lights_reach": 1.0}
+        if not len(positions) or not self.cull:  # a box holding everything: nothing is skipped
+            return {"u_lights_lo": (-1e30,) * 3, "u_lights_hi": (1e30,) * 3, "u_lights_reach": 1.0}
         return {
             "u_lights_lo": tuple(positions.min(axis=0)),
             "u_lights_hi": tuple(positions.max(axis=0)),
