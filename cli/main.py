@@ -232,7 +232,7 @@ def scenes():
 @main.command()
 def schema():
     """Print the scene file's JSON schema (for editors)."""
-    from renderer.scene.load import json_schema
+    from renderer.scene.schema import json_schema
 
     click.echo(json.dumps(json_schema(), indent=2))
 

@@ -4,14 +4,17 @@ from `cappa schema`, so a field added later is covered without touching this fil
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 
 import pytest
 import yaml
 
 from renderer.errors import SceneError
-from renderer.scene.load import JSON_SCHEMA_DIALECT, json_schema, load_scene_text
+from renderer.scene import model
+from renderer.scene.load import load_scene_text
 from renderer.scene.model import MAX_TIME, check_time
+from renderer.scene.schema import JSON_SCHEMA_DIALECT, attribute_docstrings, json_schema
 from tests.conftest import cappa
 
 SCHEMA = json_schema()
@@ -157,6 +160,20 @@ def test_every_field_has_a_one_line_description_with_its_range():
             assert text and "\n" not in text and len(text) < 160, (name, key, text)
             if any(k in prop for k in BOUNDS):
                 assert "Range: " in text, (name, key, text)
+
+
+def test_the_descriptions_are_the_docstrings_pydantic_itself_would_read():
+    """schema.py reads the attribute docstrings itself (pydantic's option re-parses model.py for
+    each class at every start); it must find what pydantic's own extractor finds, per class."""
+    from pydantic._internal._docs_extraction import extract_docstrings_from_cls
+
+    ours = attribute_docstrings()
+    classes = [v for v in vars(model).values() if getattr(v, "__module__", "") == model.__name__]
+    classes = [c for c in classes if dataclasses.is_dataclass(c)]
+    assert len(classes) >= 10 and set(ours) == {c.__name__ for c in classes}
+    for cls in classes:
+        assert ours[cls.__name__] == extract_docstrings_from_cls(cls, use_inspect=True), cls
+    assert DEFS["Output"]["properties"]["fps"]["description"].startswith(ours["Output"]["fps"])
 
 
 @pytest.mark.parametrize("t", [math.nan, math.inf, -math.inf, -0.5, 1e300, MAX_TIME * 1.0001])

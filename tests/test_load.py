@@ -12,8 +12,9 @@ import yaml
 
 from renderer.errors import SceneError
 from renderer.resources import DEFAULT_SCENE
-from renderer.scene.load import MAX_SCENE_BYTES, json_schema, load_scene, load_scene_text
+from renderer.scene.load import MAX_SCENE_BYTES, load_scene, load_scene_text
 from renderer.scene.model import Balloons, Scene
+from renderer.scene.schema import json_schema
 
 
 def error_of(text: str, overrides=()) -> str:

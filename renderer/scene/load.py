@@ -11,6 +11,7 @@ from __future__ import annotations
 import codecs
 import dataclasses
 import difflib
+import functools
 import os
 import re
 import stat
@@ -31,8 +32,6 @@ from renderer.scene.assets import KeyPath, map_assets
 from renderer.scene.images import open_image, require_square
 from renderer.scene.model import Scene
 
-_ADAPTER = pydantic.TypeAdapter(Scene)
-
 MAX_SCENE_BYTES = 1 << 20  # 1 MiB: the bundled scene is 2 KB
 MAX_NODES = 100_000  # YAML nodes, aliases counted at every use
 MAX_DEPTH = 32  # nesting of mappings and lists (a scene needs 5)
@@ -49,6 +48,12 @@ _OTHER_BOMS = [
     (codecs.BOM_UTF16_LE, "UTF-16"),
     (codecs.BOM_UTF16_BE, "UTF-16"),
 ]
+
+
+@functools.cache
+def scene_adapter() -> pydantic.TypeAdapter[Scene]:
+    """The scene's validator, built on first use (a fifth of a second: not for every import)."""
+    return pydantic.TypeAdapter(Scene)
 
 
 def read_scene_file(path: str | Path) -> str:
@@ -121,7 +126,7 @@ def build_scene(
         _forget(where, key_path)  # the file's lines under this key no longer hold its value
         where[key_path] = _override(item)
     try:
-        scene = _ADAPTER.validate_python(data)
+        scene = scene_adapter().validate_python(data)
     except pydantic.ValidationError as exc:
         raise SceneError(format_errors(exc, where, data)) from None
     return resolve_assets(scene, where, base_dir)
@@ -484,46 +489,3 @@ def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | Non
             f" layers of {width}x{height} are more than {MAX_ARRAY_PIXELS >> 20} Mpixels in all"
         )
     return resolved
-
-
-# --- the JSON schema -----------------------------------------------------------------------------
-
-JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
-
-
-def json_schema() -> dict[str, Any]:
-    """The scene file's JSON schema: every field described, its range added from its bounds."""
-    schema = _ADAPTER.json_schema()
-    for definition in [schema, *schema.get("$defs", {}).values()]:
-        for prop in definition.get("properties", {}).values():
-            bounds = _bounds_text(prop)
-            if bounds and "description" in prop:
-                prop["description"] = f"{prop['description'].rstrip('.')}. Range: {bounds}."
-            elif "enum" in prop and "description" in prop:
-                choices = ", ".join(map(str, prop["enum"]))
-                prop["description"] = f"{prop['description'].rstrip('.')}. One of: {choices}."
-    return {"$schema": JSON_SCHEMA_DIALECT, **schema}
-
-
-def _bounds_text(prop: dict[str, Any]) -> str:
-    """'[16, 16384]', '(0, 240]', 'each in [0, 1]' or '' from a property's JSON-schema bounds."""
-    if any(k in prop for k in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum")):
-        low = _bound(prop, "minimum", "[") or _bound(prop, "exclusiveMinimum", "(") or "(-inf"
-        high = _bound(prop, "maximum", "]") or _bound(prop, "exclusiveMaximum", ")") or "inf)"
-        return f"{low}, {high}"
-    for option in prop.get("anyOf", []):  # a value or null
-        if option.get("type") != "null":
-            return _bounds_text(option)
-    items = prop.get("prefixItems") or ([prop["items"]] if "items" in prop else [])
-    texts = {_bounds_text(item) for item in items}
-    if len(texts) == 1 and (text := texts.pop()):
-        return text if text.startswith("each") else f"each {text.replace('each ', '')}"
-    return ""
-
-
-def _bound(prop: dict[str, Any], key: str, bracket: str) -> str:
-    if key not in prop:
-        return ""
-    value = prop[key]
-    text = str(value) if isinstance(value, int) else f"{value:g}"
-    return f"{bracket}{text}" if bracket in "[(" else f"{text}{bracket}"

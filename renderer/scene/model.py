@@ -80,11 +80,11 @@ _T = TypeVar("_T")
 
 @dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field,))
 def scene_type(cls: type[_T]) -> type[_T]:
-    """A frozen dataclass whose unknown keys are errors, whose floats are finite and whose
-    attribute docstrings are the schema's descriptions."""
+    """A frozen dataclass whose unknown keys are errors and whose floats are finite (its
+    attribute docstrings are the schema's descriptions: renderer/scene/schema.py reads them)."""
     cls = dataclasses.dataclass(frozen=True)(cls)
     cls.__pydantic_config__ = ConfigDict(  # type: ignore[attr-defined]  # pydantic reads it
-        extra="forbid", allow_inf_nan=False, use_attribute_docstrings=True
+        extra="forbid", allow_inf_nan=False
     )
     return cls
 
