@@ -1,7 +1,8 @@
 """The render loop: frames stream from the GPU to the sink through a bounded queue.
 
 The main thread renders frame i+1 while writer threads encode frame i; buffers are recycled
-from a fixed pool, so memory stays flat whatever the frame count. An exception in a writer is
+from a fixed pool, so memory stays flat whatever the frame count (a PNG sequence's first frame
+is written before the second is drawn: it is on disk a frame sooner). An exception in a writer is
 re-raised in the main thread at once; an interrupt or failure aborts the sink (no partial file).
 """
 
@@ -114,9 +115,16 @@ def render_to_sink(
         for done, index in enumerate(frames, start=1):
             buffer = pool.get()
             renderer.render(frame_state(scene, scene.frame_time(index), index), buffer)
-            writers.put(index, buffer)
             if done == 1:
                 first_frame_s = time.perf_counter() - started
+            if done == 1 and sink.frame_files:
+                # Written here, before the next frame is drawn: a writer thread would wait for
+                # that draw to end (the GL calls hold the GIL), and the first file is the one
+                # someone is waiting to look at.
+                sink.write(index, buffer)
+                pool.put(buffer)
+            else:
+                writers.put(index, buffer)
             if on_frame:
                 on_frame(done)
         writers.join()

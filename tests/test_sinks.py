@@ -12,6 +12,8 @@ import pytest
 from renderer.errors import EncoderError, SceneError
 from renderer.output.formats import FORMATS, open_sink
 from renderer.output.sinks import Mp4Sink, PngSequence
+from renderer.pipeline import render_to_sink
+from renderer.scene.load import load_scene_text
 
 
 def frames(n: int, w: int = 64, h: int = 48):
@@ -38,6 +40,31 @@ def test_png_sequence_numbers_frames_from_zero_with_padding(tmp_path):
 def test_a_folder_output_is_a_png_sequence(tmp_path):
     sink = open_sink(tmp_path, 64, 48, 30)
     assert isinstance(sink, PngSequence) and sink.frame_path(7).name == "frame_0007.png"
+
+
+class _FakeRenderer:
+    """Draws frame k as grey k and notes which PNGs of the sequence are on disk at each draw."""
+
+    width, height = 32, 16
+
+    def __init__(self, folder):
+        self.folder, self.seen = folder, []
+
+    def render(self, state, out):
+        self.seen.append(sorted(p.name for p in self.folder.glob("f_*.png")))
+        out[...] = state.frame
+        return out
+
+
+def test_a_sequence_first_frame_is_on_disk_before_the_second_is_drawn(tmp_path):
+    """The GL calls hold the GIL, so a writer thread would only start on frame 0 once frame 1 is
+    drawn: the first file (the one someone waits for) is written before the next draw."""
+    scene = load_scene_text("", ["output.frames=4"])
+    renderer = _FakeRenderer(tmp_path)
+    stats = render_to_sink(scene, renderer, range(4), PngSequence(tmp_path / "f_##.png"))
+    assert renderer.seen[1] == ["f_00.png"]
+    assert iio.imread(tmp_path / "f_00.png")[0, 0, 0] == 0 and stats.frames == 4
+    assert [iio.imread(tmp_path / f"f_{k:02d}.png")[0, 0, 0] for k in range(4)] == [0, 1, 2, 3]
 
 
 def test_mp4_decodes_back_with_count_size_and_fps(tmp_path):

@@ -61,6 +61,7 @@ class FrameSink:
     files and returns what to commit; `abort` undoes; `close` is `finish` + commit."""
 
     workers = 1  # how many threads may call write() at once (1: in index order)
+    frame_files = False  # each frame is a file of its own, on disk when write() returns
     path: Path
 
     def write(self, index: int, frame: np.ndarray) -> None:
@@ -80,6 +81,7 @@ class PngSequence(FrameSink):
     """frame_####.png: a run of # is the zero-padded frame number. Parallel: zlib drops the GIL."""
 
     workers = 2
+    frame_files = True
 
     def __init__(self, pattern: Path, compress_level: int = PNG_COMPRESSION):
         if not _PADDING.search(pattern.name):
