@@ -1,29 +1,25 @@
 // Fairy chimneys shaded as the land is (the sun past the ridges and the balloons, the sky's
 // hemisphere, every burner light, the haze): pale tuff columns under darker caps.
-#include "common.glsl"
-#include "atmosphere.glsl"
-#include "lighting.glsl"
-#include "dither.glsl"
+#include "surfaces.glsl"
 uniform sampler2D u_texture_high;  // the terrain's rock
 in vec3 v_world;
 in vec3 v_normal;
 in float v_cap;
-out vec4 f_color;
 
 void main() {
     vec3 N = normalize(v_normal);
+#ifndef DEFERRED  // the debug views are drawn forward
     if (u_pass == PASS_NORMALS) { f_color = vec4(N * 0.5 + 0.5, 1.0); return; }
     if (u_pass == PASS_HEIGHT) { f_color = vec4(0.0, 0.0, 0.0, 1.0); return; }
+#endif
     // The rock wrapped round the column (world units across, up the height): its strata run level.
     vec2 uv = vec2(v_world.x + v_world.z, 2.0 * v_world.y) / 9.0;
     vec3 rock = texture(u_texture_high, uv).rgb;
     vec3 albedo_display = rock * mix(vec3(1.0), vec3(0.45, 0.4, 0.37), v_cap);
+#ifdef DEFERRED
+    write_surface(SURFACE_CHIMNEY, v_world, N, srgb_to_linear(albedo_display), 0.0, 0);
+#else
     if (u_pass == PASS_ALBEDO) { f_color = vec4(albedo_display, 1.0); return; }
-    Material m = Material(srgb_to_linear(albedo_display), 0.04, 12);
-    vec3 color = shade(v_world, N, m);
-    if (u_pass == PASS_BEAUTY) {
-        f_color = dithered(display(apply_haze(color, v_world)));
-        return;
-    }
-    f_color = display(color);
+    f_color = lit_land(v_world, N, srgb_to_linear(albedo_display));
+#endif
 }

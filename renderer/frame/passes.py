@@ -19,6 +19,7 @@ class Pass:
     shows: str  # one line, for --help and the docs
     sun_shadows: bool = False  # the balloons' shadow map is drawn (the sun's light is shown)
     fxaa: bool = False  # output.fxaa may smooth it (debug views stay exact)
+    lit: bool = False  # shaded by the lights (the rest show a surface's data, drawn as they are)
 
     @property
     def define(self) -> str:
@@ -26,9 +27,11 @@ class Pass:
 
 
 PASS_LIST = (
-    Pass("beauty", "the picture", sun_shadows=True, fxaa=True),
-    Pass("sun-only", "the sun's light alone (with the balloons' shadows)", sun_shadows=True),
-    Pass("points-only", "the burners' point lights alone"),
+    Pass("beauty", "the picture", sun_shadows=True, fxaa=True, lit=True),
+    Pass(
+        "sun-only", "the sun's light alone (with the balloons' shadows)", sun_shadows=True, lit=True
+    ),
+    Pass("points-only", "the burners' point lights alone", lit=True),
     Pass("albedo", "surface colours, unlit"),
     Pass("normals", "world normals as colours"),
     Pass("height", "the terrain's texture blend factor as grey"),

@@ -17,12 +17,17 @@ from renderer.frame.lights import ClusterGrid
 from renderer.frame.lod import ENVELOPE_LODS
 from renderer.frame.state import FrameState
 from renderer.frame.terrain_data import HeightField, grid_quads
+from renderer.gl.canvas import GBuffer
 from renderer.gl.layouts import CHIMNEY, INSTANCE, Layout, pack, row_bytes, vertex_format
 from renderer.gl.shaders import build_program, set_uniforms
 from renderer.scene.model import Scene
 
 TERRAIN_SURFACE = {"TERRAIN_SURFACE": None}  # terrain.frag's fragments are the ground
 ENVELOPE = {"ENVELOPE": None}  # balloon.vert/frag draw envelopes, else baskets and rigging
+DEFERRED = {"DEFERRED": None}  # lit surfaces write the G-buffer; Lighting shades it
+# Each kind of surface in the G-buffer (SURFACE_* in glsl/gbuffer.glsl) and the defines its forward
+# program is shaded with: its light pass is compiled with the same.
+SURFACE_KINDS = ((1, TERRAIN_SURFACE), (2, {}), (3, ENVELOPE), (4, {}))
 
 
 def look_defines(scene: Scene, sun_shadows: bool) -> dict[str, None]:
@@ -194,6 +199,45 @@ def sun(ctx: moderngl.Context) -> Solid:
     """The sun's disc: the finest envelope sphere, scaled and placed in the vertex shader."""
     program = build_program(ctx, "sun.vert", "sun.frag")
     return Solid(ctx, program, geometry.sphere(*ENVELOPE_LODS[0]))
+
+
+class Lighting:
+    """The deferred light pass: each pixel's kind of surface drawn as a depth, then a full-screen
+    triangle per kind, at that depth and tested equal to it, shading its pixels of the G-buffer
+    once each (glsl/light.frag); then back to the canvas, whose depth the sun and sky test."""
+
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        look: dict[str, None],
+        gbuffer: GBuffer,
+        units: tuple[int, int, int],
+    ):
+        self.ctx, self.gbuffer, self.units = ctx, gbuffer, units
+        self.programs = tuple(
+            build_program(ctx, "light.vert", "light.frag", look | defines | {"LIGHT_PASS": kind})
+            for kind, defines in SURFACE_KINDS
+        )
+        kinds = build_program(ctx, "sky.vert", "kinds.frag")
+        names = ("u_gbuffer_position", "u_gbuffer_normal", "u_gbuffer_albedo")
+        set_uniforms([*self.programs, kinds], dict(zip(names, units, strict=True)))
+        self.kinds = ctx.vertex_array(kinds, [])
+        self.passes = [ctx.vertex_array(program, []) for program in self.programs]
+
+    def draw(self, frame: Frame) -> None:
+        ctx, g = self.ctx, self.gbuffer
+        for texture, unit in zip(g.textures, self.units, strict=True):
+            texture.use(location=unit)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.disable(moderngl.CULL_FACE)
+        g.kinds.use()
+        ctx.depth_func = "1"  # always: every pixel's kind
+        self.kinds.render(moderngl.TRIANGLES, vertices=3)
+        g.lit.use()
+        ctx.depth_func = "=="
+        for light_pass in self.passes:
+            light_pass.render(moderngl.TRIANGLES, vertices=3)
+        g.target.use()
 
 
 class Sky:

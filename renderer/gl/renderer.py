@@ -28,9 +28,11 @@ from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.canvas import Canvas
 from renderer.gl.drawables import (
     Balloons,
+    DEFERRED,
     Chimneys,
     Drawable,
     Frame,
+    Lighting,
     Sky,
     horizon_land,
     look_defines,
@@ -58,6 +60,7 @@ __all__ = ["PASSES", "Renderer"]
 _FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
 _UNIT = {"height": 0, "low": 1, "high": 2, "envelopes": 3, "basket": 4, "image": 5}
 _UNIT.update(terrain_light=6, shadow_map=7, shadow_depths=8, shadow_casters=9)
+_GBUFFER_UNITS = (10, 11, 12)  # the deferred light pass reads the G-buffer here
 
 
 class Renderer:
@@ -73,26 +76,33 @@ class Renderer:
         field = height_field(scene.terrain, scene.seed)
         self.textures = _scene_textures(ctx, scene, field)
         self.shadows = scene.look.balloon_shadows and shows.sun_shadows
-        look = look_defines(scene, shows.sun_shadows)
-        self.balloons = Balloons(ctx, scene, look)
-        # Front to back: see the module's docstring.
-        self.drawables: list[Drawable] = [self.balloons]
-        if scene.look.chimneys:
-            self.drawables.append(Chimneys(ctx, scene, field, look))
-        self.drawables.append(terrain(ctx, scene, field, look))
-        if scene.look.horizon:
-            self.drawables.append(horizon_land(ctx, scene, field, look))
-        self.drawables += [sun(ctx), Sky(ctx)]
-        self.programs = tuple(p for d in self.drawables for p in d.programs)  # the lit ones
-        self.lights = LightTable(ctx, scene, cull)
-
         wanted = scene.output.samples
         samples = min(wanted, ctx.max_samples or 1)
         if samples < wanted:
             warn(f"output.samples={wanted}: the GL allows at most {samples}; using that")
         fxaa = scene.output.fxaa and shows.fxaa
         self.used = {"samples": samples, "fxaa": fxaa}  # what the manifest records
-        self.canvas = Canvas(ctx, (self.width, self.height), samples, fxaa, _UNIT["image"])
+        # Lit passes with one sample shade deferred (glsl/gbuffer.glsl says why); multisampled
+        # frames shade as they draw, once per pixel and triangle rather than once per sample.
+        deferred = shows.lit and samples == 1
+        look = look_defines(scene, shows.sun_shadows)
+        surface = look | DEFERRED if deferred else look
+        self.balloons = Balloons(ctx, scene, surface)
+        # Front to back: see the module's docstring.
+        self.surfaces: list[Drawable] = [self.balloons]
+        if scene.look.chimneys:
+            self.surfaces.append(Chimneys(ctx, scene, field, surface))
+        self.surfaces.append(terrain(ctx, scene, field, surface))
+        if scene.look.horizon:
+            self.surfaces.append(horizon_land(ctx, scene, field, surface))
+        size = (self.width, self.height)
+        self.canvas = Canvas(ctx, size, samples, fxaa, _UNIT["image"], deferred)
+        g = self.canvas.gbuffer
+        self.lighting = Lighting(ctx, look, g, _GBUFFER_UNITS) if g else None
+        self.backdrop: list[Drawable] = [sun(ctx), Sky(ctx)]
+        drawn = [*self.surfaces, *([self.lighting] if self.lighting else []), *self.backdrop]
+        self.programs = tuple(p for d in drawn for p in d.programs)
+        self.lights = LightTable(ctx, scene, cull)
         self.shadow_map = ShadowMap(
             ctx,
             scene.look.shadow_map if self.shadows else 1,
@@ -127,7 +137,11 @@ class Renderer:
             texture.use(location=_UNIT[name])
         self.shadow_map.bind(_UNIT["shadow_map"], _UNIT["shadow_depths"], _UNIT["shadow_casters"])
         self.lights.bind()
-        for drawable in self.drawables:
+        for drawable in self.surfaces:
+            drawable.draw(frame)
+        if self.lighting is not None:
+            self.lighting.draw(frame)
+        for drawable in self.backdrop:
             drawable.draw(frame)
         self.canvas.finish()
 

@@ -1,0 +1,18 @@
+// The deferred light pass of one kind of surface (LIGHT_PASS, one of SURFACE_*): the pixels of
+// that kind in the G-buffer, each shaded once, as the kind's forward program shades.
+#include "surfaces.glsl"
+uniform sampler2D u_gbuffer_position;
+uniform sampler2D u_gbuffer_normal;
+uniform sampler2D u_gbuffer_albedo;
+
+void main() {
+    ivec2 pixel = ivec2(gl_FragCoord.xy);
+    vec3 P = texelFetch(u_gbuffer_position, pixel, 0).xyz;
+    vec4 normal = texelFetch(u_gbuffer_normal, pixel, 0);
+    vec4 albedo = texelFetch(u_gbuffer_albedo, pixel, 0);
+#if LIGHT_PASS == SURFACE_TERRAIN || LIGHT_PASS == SURFACE_CHIMNEY
+    f_color = lit_land(P, normal.xyz, albedo.rgb);
+#else
+    f_color = lit_balloon(P, normal.xyz, albedo.rgb, normal.w, int(albedo.w));
+#endif
+}

@@ -1,0 +1,40 @@
+// Each kind of lit surface's colour from a point, its normal and its albedo (linear): shared by
+// the forward programs, which shade as they draw, and by the deferred light pass (light.frag),
+// which shades the G-buffer (gbuffer.glsl) once per pixel, so the two paths shade alike.
+#include "common.glsl"
+#include "atmosphere.glsl"
+#include "lighting.glsl"
+#include "dither.glsl"
+#include "gbuffer.glsl"
+#ifndef DEFERRED
+out vec4 f_color;
+#endif
+
+// The land (the terrain, the land beyond it, the chimneys): dull, dithered in the picture.
+vec4 lit_land(vec3 P, vec3 N, vec3 albedo) {
+    vec3 color = shade(P, N, Material(albedo, 0.04, 12));
+    if (u_pass == PASS_BEAUTY) return dithered(display(apply_haze(color, P)));
+    return display(color);
+}
+
+#ifdef ENVELOPE
+uniform float u_glow;   // how much of its own burner light shines through the envelope
+#endif
+
+// The balloons: glossy envelopes, lit through the fabric by their own burner (`mouth`: 1 at the
+// mouth, 0 above its glow), and baskets and rigging. `balloon`: the balloon's light.
+vec4 lit_balloon(vec3 P, vec3 N, vec3 albedo, float mouth, int balloon) {
+#ifdef ENVELOPE
+    Material m = Material(albedo, 0.22, 28);
+#else
+    Material m = Material(albedo, 0.05, 8);
+#endif
+    vec3 color = shade(P, N, m);
+#ifdef ENVELOPE
+    // The burner's light through the fabric: strongest near the mouth, in the fabric's colour.
+    if (u_pass == PASS_BEAUTY || u_pass == PASS_POINTS_ONLY)
+        color += u_glow * mouth * u_lights[balloon].color_inv_falloff2.rgb * m.albedo;
+#endif
+    if (u_pass == PASS_BEAUTY) color = apply_haze(color, P);
+    return display(color);
+}
