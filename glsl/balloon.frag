@@ -10,6 +10,9 @@ in vec3 v_normal;
 in vec2 v_uv;
 flat in int v_balloon;
 flat in float v_layer;
+#ifndef DEFERRED  // else the G-buffer's outputs (gbuffer.glsl)
+out vec4 f_color;
+#endif
 void main() {
     vec3 N = normalize(v_normal);
     if (!gl_FrontFacing) N = -N;

@@ -5,6 +5,9 @@ uniform sampler2D u_texture_high;  // the terrain's rock
 in vec3 v_world;
 in vec3 v_normal;
 in float v_cap;
+#ifndef DEFERRED  // else the G-buffer's outputs (gbuffer.glsl)
+out vec4 f_color;
+#endif
 
 void main() {
     vec3 N = normalize(v_normal);

@@ -6,9 +6,6 @@
 #include "lighting.glsl"
 #include "dither.glsl"
 #include "gbuffer.glsl"
-#ifndef DEFERRED
-out vec4 f_color;
-#endif
 
 // The land (the terrain, the land beyond it, the chimneys): dull, dithered in the picture.
 vec4 lit_land(vec3 P, vec3 N, vec3 albedo) {

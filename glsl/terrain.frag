@@ -9,6 +9,9 @@ in vec3 v_world;
 in vec3 v_normal;
 in vec2 v_uv;
 in float v_height;
+#ifndef DEFERRED  // else the G-buffer's outputs (gbuffer.glsl)
+out vec4 f_color;
+#endif
 
 // f(height) = (height - LOW_LIMIT) / (HIGH_LIMIT - LOW_LIMIT), clamped to the two textures.
 float blend_factor(float height) {

@@ -27,7 +27,12 @@ ENVELOPE = {"ENVELOPE": None}  # balloon.vert/frag draw envelopes, else baskets 
 DEFERRED = {"DEFERRED": None}  # lit surfaces write the G-buffer; Lighting shades it
 # Each kind of surface in the G-buffer (SURFACE_* in glsl/gbuffer.glsl) and the defines its forward
 # program is shaded with: its light pass is compiled with the same.
-SURFACE_KINDS = ((1, TERRAIN_SURFACE), (2, {}), (3, ENVELOPE), (4, {}))
+SURFACE_KINDS: tuple[tuple[int, dict[str, None]], ...] = (
+    (1, TERRAIN_SURFACE),
+    (2, {}),
+    (3, ENVELOPE),
+    (4, {}),
+)
 
 
 def look_defines(scene: Scene, sun_shadows: bool) -> dict[str, None]:

@@ -1,10 +1,11 @@
 """The GPU room: turns a FrameState into pixels (H×W×4 uint8, top row first).
 
 A frame, in order: the balloons' shadow map from the sun (passes that show the sun's light), then
-into the canvas front to back, so the depth test rejects hidden fragments before they are shaded:
-balloons (nearest first), terrain, the land beyond it, the sun, and the sky only where nothing
-else is; then the samples are resolved, FXAA runs (the beauty pass) and the canvas is read back
-into a preallocated buffer.
+into the canvas front to back, so the depth test rejects hidden fragments early: balloons (nearest
+first), the chimneys, the terrain, the land beyond it (in the lit passes with one sample these
+write the G-buffer, and the light passes then shade each pixel once: gl/canvas.py's GBuffer);
+then the sun, and the sky only where nothing else is; then the samples are resolved, FXAA runs
+(the beauty pass) and the canvas is read back into a preallocated buffer.
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ from renderer.frame.terrain_data import HeightField, height_field
 from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.canvas import Canvas
 from renderer.gl.drawables import (
-    Balloons,
     DEFERRED,
+    Balloons,
     Chimneys,
     Drawable,
     Frame,
@@ -61,13 +62,21 @@ _FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
 _UNIT = {"height": 0, "low": 1, "high": 2, "envelopes": 3, "basket": 4, "image": 5}
 _UNIT.update(terrain_light=6, shadow_map=7, shadow_depths=8, shadow_casters=9)
 _GBUFFER_UNITS = (10, 11, 12)  # the deferred light pass reads the G-buffer here
+_4K = 3840 * 2160
 
 
 class Renderer:
     def __init__(
-        self, ctx: moderngl.Context, scene: Scene, pass_name: str = "beauty", cull: bool = True
+        self,
+        ctx: moderngl.Context,
+        scene: Scene,
+        pass_name: str = "beauty",
+        cull: bool = True,
+        deferred: bool = True,
     ):
-        """`cull=False`: every fragment sums every light, the reference culling is measured by."""
+        """`cull=False`: every fragment sums every light, the reference culling is measured by.
+        `deferred=False`: shade as drawn even where the G-buffer could (the reference it is
+        checked against)."""
         self.pass_index = pass_index(pass_name)
         shows = PASS_LIST[self.pass_index]
         self.ctx, self.scene = ctx, scene
@@ -83,8 +92,9 @@ class Renderer:
         fxaa = scene.output.fxaa and shows.fxaa
         self.used = {"samples": samples, "fxaa": fxaa}  # what the manifest records
         # Lit passes with one sample shade deferred (glsl/gbuffer.glsl says why); multisampled
-        # frames shade as they draw, once per pixel and triangle rather than once per sample.
-        deferred = shows.lit and samples == 1
+        # frames shade as they draw, once per pixel and triangle rather than once per sample, and
+        # so do frames larger than 4K, whose G-buffer (48 bytes a pixel) would pass 400 MB.
+        deferred = deferred and shows.lit and samples == 1 and self.width * self.height <= _4K
         look = look_defines(scene, shows.sun_shadows)
         surface = look | DEFERRED if deferred else look
         self.balloons = Balloons(ctx, scene, surface)
