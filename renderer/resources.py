@@ -1,5 +1,10 @@
-"""Where the shaders, scenes and assets are, in a checkout and in an installed wheel alike."""
+"""Where the shaders, scenes and assets are, in a checkout and in an installed wheel alike, and
+where what is worth keeping between runs (bakes, the scene's validator) is kept."""
 
+import contextlib
+import hashlib
+import os
+import tempfile
 from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parent
@@ -27,3 +32,28 @@ def find_asset(name: str, base_dir: Path | None) -> Path | None:
         if folder is not None and (folder / path).is_file():
             return (folder / path).resolve()
     return None
+
+
+def cache_path(kind: str, key: bytes, suffix: str) -> Path:
+    """Where something made from `key` is kept between runs: under $CAPPA_CACHE, else the user's
+    cache folder (~/.cache/cappa), in a file named by the key's sha256."""
+    root = os.environ.get("CAPPA_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache"), "cappa"
+    )
+    return Path(root) / kind / f"{hashlib.sha256(key).hexdigest()[:32]}{suffix}"
+
+
+def store(path: Path, data: bytes) -> None:
+    """Write a cache file atomically (a reader sees all of it or none); a cache that cannot be
+    written is only slower, so a failure is ignored."""
+    temporary = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(handle, "wb") as f:
+            f.write(data)
+        os.replace(temporary, path)
+    except OSError:
+        if temporary:
+            with contextlib.suppress(OSError):
+                os.unlink(temporary)

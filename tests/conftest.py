@@ -28,7 +28,8 @@ def pytest_addoption(parser):
 
 @pytest.fixture(scope="session", autouse=True)
 def _bake_cache(tmp_path_factory):
-    """Bakes cached in the session's own folder, not the user's (subprocesses inherit it)."""
+    """Bakes and the scene's validator cached in the session's own folder, not the user's
+    (subprocesses inherit it)."""
     os.environ["CAPPA_CACHE"] = str(tmp_path_factory.mktemp("cache"))
 
 

@@ -5,13 +5,18 @@ from __future__ import annotations
 import dataclasses
 import functools
 import os
+import pickle
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from pydantic_core import SchemaValidator
 
 from renderer.errors import SceneError
-from renderer.resources import DEFAULT_SCENE
+from renderer.resources import DEFAULT_SCENE, cache_path
+from renderer.scene import validator
 from renderer.scene.load import MAX_SCENE_BYTES, load_scene, load_scene_text
 from renderer.scene.model import Balloons, Scene
 from renderer.scene.schema import json_schema
@@ -130,6 +135,66 @@ def test_json_schema_lists_the_fixed_keys():
     assert set(schema["properties"]) == {f.name for f in dataclasses.fields(Scene)}
     balloons = schema["$defs"][schema["properties"]["balloons"]["$ref"].rsplit("/", 1)[1]]
     assert set(balloons["properties"]) == {f.name for f in dataclasses.fields(Balloons)}
+
+
+# --- the validator, kept between runs ------------------------------------------------------------
+
+
+def test_the_validator_is_kept_between_runs_and_the_next_start_skips_pydantic(tmp_path):
+    """The first process builds the validator with pydantic and keeps it; the next one reads it
+    back and validates (and refuses) without importing pydantic's schema machinery."""
+    probe = (
+        "import sys\n"
+        "from renderer.errors import SceneError\n"
+        "from renderer.scene.load import load_scene_text\n"
+        "print(load_scene_text('seed: 7').seed)\n"
+        "try:\n    load_scene_text('seed: -1')\nexcept SceneError as e:\n    print(e)\n"
+        "print('pydantic._internal._generate_schema' in sys.modules)\n"
+    )
+    env = {**os.environ, "CAPPA_CACHE": str(tmp_path)}
+    runs = [
+        subprocess.run(
+            [sys.executable, "-c", probe], capture_output=True, text=True, env=env, check=True
+        ).stdout.splitlines()
+        for _ in range(2)
+    ]
+    assert [r[:2] for r in runs] == [runs[0][:2]] * 2 and runs[0][0] == "7"
+    assert "greater than or equal to 0" in runs[0][1]
+    assert [r[2] for r in runs] == ["True", "False"]
+    assert len(list((tmp_path / "validators").glob("*.pickle"))) == 1
+
+
+def test_a_kept_validator_refuses_what_a_fresh_one_refuses_in_the_same_words():
+    import pydantic
+
+    fresh = pydantic.TypeAdapter(Scene).validator
+    kept = validator._read(pickle.dumps(fresh))
+    bad = {"seed": -1, "output": {"width": 1e9, "fxaa": "x"}, "balloons": {"size": [3, 2]}}
+    errors = []
+    for v in (fresh, kept):
+        with pytest.raises(pydantic.ValidationError) as info:
+            v.validate_python(bad)
+        errors.append((str(info.value), info.value.errors(include_context=False)))
+    assert errors[0] == errors[1] and len(errors[0][1]) == 4
+    assert kept.validate_python({"seed": 3}) == fresh.validate_python({"seed": 3})
+
+
+def test_a_planted_or_damaged_validator_is_never_run_and_is_rebuilt(tmp_path, monkeypatch):
+    class Planted:
+        def __reduce__(self):
+            return (os.system, (f"touch {tmp_path / 'ran'}",))
+
+    with pytest.raises(pickle.UnpicklingError, match="posix.system"):
+        validator._read(pickle.dumps(Planted()))
+    monkeypatch.setenv("CAPPA_CACHE", str(tmp_path))
+    path = cache_path("validators", validator._key(), ".pickle")
+    for planted in (pickle.dumps(Planted()), b"not a pickle", pickle.dumps({"seed": 1})):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(planted)
+        validator.scene_validator.cache_clear()
+        assert validator.scene_validator().validate_python({"seed": 5}).seed == 5
+        assert isinstance(validator._read(path.read_bytes()), SchemaValidator)  # mended
+    assert not (tmp_path / "ran").exists()
 
 
 # --- untrusted scene files: bounded by construction ----------------------------------------------

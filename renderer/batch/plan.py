@@ -18,12 +18,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from renderer.batch.executors import OnFrames, OnResult, dask_client, run_dask, run_local
 from renderer.batch.jobs import Job, Result, select_frames, split
 from renderer.errors import CappaError, SceneError
 from renderer.output import manifest
 from renderer.output.commit import claim
-from renderer.output.concat import join_parts
 from renderer.output.formats import (
     Format,
     check_not_inputs,
@@ -32,6 +30,9 @@ from renderer.output.formats import (
     resolve_output,
 )
 from renderer.scene.model import Scene
+
+if typing.TYPE_CHECKING:  # executors and the join: imported where a chunked render runs
+    from renderer.batch.executors import OnFrames, OnResult
 
 MIN_FRAMES_PER_PROCESS = 30  # below this, starting another render process costs more than it gives
 
@@ -79,6 +80,8 @@ class ChunkPlan:
             error.exit_code = worst.exit_code or 1
             raise error
         if self.kind.joinable:
+            from renderer.output.concat import join_parts
+
             join_parts([Path(u.output) for u in units], self.output)
             shutil.rmtree(self.parts_dir, ignore_errors=True)
         else:
@@ -124,6 +127,8 @@ def run_chunks(
 ) -> tuple[list[Job], list[Result]]:
     """Claim the output, run the plan's units (`chunks` of them, else one per worker: local
     processes or a Dask cluster's threads) and finish it. Returns the units and their results."""
+    from renderer.batch.executors import dask_client, run_dask, run_local
+
     output, record_file = plan.output, plan.record_file
     with claim(
         record_file if plan.kind.sequence else output, stale=[output.name, record_file.name]

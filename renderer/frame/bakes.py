@@ -12,17 +12,15 @@ map's texel centres, so the terrain samples them at its own uv.
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import hashlib
-import os
-import tempfile
+import io
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from renderer.frame.terrain_data import HeightField, height_field
+from renderer.resources import cache_path, store
 from renderer.scene.model import Terrain
 
 OUTSIDE = -1e9  # the height beyond the map's edge: nothing there rises above anything
@@ -169,37 +167,19 @@ def sky_visibility(field: HeightField) -> np.ndarray:
     return (total / OCCLUSION_DIRECTIONS).astype(np.float32)
 
 
-def _cache_path(key: bytes) -> Path:
-    """Where a bake is kept between runs: $CAPPA_CACHE, else the user's cache folder; keyed by
-    the heights, the sun and this module's own source (a changed bake never reads an old one)."""
-    root = os.environ.get("CAPPA_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache"), "cappa"
-    )
-    digest = hashlib.sha256(key + Path(__file__).read_bytes()).hexdigest()
-    return Path(root) / "bakes" / f"{digest[:32]}.npy"
-
-
 def _cached(key: bytes, bake: Callable[[], np.ndarray]) -> np.ndarray:
-    """bake(), or what an earlier run of the same bake left on disk (written atomically; a
-    cache that cannot be read or written is only slower)."""
-    path = _cache_path(key)
+    """bake(), or what an earlier run of the same bake left on disk; keyed by the heights, the
+    sun and this module's own source (a changed bake never reads an old one)."""
+    path = cache_path("bakes", key + Path(__file__).read_bytes(), ".npy")
     try:
         cached: np.ndarray = np.load(path, allow_pickle=False)
         return cached
     except (OSError, ValueError, EOFError):
         pass
     baked = bake()
-    temporary = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(handle, "wb") as f:
-            np.save(f, baked, allow_pickle=False)
-        os.replace(temporary, path)
-    except OSError:
-        if temporary:
-            with contextlib.suppress(OSError):
-                os.unlink(temporary)
+    buffer = io.BytesIO()
+    np.save(buffer, baked, allow_pickle=False)
+    store(path, buffer.getvalue())
     return baked
 
 

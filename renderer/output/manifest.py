@@ -20,13 +20,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, TypeGuard
 
-import pydantic
-
 from renderer import __version__
 from renderer.errors import SceneError
 from renderer.output.commit import commit, temporary_beside, writing
 from renderer.scene.assets import asset_values, map_assets
-from renderer.scene.model import MAX_FRAMES, Scene
+from renderer.scene.model import Scene
 
 Record = dict[str, Any]  # a manifest, as JSON data
 MAX_BYTES = 4 << 20  # a manifest is a few KB; a bigger file is not one of ours
@@ -171,41 +169,11 @@ def write(path: Path, manifest: Record) -> None:
     commit([(write_temporary(path, manifest), path)])
 
 
-class _Frames(pydantic.BaseModel):
-    model_config = pydantic.ConfigDict(strict=True, extra="forbid")
-    first: int = pydantic.Field(ge=0, lt=MAX_FRAMES)
-    last: int = pydantic.Field(ge=0, lt=MAX_FRAMES)
-    count: int = pydantic.Field(ge=1, le=MAX_FRAMES)
-
-    @pydantic.model_validator(mode="after")
-    def _consistent(self) -> _Frames:
-        if self.count != self.last - self.first + 1:
-            raise ValueError("count is not last - first + 1")
-        return self
-
-
-class _Manifest(pydantic.BaseModel):
-    """What cappa reads back from a manifest (the rest is for people)."""
-
-    model_config = pydantic.ConfigDict(strict=True, extra="allow")
-    complete: bool
-    frames: _Frames
-    cappa: str | None = None
-    scene_hash: str | None = None
-    pass_: str | None = pydantic.Field(None, alias="pass")
-    size_bytes: int | None = pydantic.Field(None, ge=0)
-    sha256: str | None = pydantic.Field(None, pattern="^[0-9a-f]{64}$")
-
-
 def check(data: object) -> str | None:
     """None if `data` is a manifest cappa can trust the shape of, else the first problem."""
-    try:
-        _Manifest.model_validate(data)
-    except pydantic.ValidationError as exc:
-        error = exc.errors()[0]
-        where = ".".join(str(p) for p in error["loc"]) or "the top level"
-        return f"{where}: {error['msg']}"
-    return None
+    from renderer.output.manifest_shape import problem  # pydantic: only where one is read
+
+    return problem(data)
 
 
 def read(path: Path, strict: bool = False) -> Record | None:

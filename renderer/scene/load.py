@@ -11,7 +11,6 @@ from __future__ import annotations
 import codecs
 import dataclasses
 import difflib
-import functools
 import os
 import re
 import stat
@@ -20,8 +19,8 @@ import typing
 from pathlib import Path
 from typing import Any
 
-import pydantic
 import yaml
+from pydantic_core import ValidationError
 from yaml.composer import Composer
 from yaml.constructor import SafeConstructor
 from yaml.resolver import Resolver
@@ -31,6 +30,7 @@ from renderer.resources import find_asset
 from renderer.scene.assets import KeyPath, map_assets
 from renderer.scene.images import open_image, require_square
 from renderer.scene.model import Scene
+from renderer.scene.validator import scene_validator
 
 MAX_SCENE_BYTES = 1 << 20  # 1 MiB: the bundled scene is 2 KB
 MAX_NODES = 100_000  # YAML nodes, aliases counted at every use
@@ -48,12 +48,6 @@ _OTHER_BOMS = [
     (codecs.BOM_UTF16_LE, "UTF-16"),
     (codecs.BOM_UTF16_BE, "UTF-16"),
 ]
-
-
-@functools.cache
-def scene_adapter() -> pydantic.TypeAdapter[Scene]:
-    """The scene's validator, built on first use (a fifth of a second: not for every import)."""
-    return pydantic.TypeAdapter(Scene)
 
 
 def read_scene_file(path: str | Path) -> str:
@@ -126,8 +120,8 @@ def build_scene(
         _forget(where, key_path)  # the file's lines under this key no longer hold its value
         where[key_path] = _override(item)
     try:
-        scene = scene_adapter().validate_python(data)
-    except pydantic.ValidationError as exc:
+        scene = scene_validator().validate_python(data)
+    except ValidationError as exc:
         raise SceneError(format_errors(exc, where, data)) from None
     return resolve_assets(scene, where, base_dir)
 
@@ -402,7 +396,7 @@ def _shown(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def format_errors(exc: pydantic.ValidationError, where: dict[KeyPath, str], data: Any) -> str:
+def format_errors(exc: ValidationError, where: dict[KeyPath, str], data: Any) -> str:
     errors = [(err, _clean_loc(err["loc"], data)) for err in exc.errors(include_url=False)]
     # A group that fails because an item inside it failed ("should have at least 1 item after
     # validation") only repeats the item's error.

@@ -14,12 +14,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import field
-from typing import Annotated, Literal, TypeVar, dataclass_transform
+from typing import TYPE_CHECKING, Annotated, Any, Literal, TypeVar, dataclass_transform
 
-from pydantic import AfterValidator, ConfigDict, Field
+from annotated_types import Ge, GroupedMetadata, Gt, Le, Lt, MaxLen, MinLen
 
 from renderer.errors import SceneError
+
+if TYPE_CHECKING:
+    from pydantic_core import CoreSchema
 
 MAX_PIXELS = 7680 * 4320  # 8K: a bigger frame is a typo, not a wish
 MAX_FRAMES = 1_000_000
@@ -29,6 +33,41 @@ MAX_TIME = 36_000.0  # seconds of scene time (10 h): the latest any frame may be
 WORLD = 1e5  # world units: no coordinate, distance or height beyond this
 MIN_LENGTH = 1e-3  # world units: a length, its square and 1/its square stay far from 0 and inf
 MAX_LIST = 256  # entries in a list of colours, textures or burner events
+
+
+# The model is read by pydantic but does not import it (a fifth of a second of every start):
+# bounds are annotated_types constraints, which pydantic reads as those of its own Field.
+
+
+class Bounds(GroupedMetadata):
+    """A number's range or a text's or list's length, as in pydantic's Field(ge=…, max_length=…).
+
+    Compared by identity, as a pydantic Field is: typing caches Annotated[...] by equal
+    arguments, and Interval(ge=0) == Interval(ge=0.0) would give one field another's bounds
+    (0.0 for 0 in its schema and its error messages)."""
+
+    def __init__(self, *, gt: float | None = None, ge: float | None = None,
+                 lt: float | None = None, le: float | None = None,
+                 min_length: int | None = None, max_length: int | None = None):  # fmt: skip
+        given = [(Gt, gt), (Ge, ge), (Lt, lt), (Le, le), (MinLen, min_length), (MaxLen, max_length)]
+        self.constraints = [kind(value) for kind, value in given if value is not None]
+
+    def __iter__(self) -> Iterator[object]:
+        return iter(self.constraints)
+
+
+@dataclasses.dataclass(frozen=True)
+class Check:
+    """`func` checks a value once its type has validated it (pydantic's AfterValidator)."""
+
+    func: Callable[[Any], Any]
+
+    def __get_pydantic_core_schema__(
+        self, source: Any, handler: Callable[[Any], CoreSchema]
+    ) -> CoreSchema:
+        from pydantic_core import core_schema
+
+        return core_schema.no_info_after_validator_function(self.func, handler(source))
 
 
 def _ordered(value: tuple[float, float]) -> tuple[float, float]:
@@ -51,17 +90,17 @@ def check_time(t: float, what: str) -> float:
     return t
 
 
-Unit = Annotated[float, Field(ge=0.0, le=1.0)]
+Unit = Annotated[float, Bounds(ge=0.0, le=1.0)]
 Color = tuple[Unit, Unit, Unit]
-Coord = Annotated[float, Field(ge=-WORLD, le=WORLD)]
+Coord = Annotated[float, Bounds(ge=-WORLD, le=WORLD)]
 Vec3 = tuple[Coord, Coord, Coord]
-Length = Annotated[float, Field(ge=MIN_LENGTH, le=WORLD)]
-Rate = Annotated[float, Field(ge=-100, le=100)]  # radians per second
-Range = Annotated[tuple[Coord, Coord], AfterValidator(_ordered)]
-RateRange = Annotated[tuple[Rate, Rate], AfterValidator(_ordered)]
-PositiveRange = Annotated[tuple[Length, Length], AfterValidator(_ordered)]
-Time = Annotated[float, Field(ge=0, le=MAX_TIME)]
-Text = Annotated[str, Field(min_length=1, max_length=4096), AfterValidator(_printable)]
+Length = Annotated[float, Bounds(ge=MIN_LENGTH, le=WORLD)]
+Rate = Annotated[float, Bounds(ge=-100, le=100)]  # radians per second
+Range = Annotated[tuple[Coord, Coord], Check(_ordered)]
+RateRange = Annotated[tuple[Rate, Rate], Check(_ordered)]
+PositiveRange = Annotated[tuple[Length, Length], Check(_ordered)]
+Time = Annotated[float, Bounds(ge=0, le=MAX_TIME)]
+Text = Annotated[str, Bounds(min_length=1, max_length=4096), Check(_printable)]
 
 
 class AssetFile:
@@ -76,6 +115,7 @@ Preset = Literal[
 
 
 _T = TypeVar("_T")
+_CONFIG = {"extra": "forbid", "allow_inf_nan": False}  # a pydantic ConfigDict
 
 
 @dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field,))
@@ -83,9 +123,7 @@ def scene_type(cls: type[_T]) -> type[_T]:
     """A frozen dataclass whose unknown keys are errors and whose floats are finite (its
     attribute docstrings are the schema's descriptions: renderer/scene/schema.py reads them)."""
     cls = dataclasses.dataclass(frozen=True)(cls)
-    cls.__pydantic_config__ = ConfigDict(  # type: ignore[attr-defined]  # pydantic reads it
-        extra="forbid", allow_inf_nan=False
-    )
+    cls.__pydantic_config__ = _CONFIG  # type: ignore[attr-defined]  # pydantic reads it
     return cls
 
 
@@ -93,13 +131,13 @@ def scene_type(cls: type[_T]) -> type[_T]:
 class Output:
     """The frames: size, rate, length, antialiasing and H.264 settings."""
 
-    width: Annotated[int, Field(ge=16, le=16384)] = 1280
+    width: Annotated[int, Bounds(ge=16, le=16384)] = 1280
     """Frame width in pixels (even for MP4; width x height at most 8K's pixel count)."""
-    height: Annotated[int, Field(ge=16, le=16384)] = 720
+    height: Annotated[int, Bounds(ge=16, le=16384)] = 720
     """Frame height in pixels (even for MP4)."""
-    fps: Annotated[float, Field(ge=1e-3, le=240)] = 30.0
+    fps: Annotated[float, Bounds(ge=1e-3, le=240)] = 30.0
     """Frames per second of scene time."""
-    frames: Annotated[int, Field(ge=1, le=MAX_FRAMES)] = 300
+    frames: Annotated[int, Bounds(ge=1, le=MAX_FRAMES)] = 300
     """Number of frames in the clip."""
     start: Time = 0.0
     """Scene time of frame 0, seconds (the last frame must end by the maximum scene time)."""
@@ -109,14 +147,14 @@ class Output:
     """MSAA samples per pixel."""
     fxaa: bool = True
     """FXAA on the final picture (the beauty pass only)."""
-    crf: Annotated[int, Field(ge=0, le=51)] = 20
+    crf: Annotated[int, Bounds(ge=0, le=51)] = 20
     """H.264 constant rate factor: lower is better and bigger."""
     preset: Preset = "veryfast"
     """x264 speed preset."""
     # MP4: frames per independently encoded segment (closed GOP; a split falls on their bounds);
     # 60 costs +28% in size against one continuous encode of the default clip, 120 +6%
     # (benchmarks/README.md)
-    segment: Annotated[int, Field(ge=3, le=MAX_FRAMES)] = 60
+    segment: Annotated[int, Bounds(ge=3, le=MAX_FRAMES)] = 60
     """MP4: frames per independently encoded segment (closed GOP; splits fall on its bounds)."""
 
     def __post_init__(self) -> None:
@@ -138,7 +176,7 @@ class Camera:
     """Eye position, world units."""
     target: Vec3 = (0.0, 0.0, 0.0)
     """The point looked at, world units."""
-    fov: Annotated[float, Field(gt=5, lt=150)] = 45.0
+    fov: Annotated[float, Bounds(gt=5, lt=150)] = 45.0
     """Vertical field of view, degrees."""
 
 
@@ -146,13 +184,13 @@ class Camera:
 class Framing:
     """How the automatic camera is placed when the scene sets none."""
 
-    fov: Annotated[float, Field(gt=5, lt=150)] = 40.0
+    fov: Annotated[float, Bounds(gt=5, lt=150)] = 40.0
     """Vertical field of view, degrees."""
-    pitch: Annotated[float, Field(ge=-80, le=10)] = -12.0
+    pitch: Annotated[float, Bounds(ge=-80, le=10)] = -12.0
     """View pitch, degrees; negative looks down."""
-    azimuth: Annotated[float, Field(ge=-90, le=90)] = 20.0
+    azimuth: Annotated[float, Bounds(ge=-90, le=90)] = 20.0
     """View direction relative to the sun's azimuth, degrees."""
-    margin: Annotated[float, Field(ge=0, le=0.5)] = 0.06
+    margin: Annotated[float, Bounds(ge=0, le=0.5)] = 0.06
     """Fraction of the frame kept free around what is framed."""
 
 
@@ -174,11 +212,11 @@ class Limits:
 class Noise:
     """The seeded fBm height map added to the base one (amplitude 0: the base map exactly)."""
 
-    amplitude: Annotated[float, Field(ge=0, le=1)] = 0.06
+    amplitude: Annotated[float, Bounds(ge=0, le=1)] = 0.06
     """Height-map units added at most."""
-    frequency: Annotated[float, Field(gt=0, le=64)] = 5.0
+    frequency: Annotated[float, Bounds(gt=0, le=64)] = 5.0
     """Features across the terrain."""
-    octaves: Annotated[int, Field(ge=1, le=8)] = 5
+    octaves: Annotated[int, Bounds(ge=1, le=8)] = 5
     """Layers of ever finer detail."""
 
 
@@ -190,13 +228,13 @@ class Terrain:
     """Grayscale PNG (8 or 16 bit), square: path absolute, beside the scene, or bundled."""
     textures: tuple[Asset, Asset] = ("terrain_low.png", "terrain_high.png")
     """The valley and rock textures (image paths)."""
-    texture_repeat: Annotated[float, Field(gt=0, le=256)] = 6.0
+    texture_repeat: Annotated[float, Bounds(gt=0, le=256)] = 6.0
     """Texture repeats across the terrain."""
     size: Length = 80.0
     """World width and depth of the terrain, world units."""
-    y_offset: Annotated[float, Field(ge=0, le=10)] = 0.5
+    y_offset: Annotated[float, Bounds(ge=0, le=10)] = 0.5
     """The spec's Y_OFFSET: a white texel's height as a fraction of the terrain size."""
-    quads: Annotated[int, Field(ge=1, le=2048)] | None = None
+    quads: Annotated[int, Bounds(ge=1, le=2048)] | None = None
     """Grid quads per side; null (default): one per texel of the height map (at most 2048)."""
     limits: Limits = field(default_factory=Limits)
     """Texture blend limits."""
@@ -214,17 +252,17 @@ class Sun:
 
     color: Color = (1.0, 0.62, 0.32)
     """Display (sRGB) colour, each channel in [0, 1]."""
-    intensity: Annotated[float, Field(ge=0, le=100)] = 2.2
+    intensity: Annotated[float, Bounds(ge=0, le=100)] = 2.2
     """Light intensity (1: the colour at full strength)."""
-    azimuth: Annotated[float, Field(ge=-360, le=360)] = 0.0
+    azimuth: Annotated[float, Bounds(ge=-360, le=360)] = 0.0
     """Degrees around +Y from +Z towards +X; the sun is at -Z when 180."""
-    elevation: Annotated[float, Field(ge=-10, le=90)] = 7.0
+    elevation: Annotated[float, Bounds(ge=-10, le=90)] = 7.0
     """Degrees above the horizon."""
     distance: Length = 260.0
     """Distance of the drawn disc from the camera, world units."""
     radius: Length = 9.0
     """Radius of the drawn disc, world units."""
-    disc_brightness: Annotated[float, Field(ge=0, le=100)] = 2.0
+    disc_brightness: Annotated[float, Bounds(ge=0, le=100)] = 2.0
     """Brightness of the disc: its light over the sky behind it."""
 
 
@@ -242,15 +280,15 @@ class Sky:
     """Display colour of the sky's ambient light from above, each channel in [0, 1]."""
     ground: Color = (0.62, 0.40, 0.26)
     """Display colour of the sunlit land's bounce from below (ambient's intensity)."""
-    ambient_intensity: Annotated[float, Field(ge=0, le=10)] = 0.24
+    ambient_intensity: Annotated[float, Bounds(ge=0, le=10)] = 0.24
     """Strength of the ambient light."""
-    haze: Annotated[float, Field(ge=0, le=1)] = 0.006
+    haze: Annotated[float, Bounds(ge=0, le=1)] = 0.006
     """Extinction per world unit."""
-    valley_haze: Annotated[float, Field(ge=0, le=1)] = 0.01
+    valley_haze: Annotated[float, Bounds(ge=0, le=1)] = 0.01
     """More extinction per world unit at y = 0, thinning upwards."""
-    haze_height: Annotated[float, Field(ge=MIN_LENGTH, le=1e4)] = 4.0
+    haze_height: Annotated[float, Bounds(ge=MIN_LENGTH, le=1e4)] = 4.0
     """Height where the valley's haze has thinned to 1/e, world units."""
-    exposure: Annotated[float, Field(gt=0, le=100)] = 1.0
+    exposure: Annotated[float, Bounds(gt=0, le=100)] = 1.0
     """Multiplier before tone mapping."""
 
 
@@ -263,7 +301,7 @@ class Look:
     """Ridges and chimneys shadow the land (baked once per scene)."""
     balloon_shadows: bool = True
     """Balloons shadow the land and each other (a shadow map each frame)."""
-    shadow_map: Annotated[int, Field(ge=256, le=8192)] = 2048
+    shadow_map: Annotated[int, Bounds(ge=256, le=8192)] = 2048
     """The balloons' shadow map, texels a side."""
     occlusion: bool = True
     """Valleys and ledges see less of the sky (baked once per scene)."""
@@ -282,11 +320,11 @@ class Light:
     # None (the default): each light draws a random hue from the seed, with saturation and value
     # from the ranges below. A list of colours: a palette each light picks one from (seeded), e.g.
     # [[1, 0.55, 0.18], [1, 0.7, 0.3]] for an all-warm look.
-    colors: Annotated[tuple[Color, ...], Field(min_length=1, max_length=MAX_LIST)] | None = None
+    colors: Annotated[tuple[Color, ...], Bounds(min_length=1, max_length=MAX_LIST)] | None = None
     """null (default): a seeded hue per light; a list of [r, g, b]: a palette lights pick from."""
-    saturation: Annotated[tuple[Unit, Unit], AfterValidator(_ordered)] = (0.55, 0.9)
+    saturation: Annotated[tuple[Unit, Unit], Check(_ordered)] = (0.55, 0.9)
     """[low, high] saturation of the seeded hues, in [0, 1]."""
-    value: Annotated[tuple[Unit, Unit], AfterValidator(_ordered)] = (0.9, 1.0)
+    value: Annotated[tuple[Unit, Unit], Check(_ordered)] = (0.9, 1.0)
     """[low, high] value (HSV brightness) of the seeded hues, in [0, 1]."""
     intensity: PositiveRange = (1.5, 4.0)
     """[low, high] light intensity, each balloon a seeded value between."""
@@ -294,13 +332,13 @@ class Light:
     # each light's own range from the picture, where even on a white surface it adds less than
     # half an 8-bit step after tone mapping (renderer/frame/light_reach.py). A number: every
     # light's range.
-    range: Annotated[float, Field(ge=MIN_LENGTH, le=1e4)] | None = None
+    range: Annotated[float, Bounds(ge=MIN_LENGTH, le=1e4)] | None = None
     """null (default): each light's own, where it adds under 1/2 an 8-bit step; a number: all's."""
-    falloff: Annotated[float, Field(ge=MIN_LENGTH, le=1e4)] = 6.0
+    falloff: Annotated[float, Bounds(ge=MIN_LENGTH, le=1e4)] = 6.0
     """Distance where a light has fallen to 1/2, world units."""
-    glow: Annotated[float, Field(ge=0, le=10)] = 0.12
+    glow: Annotated[float, Bounds(ge=0, le=10)] = 0.12
     """Burner light seen through the fabric."""
-    offset: Annotated[float, Field(ge=-10, le=10)] = -1.55
+    offset: Annotated[float, Bounds(ge=-10, le=10)] = -1.55
     """Burner height relative to the envelope centre, in envelope radii."""
 
 
@@ -310,9 +348,9 @@ class Burn:
 
     at: Time
     """Start, seconds of scene time."""
-    duration: Annotated[float, Field(gt=0, le=MAX_TIME)] = 2.0
+    duration: Annotated[float, Bounds(gt=0, le=MAX_TIME)] = 2.0
     """Length, seconds."""
-    strength: Annotated[float, Field(ge=0, le=50)] = 1.5
+    strength: Annotated[float, Bounds(ge=0, le=50)] = 1.5
     """Extra upward acceleration, units/s²."""
 
 
@@ -320,19 +358,19 @@ class Burn:
 class Physics:
     """Balloons that fly by gravity, buoyancy, wind and scripted burner events."""
 
-    count: Annotated[int, Field(ge=0, le=MAX_PHYSICS)] = 1
+    count: Annotated[int, Bounds(ge=0, le=MAX_PHYSICS)] = 1
     """How many of the balloons (the first ones) fly by physics."""
-    gravity: Annotated[float, Field(ge=0, le=100)] = 9.81
+    gravity: Annotated[float, Bounds(ge=0, le=100)] = 9.81
     """Downward acceleration, units/s²."""
-    buoyancy: Annotated[float, Field(ge=0, le=100)] = 9.55
+    buoyancy: Annotated[float, Bounds(ge=0, le=100)] = 9.55
     """Lift of the warm air, units/s²."""
-    drag: Annotated[float, Field(ge=0, le=10)] = 0.35
+    drag: Annotated[float, Bounds(ge=0, le=10)] = 0.35
     """Relaxation towards the wind's velocity, 1/s."""
-    wind: Annotated[float, Field(ge=0, le=50)] = 2.0
+    wind: Annotated[float, Bounds(ge=0, le=50)] = 2.0
     """Typical wind speed, units/s."""
-    wind_change: Annotated[float, Field(gt=0, le=10)] = 0.08
+    wind_change: Annotated[float, Bounds(gt=0, le=10)] = 0.08
     """How fast the wind turns, Hz."""
-    burner: Annotated[tuple[Burn, ...], Field(max_length=MAX_LIST)] = (
+    burner: Annotated[tuple[Burn, ...], Bounds(max_length=MAX_LIST)] = (
         Burn(at=1.0),
         Burn(at=6.0, duration=2.5),
         Burn(at=12.0, duration=3),
@@ -346,9 +384,9 @@ class Physics:
 class Waypoints:
     """Balloons that fly a closed spline through seeded waypoints."""
 
-    every: Annotated[int, Field(ge=0, le=MAX_BALLOONS)] = 4
+    every: Annotated[int, Bounds(ge=0, le=MAX_BALLOONS)] = 4
     """Each n-th balloon (after the physics ones) flies waypoints; 0: none."""
-    points: Annotated[int, Field(ge=3, le=64)] = 6
+    points: Annotated[int, Bounds(ge=3, le=64)] = 6
     """Waypoints per loop."""
     speed: PositiveRange = (1.5, 3.0)
     """[low, high] speed along the path, units per second."""
@@ -358,7 +396,7 @@ class Waypoints:
 class Balloons:
     """The fleet: how many, where they circle, their size, textures and lights."""
 
-    count: Annotated[int, Field(ge=1, le=MAX_BALLOONS)] = 9
+    count: Annotated[int, Bounds(ge=1, le=MAX_BALLOONS)] = 9
     """Number of balloons."""
     center: tuple[Coord, Coord] = (0.0, 0.0)
     """The common centre C in the XOZ plane, world units (x, z)."""
@@ -368,15 +406,15 @@ class Balloons:
     """[low, high] R of each circle, world units, each balloon a different one."""
     omega: RateRange = (0.04, 0.12)
     """[low, high] ω, angular speed around the circle, radians per second."""
-    bob_amplitude: Annotated[tuple[Coord, Coord], AfterValidator(_ordered)] = (0.25, 0.7)
+    bob_amplitude: Annotated[tuple[Coord, Coord], Check(_ordered)] = (0.25, 0.7)
     """[low, high] A of the bob Δy = A·sin(ω_b·t), world units."""
     bob_omega: RateRange = (0.35, 0.8)
     """[low, high] ω_b of the bob, radians per second."""
-    size: Annotated[tuple[Length, Length], AfterValidator(_ordered)] = (1.7, 2.2)
+    size: Annotated[tuple[Length, Length], Check(_ordered)] = (1.7, 2.2)
     """[low, high] envelope radius, world units."""
-    stretch: Annotated[float, Field(ge=0, le=2)] = 0.55
+    stretch: Annotated[float, Bounds(ge=0, le=2)] = 0.55
     """Envelope elongation below the equator."""
-    envelope_textures: Annotated[tuple[Asset, ...], Field(min_length=5, max_length=MAX_LIST)] = (
+    envelope_textures: Annotated[tuple[Asset, ...], Bounds(min_length=5, max_length=MAX_LIST)] = (
         tuple(f"envelope_{i}.png" for i in range(6))
     )
     """Envelope fabric images, each balloon a seeded one (at least 5)."""
@@ -394,9 +432,9 @@ class Balloons:
 class Scene:
     """A cappa scene: every key optional (defaults shown)."""
 
-    name: Annotated[str, Field(max_length=128), AfterValidator(_printable)] = "cappadocia"
+    name: Annotated[str, Bounds(max_length=128), Check(_printable)] = "cappadocia"
     """The scene's name (default: the file's stem); the default output is out/<name>.mp4."""
-    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 1
+    seed: Annotated[int, Bounds(ge=0, le=2**63 - 1)] = 1
     """Seed of every random choice (balloons, lights, wind, terrain noise)."""
     output: Output = field(default_factory=Output)
     """Frame size, rate, length and encoding."""

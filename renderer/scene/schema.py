@@ -15,15 +15,16 @@ import inspect
 from pathlib import Path
 from typing import Any
 
+import pydantic
+
 from renderer.scene import model
-from renderer.scene.load import scene_adapter
 
 JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
 
 
 def json_schema() -> dict[str, Any]:
     """The scene file's JSON schema: every field described, its range added from its bounds."""
-    schema = scene_adapter().json_schema()
+    schema = pydantic.TypeAdapter(model.Scene).json_schema()
     docs = attribute_docstrings()
     for definition in [schema, *schema.get("$defs", {}).values()]:
         fields = docs.get(definition.get("title", ""), {})
