@@ -4,7 +4,8 @@
 
 Keys: gl_renderer, render_fps, encode (per preset: fps, MB, PSNR), encode_fps, e2e_fps,
 e2e_fps_one_process, e2e_efficiency, e2e_over_render, e2e_over_encode (the GPU criterion),
-first_frame_s, look_cost (each look.* feature: frame time with it / without it), fps_by_balloons
+first_frame_s (a second run of the scene: cappa's cache warm), first_frame_cold_s (its cache
+empty), look_cost (each look.* feature: frame time with it / without it), fps_by_balloons
 (8/100/1000), frame_time_vs_8, culled_vs_exact_max_steps (the largest 8-bit difference between a
 frame as rendered and one summing every light at every fragment, 100/1000 balloons), peak_rss_mb
 (60/600 frames). Everything at the
@@ -108,17 +109,28 @@ def e2e_seconds(size, frames: int, *extra: str) -> float:
         return time.perf_counter() - start
 
 
-def first_frame_seconds(size) -> float:
-    """Process start to the first frame on disk (context, shaders, assets, first draw)."""
+def first_frame_seconds(size, cache: str | None = None) -> float:
+    """Process start to the first frame on disk: a PNG sequence's first file appears, whole
+    (renamed into place), while the rest still render. Imports, scene, context, textures,
+    shaders, the bakes and the first draw all count. `cache`: cappa's cache folder (an empty one
+    for a first run: the bakes and the scene's validator made again; Mesa's shader cache is the
+    machine's either way)."""
+    env = {**os.environ, "CAPPA_CACHE": cache} if cache else None
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        process = subprocess.Popen(cappa_render(size, 3, f"{tmp}/f_####.png"), cwd=ROOT)
+        process = subprocess.Popen(cappa_render(size, 3, f"{tmp}/f_####.png"), cwd=ROOT, env=env)
         first = Path(tmp) / "f_0000.png"
         while not first.exists() and process.poll() is None:
             time.sleep(0.005)
         elapsed = time.perf_counter() - start
-        process.wait()
+        if process.wait() != 0 or not first.exists():
+            raise RuntimeError(f"cappa render failed (exit {process.returncode})")
         return elapsed
+
+
+def first_frame_cold_seconds(size) -> float:
+    with tempfile.TemporaryDirectory() as cache:
+        return first_frame_seconds(size, cache)
 
 
 def peak_rss_mb(size, frames: int) -> float:
@@ -216,7 +228,11 @@ def main() -> None:
     # means the end-to-end time is within 15% of the encoder-only time.
     results["e2e_over_encode"] = encode / e2e
 
-    results["first_frame_s"] = statistics.median(first_frame_seconds(size) for _ in range(reps))
+    first_frame_seconds(size)  # the cache warm for this scene and code, as from a second run on
+    results["first_frame_s"] = statistics.median(first_frame_seconds(size) for _ in range(5))
+    results["first_frame_cold_s"] = statistics.median(
+        first_frame_cold_seconds(size) for _ in range(reps)
+    )
     results["look_cost"] = look_costs(ctx, size, 10 if args.quick else 20, reps, say)
     by_count = {}
     for count, n in ((8, 20), (100, 10), (1000, 5)):

@@ -151,7 +151,7 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
 
         progress = Progress(len(select_frames(scene.output.frames, span, part)), quiet or as_json)
         try:
-            summary = batch.summary(execute(job, progress, started))
+            summary = batch.summary(execute(job, progress, started, scene))
         finally:
             progress.close()
     summary.update(size=f"{scene.output.width}x{scene.output.height}", **{"pass": pass_name})

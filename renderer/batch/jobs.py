@@ -173,10 +173,17 @@ def context_for(device: int | None) -> moderngl.Context:
     return contexts[device]
 
 
-def execute(job: Job, on_frame: OnFrame | None = None, started: float | None = None) -> Result:
-    """Render a job here and now; CappaErrors propagate (the CLI turns them into exit codes)."""
+def execute(
+    job: Job,
+    on_frame: OnFrame | None = None,
+    started: float | None = None,
+    scene: Scene | None = None,
+) -> Result:
+    """Render a job here and now; CappaErrors propagate (the CLI turns them into exit codes).
+    `scene`: job.scene already loaded, where the caller has it (a load reads every asset's
+    header)."""
     started = time.perf_counter() if started is None else started
-    scene = job.scene.load()
+    scene = job.scene.load() if scene is None else scene
     o = scene.output
     output = check_output(Path(job.output), o.width, o.height)  # refused before anything starts
     kind = format_of(output)
