@@ -5,7 +5,7 @@ scene's and the frame's uniforms on their `programs`, and gives each draw the fr
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import moderngl
@@ -15,6 +15,7 @@ from renderer.frame import geometry, horizon
 from renderer.frame.chimneys import chimney_mesh, place_chimneys
 from renderer.frame.lights import ClusterGrid
 from renderer.frame.lod import ENVELOPE_LODS
+from renderer.frame.patches import Patches, horizon_patches, in_view, runs, terrain_patches
 from renderer.frame.state import FrameState
 from renderer.frame.terrain_data import HeightField, grid_quads
 from renderer.gl.canvas import GBuffer
@@ -146,15 +147,31 @@ class Balloons:
 
 class Solid:
     """One program drawing one indexed mesh, both faces: the terrain (a ridge's far side is open
-    to view at the horizon), the land beyond it, the sun."""
+    to view at the horizon), the land beyond it, the sun. A mesh cut into `patches` is drawn
+    only where a patch's box meets the camera's view."""
 
-    def __init__(self, ctx: moderngl.Context, program: moderngl.Program, mesh: geometry.Mesh):
-        self.ctx, self.programs = ctx, (program,)
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        program: moderngl.Program,
+        mesh: geometry.Mesh,
+        patches: Patches | None = None,
+    ):
+        self.ctx, self.programs, self.patches = ctx, (program,), patches
+        if patches is not None:
+            mesh = replace(mesh, indices=patches.indices)
         self.vao = mesh_array(ctx, program, mesh)
 
     def draw(self, frame: Frame) -> None:
         draw_state(self.ctx, cull=False)
-        self.vao.render()
+        if self.patches is None:
+            self.vao.render()
+            return
+        camera = frame.state.camera
+        for first, count in runs(
+            self.patches, in_view(self.patches, camera.projection @ camera.view)
+        ):
+            self.vao.render(first=first, vertices=count)
 
 
 def terrain(
@@ -162,7 +179,9 @@ def terrain(
 ) -> Solid:
     """The height-mapped grid."""
     program = build_program(ctx, "terrain.vert", "terrain.frag", look | TERRAIN_SURFACE)
-    return Solid(ctx, program, geometry.grid(grid_quads(scene.terrain, field)))
+    quads = grid_quads(scene.terrain, field)
+    grid = geometry.grid(quads)
+    return Solid(ctx, program, grid, terrain_patches(grid, field, quads))
 
 
 def horizon_land(
@@ -172,7 +191,8 @@ def horizon_land(
     program = build_program(ctx, "horizon.vert", "terrain.frag", look | TERRAIN_SURFACE)
     set_uniforms([program], horizon.horizon_uniforms(field))
     t = scene.terrain
-    return Solid(ctx, program, horizon.horizon_ring(grid_quads(t, field), t.size))
+    ring = horizon.horizon_ring(grid_quads(t, field), t.size)
+    return Solid(ctx, program, ring, horizon_patches(ring, field))
 
 
 class Chimneys:
