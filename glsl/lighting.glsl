@@ -8,7 +8,13 @@ struct PointLight {
     vec4 color_inv_falloff2;    // rgb linear colour times intensity, w: 1 / falloff²
 };
 
+// The light table (renderer/gl/light_table.py): a uniform block where it fits, as llvmpipe reads
+// one at about 0.6 of a storage buffer's cost and these reads are most of a light's; else storage.
+#ifdef LIGHT_BLOCK_ROWS
+layout(std140, binding = 1) uniform Lights { PointLight u_lights[LIGHT_BLOCK_ROWS]; };
+#else
 layout(std430, binding = 1) readonly buffer Lights { PointLight u_lights[]; };
+#endif
 // (offset, count) per cluster, then (offset, count) of the lights every fragment sees, then ids
 layout(std430, binding = 2) readonly buffer Clusters { uint u_tiles[]; };
 uniform int u_tile_size;
@@ -52,7 +58,7 @@ vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {
     uint first = u_tiles[header], count = u_tiles[header + 1u];
     for (uint i = 0u; i < count; ++i)
         add_point_light(u_tiles[first + i], P, N, V, m, diffuse, specular);
-    first = u_tiles[everywhere];
+    // The lights every fragment reads: the light table's first rows (no ids to read).
     count = u_tiles[everywhere + 1u];
     // The shared lights reach all the terrain and the balloons, not the land beyond (the horizon
     // ring): there the loop is skipped whole (llvmpipe skips a loop no pixel of its block runs,
@@ -60,7 +66,7 @@ vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {
     vec3 gap = max(max(u_lights_lo - P, P - u_lights_hi), 0.0);
     if (dot(gap, gap) >= u_lights_reach * u_lights_reach) count = 0u;
     for (uint i = 0u; i < count; ++i)
-        add_point_light(u_tiles[first + i], P, N, V, m, diffuse, specular);
+        add_point_light(i, P, N, V, m, diffuse, specular);
     return m.albedo * diffuse + m.specular * specular;
 }
 

@@ -155,6 +155,24 @@ def reaches_everything(
     return inside
 
 
+def lit_bounds(
+    size: float, y_offset: float, positions: np.ndarray, sizes: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """A box around every surface the point lights shade: the terrain (`size` wide, `y_offset`
+    of it high) and the balloons at `positions` of envelope radius `sizes`."""
+    lo, hi = np.array([-0.5, 0.0, -0.5]) * size, np.array([0.5, y_offset, 0.5]) * size
+    extent = 3.0 * np.asarray(sizes)[:, None]  # envelope, stretch, basket
+    lo = np.minimum(lo, (positions - extent).min(axis=0, initial=np.inf))
+    hi = np.maximum(hi, (positions + extent).max(axis=0, initial=-np.inf))
+    return lo, hi
+
+
+def table_order(shared: np.ndarray) -> np.ndarray:
+    """The light table's rows (indices into `shared`): the lights every fragment reads first, so
+    that a fragment reads them as one run of the table, without ids; then the binned ones."""
+    return np.concatenate([np.flatnonzero(shared), np.flatnonzero(~shared)])
+
+
 def bin_lights(
     positions: np.ndarray,
     reach: ArrayLike,

@@ -20,15 +20,15 @@ from renderer.frame.state import FrameState
 from renderer.frame.terrain_data import HeightField, grid_quads
 from renderer.gl.canvas import GBuffer
 from renderer.gl.layouts import CHIMNEY, INSTANCE, Layout, pack, row_bytes, vertex_format
-from renderer.gl.shaders import build_program, set_uniforms
+from renderer.gl.shaders import Defines, build_program, set_uniforms
 from renderer.scene.model import Scene
 
-TERRAIN_SURFACE = {"TERRAIN_SURFACE": None}  # terrain.frag's fragments are the ground
-ENVELOPE = {"ENVELOPE": None}  # balloon.vert/frag draw envelopes, else baskets and rigging
-DEFERRED = {"DEFERRED": None}  # lit surfaces write the G-buffer; Lighting shades it
+TERRAIN_SURFACE: Defines = {"TERRAIN_SURFACE": None}  # terrain.frag's fragments are the ground
+ENVELOPE: Defines = {"ENVELOPE": None}  # balloon.vert/frag draw envelopes, else baskets and rigging
+DEFERRED: Defines = {"DEFERRED": None}  # lit surfaces write the G-buffer; Lighting shades it
 # Each kind of surface in the G-buffer (SURFACE_* in glsl/gbuffer.glsl) and the defines its forward
 # program is shaded with: its light pass is compiled with the same.
-SURFACE_KINDS: tuple[tuple[int, dict[str, None]], ...] = (
+SURFACE_KINDS: tuple[tuple[int, Defines], ...] = (
     (1, TERRAIN_SURFACE),
     (2, {}),
     (3, ENVELOPE),
@@ -36,11 +36,13 @@ SURFACE_KINDS: tuple[tuple[int, dict[str, None]], ...] = (
 )
 
 
-def look_defines(scene: Scene, sun_shadows: bool) -> dict[str, None]:
+def look_defines(scene: Scene, sun_shadows: bool) -> Defines:
     """The `look.*` features the lit programs are compiled with: a feature that is off is compiled
     out, as llvmpipe runs both sides of a branch (a uniform switch would save nothing).
     BALLOON_SHADOWS where the pass shows the sun's light; DETAIL on the ground only."""
-    defines = {"BALLOON_SHADOWS": None} if scene.look.balloon_shadows and sun_shadows else {}
+    defines: Defines = {}
+    if scene.look.balloon_shadows and sun_shadows:
+        defines["BALLOON_SHADOWS"] = None
     return defines | ({"DETAIL": None} if scene.look.detail else {})
 
 
@@ -49,10 +51,12 @@ class Frame:
     """What one frame's drawables share, worked out before anything is drawn."""
 
     state: FrameState
-    order: np.ndarray  # balloon indices nearest first: the order of instances and of lights
+    order: np.ndarray  # balloon indices nearest first: the order of instances
     instances: np.ndarray  # INSTANCE rows, in that order
     levels: np.ndarray  # each instance's envelope mesh (index into ENVELOPE_LODS)
     grid: ClusterGrid  # the light clusters the light table is binned into
+    lights: np.ndarray  # the light table's rows, as balloon indices (frame/lights.table_order)
+    shared: int  # how many of the first rows every fragment reads (the rest are binned)
 
 
 class Drawable(Protocol):
@@ -99,7 +103,7 @@ class Balloons:
     Balloons are closed meshes wound counter-clockwise outside: their back faces are hidden, and
     culling them spares the rasteriser (a quarter of a 1,000-balloon frame on llvmpipe)."""
 
-    def __init__(self, ctx: moderngl.Context, scene: Scene, look: dict[str, None]):
+    def __init__(self, ctx: moderngl.Context, scene: Scene, look: Defines):
         self.ctx, n = ctx, scene.balloons.count
         self.envelope = build_program(ctx, "balloon.vert", "balloon.frag", look | ENVELOPE)
         self.rigging = build_program(ctx, "balloon.vert", "balloon.frag", look)
@@ -174,9 +178,7 @@ class Solid:
             self.vao.render(first=first, vertices=count)
 
 
-def terrain(
-    ctx: moderngl.Context, scene: Scene, field: HeightField, look: dict[str, None]
-) -> Solid:
+def terrain(ctx: moderngl.Context, scene: Scene, field: HeightField, look: Defines) -> Solid:
     """The height-mapped grid."""
     program = build_program(ctx, "terrain.vert", "terrain.frag", look | TERRAIN_SURFACE)
     quads = grid_quads(scene.terrain, field)
@@ -184,9 +186,7 @@ def terrain(
     return Solid(ctx, program, grid, terrain_patches(grid, field, quads))
 
 
-def horizon_land(
-    ctx: moderngl.Context, scene: Scene, field: HeightField, look: dict[str, None]
-) -> Solid:
+def horizon_land(ctx: moderngl.Context, scene: Scene, field: HeightField, look: Defines) -> Solid:
     """The land beyond the height map out to the horizon, shaded as the terrain (look.horizon)."""
     program = build_program(ctx, "horizon.vert", "terrain.frag", look | TERRAIN_SURFACE)
     set_uniforms([program], horizon.horizon_uniforms(field))
@@ -199,9 +199,7 @@ class Chimneys:
     """The fairy chimneys (look.chimneys): one instanced draw, both faces (the mesh is open at its
     sunk foot), placed once per scene."""
 
-    def __init__(
-        self, ctx: moderngl.Context, scene: Scene, field: HeightField, look: dict[str, None]
-    ):
+    def __init__(self, ctx: moderngl.Context, scene: Scene, field: HeightField, look: Defines):
         self.ctx = ctx
         self.program = build_program(ctx, "chimney.vert", "chimney.frag", look)
         self.programs = (self.program,)
@@ -234,7 +232,7 @@ class Lighting:
     def __init__(
         self,
         ctx: moderngl.Context,
-        look: dict[str, None],
+        look: Defines,
         gbuffer: GBuffer,
         units: tuple[int, int, int],
     ):

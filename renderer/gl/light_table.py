@@ -6,15 +6,26 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from renderer.frame.lights import bin_lights, reaches_everything
-from renderer.frame.state import FrameState
+from renderer.frame.lights import bin_lights
 from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.drawables import Frame
 from renderer.gl.layouts import POINT_LIGHT, pack, row_bytes
 from renderer.gl.shaders import Uniforms
 from renderer.scene.model import Scene
 
-LIGHTS_BINDING, CLUSTERS_BINDING = 1, 2  # the storage buffers of glsl/lighting.glsl
+LIGHTS_BINDING, CLUSTERS_BINDING = 1, 2  # the buffers of glsl/lighting.glsl
+
+
+def in_uniform_block(ctx: moderngl.Context, scene: Scene) -> bool:
+    """Whether the scene's light table fits a uniform block (cheaper to read than storage)."""
+    size = max(scene.balloons.count, 1) * row_bytes(POINT_LIGHT)
+    return size <= int(ctx.info["GL_MAX_UNIFORM_BLOCK_SIZE"])
+
+
+def table_defines(ctx: moderngl.Context, scene: Scene) -> dict[str, object]:
+    """What the lit programs are compiled with to read the light table where it is."""
+    rows = max(scene.balloons.count, 1)
+    return {"LIGHT_BLOCK_ROWS": rows} if in_uniform_block(ctx, scene) else {}
 
 
 class LightTable:
@@ -22,24 +33,25 @@ class LightTable:
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, cull: bool = True):
         self.scene, self.cull = scene, cull
+        self.block = in_uniform_block(ctx, scene)
         self.lights = ctx.buffer(reserve=max(scene.balloons.count, 1) * row_bytes(POINT_LIGHT))
         self.tiles = ctx.buffer(reserve=4096)
 
     def upload(self, frame: Frame) -> Uniforms:
         """Write the frame's lights and cluster lists; the uniforms that bound their reach."""
-        state, order = frame.state, frame.order
-        reach = state.light_range[order]
-        color = srgb_to_linear(state.light_color[order]) * state.light_intensity[order, None]
+        state, rows = frame.state, frame.lights
+        reach = state.light_range[rows]
+        color = srgb_to_linear(state.light_color[rows]) * state.light_intensity[rows, None]
         falloff = self.scene.balloons.light.falloff
         lights = pack(
             POINT_LIGHT,
-            position_inv_range2=np.column_stack([state.light_position[order], 1.0 / reach**2]),
-            color_inv_falloff2=np.column_stack([color, np.full(len(order), 1.0 / falloff**2)]),
+            position_inv_range2=np.column_stack([state.light_position[rows], 1.0 / reach**2]),
+            color_inv_falloff2=np.column_stack([color, np.full(len(rows), 1.0 / falloff**2)]),
         )
         self.lights.write(lights.tobytes())
         positions = lights[:, :3]  # as the GPU has them (float32)
-        everywhere = reaches_everything(positions, reach, *self._lit_bounds(state))
-        tiles = bin_lights(positions, reach, state.camera, frame.grid, everywhere | (not self.cull))
+        shared = np.arange(len(rows)) < frame.shared
+        tiles = bin_lights(positions, reach, state.camera, frame.grid, shared)
         if tiles.nbytes > self.tiles.size:
             self.tiles.orphan(int(tiles.nbytes * 1.5))
         self.tiles.write(tiles.tobytes())
@@ -52,14 +64,8 @@ class LightTable:
         }
 
     def bind(self) -> None:
-        self.lights.bind_to_storage_buffer(LIGHTS_BINDING)
+        if self.block:
+            self.lights.bind_to_uniform_block(LIGHTS_BINDING)
+        else:
+            self.lights.bind_to_storage_buffer(LIGHTS_BINDING)
         self.tiles.bind_to_storage_buffer(CLUSTERS_BINDING)
-
-    def _lit_bounds(self, state: FrameState) -> tuple[np.ndarray, np.ndarray]:
-        """A box around every surface the point lights shade: the terrain and the balloons."""
-        t = self.scene.terrain
-        lo, hi = np.array([-0.5, 0.0, -0.5]) * t.size, np.array([0.5, t.y_offset, 0.5]) * t.size
-        extent = 3.0 * state.size[:, None]  # envelope, stretch, basket
-        lo = np.minimum(lo, (state.positions - extent).min(axis=0))
-        hi = np.maximum(hi, (state.positions + extent).max(axis=0))
-        return lo, hi

@@ -18,7 +18,7 @@ import numpy as np
 from renderer.errors import GpuError
 from renderer.frame.bakes import terrain_light
 from renderer.frame.camera import direction_from_angles
-from renderer.frame.lights import cluster_grid
+from renderer.frame.lights import cluster_grid, lit_bounds, reaches_everything, table_order
 from renderer.frame.lod import draw_order, envelope_lod
 from renderer.frame.passes import PASS_LIST, PASSES, pass_index
 from renderer.frame.state import FrameState
@@ -41,7 +41,7 @@ from renderer.gl.drawables import (
     terrain,
 )
 from renderer.gl.layouts import INSTANCE, pack
-from renderer.gl.light_table import LightTable
+from renderer.gl.light_table import LightTable, table_defines
 from renderer.gl.shaders import Uniforms, set_uniforms
 from renderer.gl.shadow_map import ShadowMap, gl_matrix
 from renderer.gl.textures import (
@@ -95,7 +95,7 @@ class Renderer:
         # frames shade as they draw, once per pixel and triangle rather than once per sample, and
         # so do frames larger than 4K, whose G-buffer (48 bytes a pixel) would pass 400 MB.
         deferred = deferred and shows.lit and samples == 1 and self.width * self.height <= _4K
-        look = look_defines(scene, shows.sun_shadows)
+        look = look_defines(scene, shows.sun_shadows) | table_defines(ctx, scene)
         surface = look | DEFERRED if deferred else look
         self.balloons = Balloons(ctx, scene, surface)
         # Front to back: see the module's docstring.
@@ -166,19 +166,27 @@ class Renderer:
         return out
 
     def _plan(self, state: FrameState) -> Frame:
-        """Balloons (and their lights) nearest first; each envelope mesh gets its own balloons."""
+        """Balloons nearest first, each envelope mesh with its own; their lights in the same
+        order, those that reach every lit surface first (frame/lights.py)."""
         order = draw_order(state.positions, state.camera)
+        # Which lights reach the whole lit box, tested where the GPU has them (float32).
+        positions = state.light_position[order].astype(np.float32)
+        t = self.scene.terrain
+        box = lit_bounds(t.size, t.y_offset, state.positions, state.size)
+        shared = reaches_everything(positions, state.light_range[order], *box)
+        table = table_order(shared | (not self.lights.cull))
+        light_row = np.empty(len(order), dtype=np.float32)
+        light_row[table] = np.arange(len(order))
         instances = pack(
             INSTANCE,
             in_placement=np.column_stack([state.positions[order], state.size[order]]),
-            in_look=np.column_stack(
-                [state.yaw[order], state.texture[order], np.arange(len(order))]
-            ),
+            in_look=np.column_stack([state.yaw[order], state.texture[order], light_row]),
         )
         # Levels from the float32 rows, as the GPU places them.
         levels = envelope_lod(instances[:, :3], instances[:, 3], state.camera, self.height)
         grid = cluster_grid(state.camera, self.width, self.height)
-        return Frame(state, order, instances, levels, grid)
+        n_shared = len(order) if not self.lights.cull else int(shared.sum())
+        return Frame(state, order, instances, levels, grid, order[table], n_shared)
 
 
 def _scene_textures(

@@ -98,6 +98,7 @@ def build_program(
 
 
 Uniforms = dict[str, object]  # name → value, as set_uniforms takes them
+Defines = dict[str, object]  # name → value (None: defined, no value), as build_program takes them
 
 
 def set_uniforms(programs: Iterable[moderngl.Program], values: Mapping[str, object]) -> None:
