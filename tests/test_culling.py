@@ -153,3 +153,18 @@ def test_light_boxes_expand_to_every_cluster_they_cover_in_order():
     ]
     assert len(expected) > 50
     assert list(zip(light.tolist(), *(c.tolist() for c in coords), strict=True)) == expected
+
+
+def test_the_light_table_reads_the_same_from_storage_as_from_a_uniform_block(ctx, monkeypatch):
+    # Scenes with more lights than a uniform block holds (2,048 on llvmpipe) read storage.
+    import renderer.gl.light_table as light_table
+
+    scene = tiny("balloons.count=30", "output.width=160", "output.height=90")
+    state = frame_state(scene, 2.0)
+    block = Renderer(ctx, scene, "points-only")
+    assert block.lights.block
+    in_block = block.render(state).copy()
+    monkeypatch.setattr(light_table, "in_uniform_block", lambda ctx, scene: False)
+    storage = Renderer(ctx, scene, "points-only")
+    assert not storage.lights.block
+    assert np.array_equal(storage.render(state), in_block) and in_block[..., :3].mean() > 5

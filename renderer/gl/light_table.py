@@ -10,7 +10,7 @@ from renderer.frame.lights import bin_lights
 from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.drawables import Frame
 from renderer.gl.layouts import POINT_LIGHT, pack, row_bytes
-from renderer.gl.shaders import Uniforms
+from renderer.gl.shaders import Defines, Uniforms
 from renderer.scene.model import Scene
 
 LIGHTS_BINDING, CLUSTERS_BINDING = 1, 2  # the buffers of glsl/lighting.glsl
@@ -22,18 +22,15 @@ def in_uniform_block(ctx: moderngl.Context, scene: Scene) -> bool:
     return size <= int(ctx.info["GL_MAX_UNIFORM_BLOCK_SIZE"])
 
 
-def table_defines(ctx: moderngl.Context, scene: Scene) -> dict[str, object]:
-    """What the lit programs are compiled with to read the light table where it is."""
-    rows = max(scene.balloons.count, 1)
-    return {"LIGHT_BLOCK_ROWS": rows} if in_uniform_block(ctx, scene) else {}
-
-
 class LightTable:
     """`cull=False`: every fragment sums every light, the reference culling is measured by."""
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, cull: bool = True):
         self.scene, self.cull = scene, cull
         self.block = in_uniform_block(ctx, scene)
+        # What the lit programs are compiled with to read the table where it is.
+        rows = max(scene.balloons.count, 1)
+        self.defines: Defines = {"LIGHT_BLOCK_ROWS": rows} if self.block else {}
         self.lights = ctx.buffer(reserve=max(scene.balloons.count, 1) * row_bytes(POINT_LIGHT))
         self.tiles = ctx.buffer(reserve=4096)
 

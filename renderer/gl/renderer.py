@@ -41,7 +41,7 @@ from renderer.gl.drawables import (
     terrain,
 )
 from renderer.gl.layouts import INSTANCE, pack
-from renderer.gl.light_table import LightTable, table_defines
+from renderer.gl.light_table import LightTable
 from renderer.gl.shaders import Uniforms, set_uniforms
 from renderer.gl.shadow_map import ShadowMap, gl_matrix
 from renderer.gl.textures import (
@@ -95,7 +95,8 @@ class Renderer:
         # frames shade as they draw, once per pixel and triangle rather than once per sample, and
         # so do frames larger than 4K, whose G-buffer (48 bytes a pixel) would pass 400 MB.
         deferred = deferred and shows.lit and samples == 1 and self.width * self.height <= _4K
-        look = look_defines(scene, shows.sun_shadows) | table_defines(ctx, scene)
+        self.lights = LightTable(ctx, scene, cull)
+        look = look_defines(scene, shows.sun_shadows) | self.lights.defines
         surface = look | DEFERRED if deferred else look
         self.balloons = Balloons(ctx, scene, surface)
         # Front to back: see the module's docstring.
@@ -112,7 +113,6 @@ class Renderer:
         self.backdrop: list[Drawable] = [sun(ctx), Sky(ctx)]
         drawn = [*self.surfaces, *([self.lighting] if self.lighting else []), *self.backdrop]
         self.programs = tuple(p for d in drawn for p in d.programs)
-        self.lights = LightTable(ctx, scene, cull)
         self.shadow_map = ShadowMap(
             ctx,
             scene.look.shadow_map if self.shadows else 1,
