@@ -64,7 +64,7 @@ float sun_visibility(vec3 P, vec3 N) {
     v = balloon_shadow(P, N);
 #endif
 #ifdef TERRAIN_SURFACE
-    v *= baked_terrain_light(P).x;
+    v *= baked_terrain_light(P, N).x;
 #else
     v *= ridges_shadow(P);  // balloons low in the valley lose the sun behind the ridges
 #endif

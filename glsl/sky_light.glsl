@@ -7,7 +7,7 @@ uniform vec3 u_ground_bounce;  // linear, times the ambient intensity
 vec3 sky_light(vec3 P, vec3 N) {
     vec3 light = mix(u_ground_bounce, u_ambient, 0.5 + 0.5 * N.y);
 #ifdef TERRAIN_SURFACE
-    light *= baked_terrain_light(P).y;
+    light *= baked_terrain_light(P, N).y;
 #endif
     return light;
 }

@@ -167,9 +167,9 @@ def sky_visibility(field: HeightField) -> np.ndarray:
     return (total / OCCLUSION_DIRECTIONS).astype(np.float32)
 
 
-def _cached(key: bytes, bake: Callable[[], np.ndarray]) -> np.ndarray:
-    """bake(), or what an earlier run of the same bake left on disk; keyed by the heights, the
-    sun and this module's own source (a changed bake never reads an old one)."""
+def cached(key: bytes, bake: Callable[[], np.ndarray]) -> np.ndarray:
+    """bake(), or what an earlier run of the same bake left on disk; keyed by `key` and this
+    module's own source (a changed bake never reads an old one)."""
     path = cache_path("bakes", key + Path(__file__).read_bytes(), ".npy")
     try:
         cached: np.ndarray = np.load(path, allow_pickle=False)
@@ -217,6 +217,6 @@ def terrain_light(
         baked = bake()
     else:
         params = (field.size, field.y_offset, towards_sun, angular_radius, shadows, occlusion)
-        baked = _cached(field.heights.tobytes() + repr(params).encode(), bake)
+        baked = cached(field.heights.tobytes() + repr(params).encode(), bake)
     baked.setflags(write=False)
     return baked

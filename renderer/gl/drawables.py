@@ -39,10 +39,13 @@ SURFACE_KINDS: tuple[tuple[int, Defines], ...] = (
 def look_defines(scene: Scene, sun_shadows: bool) -> Defines:
     """The `look.*` features the lit programs are compiled with: a feature that is off is compiled
     out, as llvmpipe runs both sides of a branch (a uniform switch would save nothing).
-    BALLOON_SHADOWS where the pass shows the sun's light; DETAIL on the ground only."""
+    BALLOON_SHADOWS where the pass shows the sun's light; DETAIL on the ground only; CHIMNEY_LIGHT,
+    what the chimneys take from the ground's sun and sky."""
     defines: Defines = {}
     if scene.look.balloon_shadows and sun_shadows:
         defines["BALLOON_SHADOWS"] = None
+    if scene.look.chimneys:
+        defines["CHIMNEY_LIGHT"] = None
     return defines | ({"DETAIL": None} if scene.look.detail else {})
 
 
@@ -204,7 +207,7 @@ class Chimneys:
         self.program = build_program(ctx, "chimney.vert", "chimney.frag", look)
         self.programs = (self.program,)
         c = place_chimneys(field, scene.seed)  # none on a map without lower slopes
-        self.count = len(c.height)
+        self.placed, self.count = c, len(c.height)
         rows = np.zeros(row_bytes(CHIMNEY), np.uint8)  # a buffer is never empty
         if self.count:
             base, shape = np.column_stack([c.base, c.height]), np.column_stack([c.foot, c.yaw])

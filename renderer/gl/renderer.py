@@ -27,6 +27,7 @@ from renderer.frame.sun_view import terrain_corners
 from renderer.frame.terrain_data import HeightField, height_field
 from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.canvas import Canvas
+from renderer.gl.chimney_light import ChimneyLight
 from renderer.gl.drawables import (
     DEFERRED,
     Balloons,
@@ -60,7 +61,7 @@ __all__ = ["PASSES", "Renderer"]
 # readback needs no flip. Winding flips with it.
 _FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
 _UNIT = {"height": 0, "low": 1, "high": 2, "envelopes": 3, "basket": 4, "image": 5}
-_UNIT.update(terrain_light=6, shadow_map=7, shadow_depths=8, shadow_casters=9)
+_UNIT.update(terrain_light=6, shadow_map=7, shadow_depths=8, shadow_casters=9, chimney_light=13)
 _GBUFFER_UNITS = (10, 11, 12)  # the deferred light pass reads the G-buffer here
 _4K = 3840 * 2160
 
@@ -102,7 +103,17 @@ class Renderer:
         # Front to back: see the module's docstring.
         self.surfaces: list[Drawable] = [self.balloons]
         if scene.look.chimneys:
-            self.surfaces.append(Chimneys(ctx, scene, field, surface))
+            chimneys = Chimneys(ctx, scene, field, surface)
+            self.surfaces.append(chimneys)
+            self.textures["height"].use(location=_UNIT["height"])
+            self.textures["chimney_light"] = ChimneyLight(
+                ctx,
+                chimneys.placed,
+                field,
+                direction_from_angles(scene.sun.azimuth, scene.sun.elevation),
+                sun_angular_radius(scene),
+                _chimney_light_uniforms(scene),
+            ).texture
         self.surfaces.append(terrain(ctx, scene, field, surface))
         if scene.look.horizon:
             self.surfaces.append(horizon_land(ctx, scene, field, surface))
@@ -132,12 +143,17 @@ class Renderer:
         if scene.look.detail:
             rock = typing.cast(moderngl.Texture, self.textures["high"])
             uniforms["u_rock_mean"] = last_mip_level(rock)[:3]
+        if scene.look.chimneys:
+            uniforms["u_chimney_light"] = _UNIT["chimney_light"]
         set_uniforms(self.programs, uniforms)
 
     def draw(self, state: FrameState) -> None:
         """Draw a frame into the canvas (no readback)."""
         frame = self._plan(state)
-        set_uniforms(self.programs, _frame_uniforms(frame))
+        uniforms = _frame_uniforms(frame)
+        if self.scene.look.chimneys:  # the footprint a pixel spans, for the chimneys' light
+            uniforms["u_pixel_spread"] = 2.0 / (state.camera.projection[1, 1] * self.height)
+        set_uniforms(self.programs, uniforms)
         self.balloons.upload(frame)
         set_uniforms(self.programs, self.lights.upload(frame))
         if self.shadows:
@@ -244,6 +260,19 @@ def _scene_uniforms(s: Scene, field: HeightField, pass_index: int) -> Uniforms:
         "u_texture_high": _UNIT["high"],
         "u_envelope_textures": _UNIT["envelopes"],
         "u_basket_texture": _UNIT["basket"],
+    }
+
+
+def _chimney_light_uniforms(s: Scene) -> Uniforms:
+    """What drawing the chimneys' light reads: the terrain's placement, the sun's direction."""
+    t = s.terrain
+    return {
+        "u_model": gl_matrix(np.diag([t.size, t.size, t.size, 1.0])),
+        "u_y_offset": t.y_offset,
+        "u_height_map": _UNIT["height"],
+        "u_terrain_size": t.size,
+        "u_towards_sun": tuple(direction_from_angles(s.sun.azimuth, s.sun.elevation)),
+        "u_sun_angular_radius": sun_angular_radius(s),
     }
 
 
