@@ -14,13 +14,19 @@ const float EDGE_THRESHOLD_MIN = 1.0 / 16.0;
 
 vec3 at(vec2 pixel) { return texture(u_image, pixel / vec2(textureSize(u_image, 0))).rgb; }
 
+// A pixel's own value: fetched, not filtered (the neighbours sit on pixel centres).
+vec3 texel(ivec2 pixel) {
+    return texelFetch(u_image, clamp(pixel, ivec2(0), textureSize(u_image, 0) - 1), 0).rgb;
+}
+
 void main() {
     vec2 p = gl_FragCoord.xy;
-    vec3 rgb_m = at(p);
-    float nw = dot(at(p + vec2(-1.0, -1.0)), LUMA);
-    float ne = dot(at(p + vec2(1.0, -1.0)), LUMA);
-    float sw = dot(at(p + vec2(-1.0, 1.0)), LUMA);
-    float se = dot(at(p + vec2(1.0, 1.0)), LUMA);
+    ivec2 q = ivec2(p);
+    vec3 rgb_m = texel(q);
+    float nw = dot(texel(q + ivec2(-1, -1)), LUMA);
+    float ne = dot(texel(q + ivec2(1, -1)), LUMA);
+    float sw = dot(texel(q + ivec2(-1, 1)), LUMA);
+    float se = dot(texel(q + ivec2(1, 1)), LUMA);
     float m = dot(rgb_m, LUMA);
     float luma_min = min(m, min(min(nw, ne), min(sw, se)));
     float luma_max = max(m, max(max(nw, ne), max(sw, se)));
