@@ -197,6 +197,27 @@ def test_a_planted_or_damaged_validator_is_never_run_and_is_rebuilt(tmp_path, mo
     assert not (tmp_path / "ran").exists()
 
 
+def test_a_validator_that_cannot_be_kept_is_still_used(tmp_path, monkeypatch):
+    """No folder to keep it in (no $HOME) or a model that does not pickle: validated all alike."""
+
+    def no_home():
+        raise RuntimeError("Could not determine home directory.")
+
+    def unpicklable(*args, **kwargs):
+        raise pickle.PicklingError("Can't pickle <lambda>")
+
+    for patch in ((Path, "home", no_home), (validator.pickle, "dumps", unpicklable)):
+        with monkeypatch.context() as m:
+            m.delenv("XDG_CACHE_HOME", raising=False)
+            m.setenv("CAPPA_CACHE", "" if patch[1] == "home" else str(tmp_path))
+            m.setattr(*patch)
+            validator.scene_validator.cache_clear()
+            assert load_scene_text("seed: 4").seed == 4
+            assert "greater than or equal to 0" in error_of("seed: -4")
+    assert not list(tmp_path.rglob("*.pickle"))
+    validator.scene_validator.cache_clear()
+
+
 # --- untrusted scene files: bounded by construction ----------------------------------------------
 
 

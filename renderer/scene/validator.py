@@ -31,23 +31,34 @@ if TYPE_CHECKING:
 @functools.cache
 def scene_validator() -> SchemaValidator | PluggableSchemaValidator:
     """The Scene's validator: the one an earlier run kept, else built by pydantic (and kept)."""
-    path = cache_path("validators", _key(), ".pickle")
     try:
-        return _read(path.read_bytes())
-    except Exception:  # missing, damaged, or from another model: built again below
-        pass
+        path: Path | None = cache_path("validators", _key(), ".pickle")
+    except Exception:  # no folder to keep it in (no home), a source unreadable: not kept
+        path = None
+    if path is not None:
+        try:
+            return _read(path.read_bytes())
+        except Exception:  # missing, damaged, or from another model: built again below
+            pass
     import pydantic
 
     validator = pydantic.TypeAdapter(model.Scene).validator
-    if isinstance(validator, SchemaValidator):  # not a plugin's wrapper, which cannot be kept
-        store(path, pickle.dumps(validator, protocol=pickle.HIGHEST_PROTOCOL))
+    if path is not None and isinstance(validator, SchemaValidator):  # not a plugin's wrapper
+        try:
+            data = pickle.dumps(validator, protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError):  # e.g. a lambda as a Check
+            return validator
+        store(path, data)
     return validator
 
 
 def _key() -> bytes:
-    """What the validator is made from: the model, this module, pydantic (its version file, read
-    without importing it), annotated_types (the bounds), pydantic-core and Python."""
-    sources = [Path(model.__file__), Path(__file__)]
+    """What the validator is made from: the scene room and the shared modules (all that model.py
+    may import from cappa, tests/test_layout.py), pydantic (its version file, read without
+    importing it), annotated_types (the bounds), pydantic-core and Python."""
+    here = Path(__file__).resolve().parent
+    shared = [here.parent / f"{name}.py" for name in ("errors", "notices", "resources")]
+    sources = [*sorted(here.glob("*.py")), *shared]
     for package, name in (("pydantic", "version.py"), ("annotated_types", "__init__.py")):
         spec = importlib.util.find_spec(package)
         if spec and spec.submodule_search_locations:
