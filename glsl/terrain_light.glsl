@@ -32,6 +32,12 @@ vec2 baked_terrain_light(vec3 P, vec3 N) {
     return mix(light, vec2(1.0), beyond_the_map(uv));
 }
 
+// The share of the sky the valley's walls leave the ground under P (not what the chimneys take).
+float ground_sky(vec3 P) {
+    vec2 uv = P.xz / u_terrain_size + 0.5;
+    return mix(texture(u_terrain_light, uv).g, 1.0, beyond_the_map(uv));
+}
+
 // The sun's visible fraction past the ridges at any point above the terrain (a balloon): from
 // none below the lower shadow height to all above the upper one, through the profile of a disc
 // rising over a horizon (bakes.disc_above), the horizon's angle taken linear in height between.

@@ -25,12 +25,15 @@ from renderer.scene.model import Scene
 
 TERRAIN_SURFACE: Defines = {"TERRAIN_SURFACE": None}  # terrain.frag's fragments are the ground
 ENVELOPE: Defines = {"ENVELOPE": None}  # balloon.vert/frag draw envelopes, else baskets and rigging
+CHIMNEY_SURFACE: Defines = {
+    "CHIMNEY_SURFACE": None
+}  # chimney.frag's fragments: the sky of the foot
 DEFERRED: Defines = {"DEFERRED": None}  # lit surfaces write the G-buffer; Lighting shades it
 # Each kind of surface in the G-buffer (SURFACE_* in glsl/gbuffer.glsl) and the defines its forward
 # program is shaded with: its light pass is compiled with the same.
 SURFACE_KINDS: tuple[tuple[int, Defines], ...] = (
     (1, TERRAIN_SURFACE),
-    (2, {}),
+    (2, CHIMNEY_SURFACE),
     (3, ENVELOPE),
     (4, {}),
 )
@@ -204,7 +207,7 @@ class Chimneys:
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, field: HeightField, look: Defines):
         self.ctx = ctx
-        self.program = build_program(ctx, "chimney.vert", "chimney.frag", look)
+        self.program = build_program(ctx, "chimney.vert", "chimney.frag", look | CHIMNEY_SURFACE)
         self.programs = (self.program,)
         c = place_chimneys(field, scene.seed)  # none on a map without lower slopes
         self.placed, self.count = c, len(c.height)
