@@ -55,7 +55,7 @@ def drawn(ctx):
     light = ChimneyLight(
         ctx, columns, field, towards, sun_angular_radius(scene), _chimney_light_uniforms(scene)
     )
-    texels = np.frombuffer(light.texture.read(), np.float16).reshape(SIDE, SIDE, 4)[..., :2]
+    texels = np.frombuffer(light.texture.read(), np.float16).reshape(SIDE, SIDE, 2)
     return scene, field, columns, texels.astype(np.float64)
 
 

@@ -48,8 +48,14 @@ def quad_patches(
     counts = np.bincount(patch_of_quad, minlength=int(patch_of_quad.max()) + 1)
     starts = np.concatenate([[0], np.cumsum(counts)])
     first_quads = starts[:-1]
-    lo = np.minimum.reduceat(vertex_lo[quads].min(axis=1), first_quads)
-    hi = np.maximum.reduceat(vertex_hi[quads].max(axis=1), first_quads)
+    # Each quad's box from its six corners taken a column at a time (a reduction across the
+    # middle axis of (quads, 6, 3) is several times slower), then each patch's from its quads'.
+    quad_lo, quad_hi = vertex_lo[quads[:, 0]], vertex_hi[quads[:, 0]]
+    for k in range(1, 6):
+        np.minimum(quad_lo, vertex_lo[quads[:, k]], out=quad_lo)
+        np.maximum(quad_hi, vertex_hi[quads[:, k]], out=quad_hi)
+    lo = np.minimum.reduceat(quad_lo, first_quads)
+    hi = np.maximum.reduceat(quad_hi, first_quads)
     return Patches(quads.ravel().astype(np.uint32), 6 * starts, lo, hi)
 
 

@@ -80,7 +80,7 @@ class ChimneyLight:
     ):
         """`scene_uniforms`: the terrain's placement and height map as the renderer gives its
         programs; the sun's direction and angular radius among them."""
-        self.texture = ctx.texture((SIDE, SIDE), 4, dtype="f2")
+        self.texture = ctx.texture((SIDE, SIDE), 2, dtype="f2")  # r the sun, g the sky
         self.texture.repeat_x = self.texture.repeat_y = False
         rows = np.column_stack(
             [
@@ -115,7 +115,7 @@ class ChimneyLight:
                 quad.render(moderngl.TRIANGLE_STRIP, instances=2 * n)  # shadows, then skies
                 ctx.disable(moderngl.BLEND)
                 self._keep = (program, quad, target)  # released with the texture, not before
-            return np.frombuffer(self.texture.read(), np.float16).reshape(SIDE, SIDE, 4)
+            return np.frombuffer(self.texture.read(), np.float16).reshape(SIDE, SIDE, 2)
 
         # Kept on disk with the bakes, keyed by all that it is drawn from.
         sources = (
