@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from renderer.frame.state import frame_state
-from renderer.gl.renderer import Renderer
+from renderer.gl.renderer import Renderer, shades_deferred
 from tests.conftest import tiny
 
 
@@ -26,6 +26,15 @@ def test_deferred_shading_matches_shading_as_drawn(ctx, pass_name):
     # …and the frame shows each kind: not a picture of one surface.
     kinds = np.frombuffer(deferred.canvas.gbuffer.textures[0].read(), "f4").reshape(144, 256, 4)
     assert set(np.unique(kinds[..., 3]).astype(int)) == {0, 1, 2, 3, 4}
+
+
+def test_only_a_cpu_rasteriser_shades_deferred():
+    llvmpipe = "llvmpipe (LLVM 15.0.6, 256 bits)"
+    assert shades_deferred(llvmpipe, True, 1, 1280 * 720)
+    assert not shades_deferred("NVIDIA H100 80GB HBM3/PCIe/SSE2", True, 1, 1280 * 720)
+    assert not shades_deferred(llvmpipe, False, 1, 1280 * 720)  # a debug view
+    assert not shades_deferred(llvmpipe, True, 4, 1280 * 720)
+    assert not shades_deferred(llvmpipe, True, 1, 4096 * 2160)
 
 
 def test_only_lit_single_sample_frames_are_deferred(ctx):

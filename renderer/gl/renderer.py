@@ -92,10 +92,9 @@ class Renderer:
             warn(f"output.samples={wanted}: the GL allows at most {samples}; using that")
         fxaa = scene.output.fxaa and shows.fxaa
         self.used = {"samples": samples, "fxaa": fxaa}  # what the manifest records
-        # Lit passes with one sample shade deferred (glsl/gbuffer.glsl says why); multisampled
-        # frames shade as they draw, once per pixel and triangle rather than once per sample, and
-        # so do frames larger than 4K, whose G-buffer (48 bytes a pixel) would pass 400 MB.
-        deferred = deferred and shows.lit and samples == 1 and self.width * self.height <= _4K
+        deferred = deferred and shades_deferred(
+            ctx.info["GL_RENDERER"], shows.lit, samples, self.width * self.height
+        )
         self.lights = LightTable(ctx, scene, cull)
         look = look_defines(scene, shows.sun_shadows) | self.lights.defines
         surface = look | DEFERRED if deferred else look
@@ -261,6 +260,15 @@ def _scene_uniforms(s: Scene, field: HeightField, pass_index: int) -> Uniforms:
         "u_envelope_textures": _UNIT["envelopes"],
         "u_basket_texture": _UNIT["basket"],
     }
+
+
+def shades_deferred(gl_renderer: str, lit: bool, samples: int, pixels: int) -> bool:
+    """Whether a frame shades deferred (glsl/gbuffer.glsl says why): the lit passes on a CPU
+    rasteriser, which shades whole 4×4 blocks once per triangle that touches them. A GPU shades
+    as it draws, as do multisampled frames (once per pixel and triangle rather than once per
+    sample) and frames larger than 4K, whose G-buffer (48 bytes a pixel) would pass 400 MB."""
+    software = any(name in gl_renderer.lower() for name in ("llvmpipe", "softpipe", "swrast"))
+    return software and lit and samples == 1 and pixels <= _4K
 
 
 def _chimney_light_uniforms(s: Scene) -> Uniforms:
