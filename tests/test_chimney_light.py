@@ -11,7 +11,7 @@ from renderer.frame.chimneys import Chimneys
 from renderer.frame.sun import sun_angular_radius
 from renderer.frame.terrain_data import HeightField
 from renderer.gl.chimney_light import SIDE, SILHOUETTE, TOP, ChimneyLight
-from renderer.gl.renderer import _UNIT, _chimney_light_uniforms
+from renderer.gl.renderer import _scene_uniforms
 from renderer.gl.textures import height_texture
 from tests.conftest import tiny
 
@@ -50,10 +50,11 @@ def drawn(ctx):
     ground = 0.3 * t.y_offset * t.size
     base = np.array([[0.0, ground, 0.0], [20.0, ground, -15.0]])
     columns = Chimneys(base, np.array([5.0, 3.0]), np.array([1.0, 0.6]), np.zeros(2))
-    height_texture(ctx, field.heights).use(location=_UNIT["height"])
+    height_map = height_texture(ctx, field.heights)
     towards = direction_from_angles(scene.sun.azimuth, scene.sun.elevation)
+    uniforms = _scene_uniforms(scene, field, 0)
     light = ChimneyLight(
-        ctx, columns, field, towards, sun_angular_radius(scene), _chimney_light_uniforms(scene)
+        ctx, columns, field, height_map, towards, sun_angular_radius(scene), uniforms
     )
     texels = np.frombuffer(light.texture.read(), np.float16).reshape(SIDE, SIDE, 2)
     return scene, field, columns, texels.astype(np.float64)

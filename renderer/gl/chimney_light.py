@@ -9,6 +9,7 @@ rectangle over its reach (glsl/chimney_light.vert), its share multiplied into th
 
 from __future__ import annotations
 
+import typing
 from pathlib import Path
 
 import moderngl
@@ -27,6 +28,8 @@ SILHOUETTE = 0.75  # the column's mean radius over its height, of the foot's (ch
 TOP = 1.0  # its top, of its height: the cap's rim is at 0.9, its dome at 1.13
 SKY_CUT = 1e-3  # a chimney's reach ends where it hides less of the sky than this
 BLOCK = 8  # texels a side of the blocks `reach` finds the lowest ground in
+# What drawing it reads of the renderer's scene uniforms: the terrain's placement and height map.
+TERRAIN_UNIFORMS = ("u_model", "u_y_offset", "u_terrain_size", "u_height_map")
 
 
 def reach(
@@ -74,12 +77,13 @@ class ChimneyLight:
         ctx: moderngl.Context,
         chimneys: Chimneys,
         field: HeightField,
+        height_map: moderngl.Texture,
         towards_sun: np.ndarray,
         radius: float,
         scene_uniforms: Uniforms,
     ):
-        """`scene_uniforms`: the terrain's placement and height map as the renderer gives its
-        programs; the sun's direction and angular radius among them."""
+        """`height_map`: the field's texture, read at the unit `scene_uniforms` gives it; from
+        them, the terrain's placement (TERRAIN_UNIFORMS) as the renderer gives its programs."""
         self.texture = ctx.texture((SIDE, SIDE), 2, dtype="f2")  # r the sun, g the sky
         self.texture.repeat_x = self.texture.repeat_y = False
         rows = np.column_stack(
@@ -91,6 +95,12 @@ class ChimneyLight:
             ]
         ).astype(np.float32)
 
+        uniforms = {name: scene_uniforms[name] for name in TERRAIN_UNIFORMS} | {
+            "u_chimney_count": len(rows),
+            "u_towards_sun": tuple(towards_sun),
+            "u_sun_angular_radius": radius,
+        }
+
         def draw() -> np.ndarray:
             target = ctx.framebuffer([self.texture])
             target.use()
@@ -99,7 +109,8 @@ class ChimneyLight:
             if n:
                 extent = reach(rows, field, towards_sun, radius)
                 program = build_program(ctx, "chimney_light.vert", "chimney_light.frag")
-                set_uniforms([program], {"u_chimney_count": n} | scene_uniforms)
+                set_uniforms([program], uniforms)
+                height_map.use(location=typing.cast(int, uniforms["u_height_map"]))
                 corners = np.array([[0, 0], [1, 0], [0, 1], [1, 1]], np.float32)
                 quad = ctx.vertex_array(
                     program,
@@ -121,11 +132,7 @@ class ChimneyLight:
         sources = (
             b"".join((GLSL_DIR / f).read_bytes() for f in _SOURCES) + Path(__file__).read_bytes()
         )
-        inputs = (
-            tuple(np.round(towards_sun, 12)),
-            radius,
-            sorted(map(repr, scene_uniforms.items())),
-        )
+        inputs = sorted(map(repr, uniforms.items()))
         key = rows.tobytes() + field.heights.tobytes() + repr(inputs).encode() + sources
         self.texture.write(cached(key, draw).tobytes())
         self.texture.build_mipmaps()

@@ -101,17 +101,18 @@ class Renderer:
         self.balloons = Balloons(ctx, scene, surface)
         # Front to back: see the module's docstring.
         self.surfaces: list[Drawable] = [self.balloons]
+        uniforms = _scene_uniforms(scene, field, self.pass_index)
         if scene.look.chimneys:
             chimneys = Chimneys(ctx, scene, field, surface)
             self.surfaces.append(chimneys)
-            self.textures["height"].use(location=_UNIT["height"])
             self.textures["chimney_light"] = ChimneyLight(
                 ctx,
                 chimneys.placed,
                 field,
+                typing.cast(moderngl.Texture, self.textures["height"]),
                 direction_from_angles(scene.sun.azimuth, scene.sun.elevation),
                 sun_angular_radius(scene),
-                _chimney_light_uniforms(scene),
+                uniforms,
             ).texture
         self.surfaces.append(terrain(ctx, scene, field, surface))
         if scene.look.horizon:
@@ -131,7 +132,6 @@ class Renderer:
         )
         self.pixels = np.empty((self.height, self.width, 4), dtype=np.uint8)
         # A name that no program uses fails here, at construction.
-        uniforms = _scene_uniforms(scene, field, self.pass_index)
         if self.shadows:
             uniforms |= {
                 "u_sun_spread": float(np.tan(sun_angular_radius(scene))),
@@ -188,8 +188,11 @@ class Renderer:
         positions = state.light_position[order].astype(np.float32)
         t = self.scene.terrain
         box = lit_bounds(t.size, t.y_offset, state.positions, state.size)
-        shared = reaches_everything(positions, state.light_range[order], *box)
-        table = table_order(shared | (not self.lights.cull))
+        # The reference (cull=False) lists every light for every fragment.
+        shared = reaches_everything(positions, state.light_range[order], *box) | (
+            not self.lights.cull
+        )
+        table = table_order(shared)
         light_row = np.empty(len(order), dtype=np.float32)
         light_row[table] = np.arange(len(order))
         instances = pack(
@@ -200,8 +203,7 @@ class Renderer:
         # Levels from the float32 rows, as the GPU places them.
         levels = envelope_lod(instances[:, :3], instances[:, 3], state.camera, self.height)
         grid = cluster_grid(state.camera, self.width, self.height)
-        n_shared = len(order) if not self.lights.cull else int(shared.sum())
-        return Frame(state, order, instances, levels, grid, order[table], n_shared)
+        return Frame(state, order, instances, levels, grid, order[table], int(shared.sum()))
 
 
 def _scene_textures(
@@ -269,19 +271,6 @@ def shades_deferred(gl_renderer: str, lit: bool, samples: int, pixels: int) -> b
     sample) and frames larger than 4K, whose G-buffer (48 bytes a pixel) would pass 400 MB."""
     software = any(name in gl_renderer.lower() for name in ("llvmpipe", "softpipe", "swrast"))
     return software and lit and samples == 1 and pixels <= _4K
-
-
-def _chimney_light_uniforms(s: Scene) -> Uniforms:
-    """What drawing the chimneys' light reads: the terrain's placement, the sun's direction."""
-    t = s.terrain
-    return {
-        "u_model": gl_matrix(np.diag([t.size, t.size, t.size, 1.0])),
-        "u_y_offset": t.y_offset,
-        "u_height_map": _UNIT["height"],
-        "u_terrain_size": t.size,
-        "u_towards_sun": tuple(direction_from_angles(s.sun.azimuth, s.sun.elevation)),
-        "u_sun_angular_radius": sun_angular_radius(s),
-    }
 
 
 def _frame_uniforms(frame: Frame) -> Uniforms:
