@@ -257,10 +257,8 @@ class Lighting:
         ctx, g = self.ctx, self.gbuffer
         for texture, unit in zip(g.textures, self.units, strict=True):
             texture.use(location=unit)
-        ctx.enable(moderngl.DEPTH_TEST)
-        ctx.disable(moderngl.CULL_FACE)
         g.kinds.use()
-        ctx.depth_func = "1"  # always: every pixel's kind
+        draw_state(ctx, cull=False, depth_func="1")  # always: every pixel's kind
         self.kinds.render(moderngl.TRIANGLES, vertices=3)
         g.lit.use()
         ctx.depth_func = "=="
