@@ -44,20 +44,34 @@ def context_info(ctx: moderngl.Context) -> dict[str, Any]:
     }
 
 
-def egl_devices() -> list[dict[str, Any]]:
-    """The EGL devices the driver offers (EGL_EXT_device_enumeration), with DRM paths if known."""
-    name = os.environ.get("GLCONTEXT_LINUX_LIBEGL") or ctypes.util.find_library("EGL")
-    if not name:
-        return []
+def _proc_address(name: str) -> int | None:
+    """An EGL or GL entry point by name (eglGetProcAddress: EGL 1.5 gives core GL functions too),
+    from the libEGL glcontext loads; None where there is none."""
+    library = os.environ.get("GLCONTEXT_LINUX_LIBEGL") or ctypes.util.find_library("EGL")
+    if not library:
+        return None
     try:
-        egl = ctypes.CDLL(name)
-    except OSError:
-        return []
-    get = egl.eglGetProcAddress
+        get = ctypes.CDLL(library).eglGetProcAddress
+    except (OSError, AttributeError):
+        return None
     get.restype = ctypes.c_void_p
     get.argtypes = [ctypes.c_char_p]
-    query_ptr = get(b"eglQueryDevicesEXT")
-    string_ptr = get(b"eglQueryDeviceStringEXT")
+    address: int | None = get(name.encode())
+    return address
+
+
+def gl_function(name: str, restype: Any, *argtypes: Any) -> Any:
+    """A GL function moderngl does not wrap, for the current context."""
+    address = _proc_address(name)
+    if not address:
+        raise GpuError(f"the GL driver has no {name}")
+    return ctypes.CFUNCTYPE(restype, *argtypes)(address)
+
+
+def egl_devices() -> list[dict[str, Any]]:
+    """The EGL devices the driver offers (EGL_EXT_device_enumeration), with DRM paths if known."""
+    query_ptr = _proc_address("eglQueryDevicesEXT")
+    string_ptr = _proc_address("eglQueryDeviceStringEXT")
     if not query_ptr:
         return []
     query = ctypes.CFUNCTYPE(

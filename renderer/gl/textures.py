@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import ctypes
 from typing import TypeVar
 
 import moderngl
 import numpy as np
 from PIL import Image
 
+from renderer.gl.context import gl_function
 from renderer.scene.images import load_image
 
 _Mipmapped = TypeVar("_Mipmapped", moderngl.Texture, moderngl.TextureArray)
@@ -21,16 +23,65 @@ def read_rgba(path: str, field: str, size: tuple[int, int] | None = None) -> np.
     return np.asarray(image)
 
 
-def _finish(texture: _Mipmapped, repeat: bool = True) -> _Mipmapped:
-    texture.build_mipmaps()
+def mip_chain(rgba: np.ndarray) -> list[np.ndarray] | None:
+    """Levels 1, 2, … 1×1 of square power-of-two RGBA8 images (…×n×n×4), as llvmpipe's
+    glGenerateMipmap makes them, texel for texel (tests/test_textures.py): each texel the mean of
+    its 2×2 parents, the pairs along a row first, each mean rounded half up. Computed here they
+    cost milliseconds; the GL's blit took about 0.3 s of every start. Other sizes: None (the GL
+    makes them)."""
+    n = rgba.shape[-2]
+    if rgba.shape[-3] != n or n & (n - 1) or n < 2:
+        return None
+    levels: list[np.ndarray] = []
+    level: np.ndarray = rgba.astype(np.uint16)
+    while level.shape[-2] > 1:
+        rows = [(level[..., y::2, 0::2, :] + level[..., y::2, 1::2, :] + 1) >> 1 for y in (0, 1)]
+        level = (rows[0] + rows[1] + 1) >> 1
+        levels.append(level.astype(np.uint8))
+    return levels
+
+
+_RGBA, _UNSIGNED_BYTE, _TEXTURE_2D, _TEXTURE_2D_ARRAY = 0x1908, 0x1401, 0x0DE1, 0x8C1A
+_RGBA8 = 0x8058
+
+
+def _upload_levels(texture: _Mipmapped, levels: list[np.ndarray]) -> None:
+    """Define the texture's levels 1… from `levels` (moderngl writes only levels that exist)."""
+    texture.use(0)
+    if isinstance(texture, moderngl.TextureArray):
+        image = gl_function("glTexImage3D", None, *[ctypes.c_uint32] * 9, ctypes.c_void_p)
+        for k, level in enumerate(levels, 1):
+            n, layers = level.shape[-2], level.shape[0]
+            pixels = np.ascontiguousarray(level).ctypes.data
+            image(_TEXTURE_2D_ARRAY, k, _RGBA8, n, n, layers, 0, _RGBA, _UNSIGNED_BYTE, pixels)
+    else:
+        image = gl_function("glTexImage2D", None, *[ctypes.c_uint32] * 8, ctypes.c_void_p)
+        for k, level in enumerate(levels, 1):
+            n = level.shape[-2]
+            pixels = np.ascontiguousarray(level).ctypes.data
+            image(_TEXTURE_2D, k, _RGBA8, n, n, 0, _RGBA, _UNSIGNED_BYTE, pixels)
+
+
+def _mipmapped(texture: _Mipmapped, rgba: np.ndarray) -> _Mipmapped:
+    """Trilinear and repeating, with its mip levels; `extra` holds the last level (1×1 texel per
+    layer, display values in [0, 1]): the texture's mean colour as the GL filters it."""
+    levels = mip_chain(rgba)
+    if levels is None:
+        texture.build_mipmaps()
+        if isinstance(texture, moderngl.Texture):  # (moderngl reads an array's level 0 only)
+            last = int(np.log2(max(texture.size)))
+            texture.extra = np.frombuffer(texture.read(level=last), np.uint8) / 255.0
+    else:
+        _upload_levels(texture, levels)
+        texture.extra = levels[-1].ravel() / 255.0
     texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-    texture.repeat_x = texture.repeat_y = repeat
+    texture.repeat_x = texture.repeat_y = True
     return texture
 
 
 def color_texture(ctx: moderngl.Context, path: str, field: str) -> moderngl.Texture:
     rgba = read_rgba(path, field)
-    return _finish(ctx.texture((rgba.shape[1], rgba.shape[0]), 4, rgba.tobytes()))
+    return _mipmapped(ctx.texture((rgba.shape[1], rgba.shape[0]), 4, rgba.tobytes()), rgba)
 
 
 def color_texture_array(
@@ -40,16 +91,15 @@ def color_texture_array(
     first = read_rgba(paths[0], f"{field}[0]")
     size = (first.shape[1], first.shape[0])
     layers = [first] + [read_rgba(p, f"{field}[{i}]", size) for i, p in enumerate(paths[1:], 1)]
-    data = np.stack(layers).tobytes()
-    return _finish(ctx.texture_array((size[0], size[1], len(layers)), 4, data))
+    stacked = np.stack(layers)
+    texture = ctx.texture_array((size[0], size[1], len(layers)), 4, stacked.tobytes())
+    return _mipmapped(texture, stacked)
 
 
 def last_mip_level(texture: moderngl.Texture) -> tuple[float, ...]:
-    """The mean colour of a mipmapped 8-bit texture as the GL filtered it: its last level's texel
+    """The mean colour of a mipmapped 8-bit texture as the GL filters it: its last level's texel
     (what textureLod(t, uv, 16.0) reads), display values in [0, 1]."""
-    level = int(np.log2(max(texture.size)))
-    texel = np.frombuffer(texture.read(level=level), np.uint8)[: texture.components]
-    return tuple(float(c) / 255.0 for c in texel)
+    return tuple(float(c) for c in texture.extra[: texture.components])
 
 
 NORMAL_STEP = 2  # texels between a vertex and the neighbours its normal is taken from
