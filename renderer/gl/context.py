@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import os
 from typing import Any
 
@@ -44,6 +45,7 @@ def context_info(ctx: moderngl.Context) -> dict[str, Any]:
     }
 
 
+@functools.cache
 def _proc_address(name: str) -> int | None:
     """An EGL or GL entry point by name (eglGetProcAddress: EGL 1.5 gives core GL functions too),
     from the libEGL glcontext loads; None where there is none."""
