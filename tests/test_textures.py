@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from renderer.gl.textures import color_texture, color_texture_array, last_mip_level, mip_chain
+from renderer.gl.textures import (
+    color_texture,
+    color_texture_array,
+    last_mip_level,
+    mip_chain,
+    read_rgba,
+)
 from renderer.output.sinks import write_png
 from renderer.resources import DEFAULT_SCENE
 from renderer.scene.load import load_scene
@@ -55,8 +61,6 @@ def fetched(ctx, texture, level: int, size: int, layer: int | None = None) -> np
 
 
 def bundled_images() -> list[np.ndarray]:
-    from renderer.gl.textures import read_rgba
-
     scene = load_scene(DEFAULT_SCENE)
     paths = [
         *scene.terrain.textures,
@@ -114,7 +118,7 @@ def test_a_texture_array_gets_every_layers_levels(ctx, tmp_path, n):
         paths.append(str(tmp_path / f"e{i}.png"))
         write_png(tmp_path / f"e{i}.png", image)
     ours = color_texture_array(ctx, tuple(paths), "e")
-    data = np.stack([np.asarray(load_png(p)) for p in paths])
+    data = np.stack([load_png(p) for p in paths])
     reference = ctx.texture_array((n, n, 3), 4, data.tobytes())
     reference.build_mipmaps()
     for layer in range(3):
@@ -123,7 +127,5 @@ def test_a_texture_array_gets_every_layers_levels(ctx, tmp_path, n):
             assert np.array_equal(a, fetched(ctx, reference, k, n >> k, layer)), (layer, k)
 
 
-def load_png(path: str):
-    from PIL import Image
-
-    return Image.open(path).convert("RGBA")
+def load_png(path: str) -> np.ndarray:
+    return read_rgba(path, "e")
