@@ -1,14 +1,20 @@
-"""The command line. SIGTERM while it starts (imports; nothing is written yet) ends cappa like
-Ctrl-C, exit 130; each command then installs the handler that stops its work cleanly."""
+"""The command line. Ctrl-C or SIGTERM while it starts (imports; nothing is written yet) ends
+cappa with one line and exit 130, not a traceback from whatever import it caught; each command
+then installs the handlers that stop its work cleanly (cli/main.py's CappaGroup)."""
 
 import signal
 import sys
 
 
 def _stop_while_starting(_signum, _frame):
-    sys.stderr.write("cappa: interrupted\n")
+    import multiprocessing
+
+    if multiprocessing.parent_process() is None:  # a worker starting leaves the saying to cappa
+        sys.stderr.write("cappa: interrupted\n")
     raise SystemExit(130)
 
 
 if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
     signal.signal(signal.SIGTERM, _stop_while_starting)
+if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+    signal.signal(signal.SIGINT, _stop_while_starting)

@@ -11,6 +11,7 @@ import resource
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -108,9 +109,11 @@ def test_sigterm_during_the_join_of_jobs_keeps_the_chunks_for_resume(tmp_path, s
 _PROGRESS = re.compile(r"frame \d+/\d+\b")  # a log line of render's progress (not a terminal)
 
 
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 @pytest.mark.parametrize("command", ["still", "validate", "render"])
-def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, command):
-    """From start-up and scene loading to the end: 130 (or done), one line, nothing half-made."""
+def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, command, signum):
+    """From start-up and scene loading to the end: 130 (or done), one line, nothing half-made;
+    Ctrl-C (SIGINT) as SIGTERM, also in the imports before any command runs."""
     out = tmp_path / ("s.png" if command == "still" else "v.mp4")
     args = {"still": ["-o", out], "validate": [], "render": ["--frames", 3, "-o", out]}[command]
     codes = []
@@ -118,7 +121,7 @@ def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, comm
         process = start(command, DEFAULT_SCENE, "--size", "640x360", *args)
         wait_for(lambda pid=process.pid: _catches_sigterm(pid))  # past the interpreter start-up
         time.sleep(delay)
-        process.send_signal(signal.SIGTERM)
+        process.send_signal(signum)
         _, stderr = process.communicate(timeout=120)
         codes.append(process.returncode)
         assert process.returncode in (0, 130) and "Traceback" not in stderr, stderr
@@ -127,10 +130,45 @@ def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, comm
             said = [s for s in stderr.splitlines() if s.strip() and not _PROGRESS.match(s)]
             assert len(said) == 1, stderr
             assert said[0] == "cappa: interrupted" or said[0].endswith("interrupted by SIGTERM")
+            assert signum == signal.SIGTERM or said[0] == "cappa: interrupted"
             assert not out.exists()
         out.unlink(missing_ok=True)
         (tmp_path / (out.name + ".json")).unlink(missing_ok=True)
     assert 130 in codes
+
+
+def test_the_gl_work_holds_signals_back_until_it_returns(ctx):
+    """A signal that lands inside Mesa can crash it; the GL calls run with SIGINT and SIGTERM
+    blocked, and a signal sent meanwhile is delivered as they return."""
+    from renderer.frame.state import frame_state
+    from renderer.gl.context import signals_held
+    from renderer.gl.renderer import Renderer
+    from tests.conftest import tiny
+
+    caught = []
+    previous = signal.signal(signal.SIGTERM, lambda signum, _: caught.append(signum))
+    try:
+
+        @signals_held
+        def work():
+            signal.pthread_kill(threading.get_ident(), signal.SIGTERM)
+            time.sleep(0.05)
+            return list(caught), signal.SIGTERM in signal.sigpending()
+
+        assert work() == ([], True)  # held back while it ran
+        assert caught == [signal.SIGTERM]  # delivered as it returned
+        scene = tiny("output.width=32", "output.height=18")
+        renderer = Renderer(ctx, scene)
+        masks = []
+        renderer.balloons.draw = lambda frame, draw=renderer.balloons.draw: (
+            masks.append(signal.pthread_sigmask(signal.SIG_BLOCK, [])),
+            draw(frame),
+        )
+        renderer.render(frame_state(scene, 0.0, 0))
+        assert {signal.SIGINT, signal.SIGTERM} <= masks[0]
+        assert signal.SIGTERM not in signal.pthread_sigmask(signal.SIG_BLOCK, [])  # restored
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _catches_sigterm(pid: int) -> bool:

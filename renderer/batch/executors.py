@@ -11,6 +11,7 @@ import concurrent.futures as cf
 import multiprocessing
 import os
 import signal
+import threading
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
@@ -24,6 +25,7 @@ if TYPE_CHECKING:
 OnResult = Callable[[int, Result], None]
 OnFrames = Callable[[int], None]  # frames rendered so far, all jobs together
 DASK_HINT = "the Dask executor needs the extra: pip install 'cappa[dask]'"
+STOP_GRACE_S = 10.0  # how long a stopped worker may take to abort its sink before it is killed
 
 
 def run_local(
@@ -78,16 +80,28 @@ def run_local(
                         other.cancel()
         pool.shutdown(wait=True)
     except BaseException:
-        for pid in list(getattr(pool, "_processes", {}) or {}):  # they abort their own sinks
-            try:
-                os.kill(pid, signal.SIGTERM)
-            except OSError:
-                pass
+        workers_now = list(getattr(pool, "_processes", {}) or {})
+        _signal(workers_now, signal.SIGTERM)  # they abort their own sinks
+        # One that does not end within the grace (stuck in a driver's wait, say) is killed: the
+        # shutdown below would otherwise wait on it for ever. Its unfinished part is a temporary
+        # file that the next run clears; no output it owns is touched.
+        killer = threading.Timer(STOP_GRACE_S, _signal, (workers_now, signal.SIGKILL))
+        killer.daemon = True
+        killer.start()
         pool.shutdown(wait=True, cancel_futures=True)
+        killer.cancel()
         raise
     finally:
         signal.signal(signal.SIGTERM, previous)
     return [r or cancelled(j) for r, j in zip(results, jobs, strict=True)]
+
+
+def _signal(pids: Sequence[int], signum: int) -> None:
+    for pid in pids:
+        try:
+            os.kill(pid, signum)
+        except OSError:  # gone already
+            pass
 
 
 def _outcome(future: cf.Future[Result], job: Job) -> Result:
