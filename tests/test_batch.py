@@ -420,10 +420,10 @@ def test_a_png_sequence_rendered_in_chunks_keeps_one_manifest_for_the_whole(tmp_
 # --- the plan of a chunked render, in this process (renderer/batch/plan.py) ----------------------
 
 
-def chunk_plan(output: Path, *overrides: str, frame_range=None):
+def chunk_plan(output: Path, *overrides: str, frame_range=None, resume=False):
     small = ["output.width=96", "output.height=54", "output.samples=1"]
     source = SceneSource.from_path(DEFAULT_SCENE, [*small, *overrides])
-    job = Job(source, str(output), frame_range)
+    job = Job(source, str(output), frame_range, resume=resume)
     return plan_render(source.load(), job)
 
 
@@ -486,6 +486,20 @@ def test_chunks_of_an_mp4_join_into_the_one_process_bytes_and_drop_the_parts(ctx
     run_chunks(whole, workers=1, chunks=1)
     assert sha256(tmp_path / "v.mp4") == sha256(tmp_path / "w.mp4")
     assert count_frames(tmp_path / "v.mp4") == 9
+
+
+def test_resume_of_a_whole_chunked_mp4_renders_nothing_and_keeps_it(ctx, tmp_path):
+    out = tmp_path / "v.mp4"
+    units, _ = run_chunks(chunk_plan(out, "output.frames=9", "output.segment=3"), 1, chunks=3)
+    assert len(units) == 3
+    before = (sha256(out), out.stat().st_mtime_ns)
+    again = chunk_plan(out, "output.frames=9", "output.segment=3", resume=True)
+    assert run_chunks(again, 1, chunks=3) == ([], [])  # whole already: no chunk runs
+    assert (sha256(out), out.stat().st_mtime_ns) == before
+    other = chunk_plan(out, "output.frames=9", "output.segment=3", "seed=8", resume=True)
+    units, results = run_chunks(other, 1, chunks=3)  # another scene: rendered again
+    assert len(units) == 3 and all(r.status == "ok" for r in results)
+    assert sha256(out) != before[0]
 
 
 def test_a_failed_chunk_is_the_renders_failure_and_nothing_is_joined(tmp_path):

@@ -45,6 +45,7 @@ class ChunkPlan:
     frames: range
     total: int  # the clip's frame count (a sequence's manifest names its range by it)
     align: int  # chunks are whole units of this many frames (an MP4's segments)
+    work: manifest.Record  # what the whole render's manifest must say to be this render
 
     @property
     def record_file(self) -> Path:
@@ -110,7 +111,9 @@ def plan_render(scene: Scene, job: Job) -> ChunkPlan:
         raise SceneError(f"-o {output}: a {kind.name.upper()} cannot be split into chunks")
     total, align = scene.output.frames, kind.segment(scene.output.segment)
     frames = select_frames(total, job.frame_range, job.shard, align)
-    plan = ChunkPlan(job, output, kind, frames, total, align)
+    plan = ChunkPlan(
+        job, output, kind, frames, total, align, manifest.work(scene, frames, job.pass_name)
+    )
     check_not_inputs(output, plan.record_file, [job.scene.source, *manifest.input_files(scene)])
     return plan
 
@@ -133,6 +136,13 @@ def run_chunks(
     with claim(
         record_file if plan.kind.sequence else output, stale=[output.name, record_file.name]
     ):
+        # --resume of a joined output that is already whole: nothing to do. (A sequence's chunks
+        # each skip the frames already on disk themselves.)
+        whole = plan.kind.joinable and manifest.is_complete_output(
+            manifest.read(record_file), plan.work, output
+        )
+        if plan.job.resume and whole:
+            return [], []
         client = dask_client(scheduler) if executor == "dask" else None
         try:
             if client:
