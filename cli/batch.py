@@ -12,6 +12,7 @@ from pathlib import Path
 import click
 
 from cli.options import (
+    OUTPUT_PATH,
     batch_options,
     device_option,
     pass_option,
@@ -130,12 +131,13 @@ def _detail(result: Result) -> str:
     "--output",
     "template",
     required=True,
+    type=OUTPUT_PATH,
     help="Output per variant, e.g. 'out/sweep/seed{seed}-n{balloons.count}.mp4'.",
 )
 @click.option("--list", "list_only", is_flag=True, help="Print the variants; render nothing.")
 @click.option("--json", "as_json", is_flag=True, help="JSON: the list, or the final table.")
 @click.option("--keep-going", is_flag=True, help="Render the rest after a failure.")
-@click.option("--contact-sheet", type=click.Path(), help="A PNG grid of stills.")
+@click.option("--contact-sheet", type=OUTPUT_PATH, help="A PNG grid of stills.")
 @click.option("--sheet-frame", type=int, help="Frame shown on the sheet (default: the middle).")
 @batch_options
 @pass_option
@@ -218,7 +220,7 @@ def _print_table(results: list[Result], wall: float, as_json: bool) -> None:
 
 @click.command()
 @click.argument("parts", nargs=-1, required=True, type=click.Path())
-@click.option("-o", "--output", required=True, type=click.Path(), help="OUT.mp4")
+@click.option("-o", "--output", required=True, type=OUTPUT_PATH, help="OUT.mp4")
 def concat(parts, output):
     """Join MP4 parts (e.g. shards) losslessly, after checking they fit together."""
     from renderer.output.concat import concat as join

@@ -17,6 +17,7 @@ import click
 from cli import batch
 from cli.options import (
     OUT_DIR,
+    OUTPUT_PATH,
     batch_options,
     device_option,
     load,
@@ -43,9 +44,17 @@ class CappaGroup(click.Group):
         from renderer.output.commit import cause, remove_temporaries
 
         signal.signal(signal.SIGTERM, raise_interrupted)  # like Ctrl-C, in every command
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C: KeyboardInterrupt
         try:
             return super().main(*args, standalone_mode=False, **kwargs)
         except click.exceptions.Exit as exc:
+            sys.exit(exc.exit_code)
+        except click.exceptions.NoArgsIsHelpError as exc:  # `cappa` alone: the help
+            exc.show()
+            sys.exit(exc.exit_code)
+        except click.UsageError as exc:  # one line, as every other error (not click's four)
+            where = f" (see `{exc.ctx.command_path} --help`)" if exc.ctx else ""
+            click.echo(f"cappa: error: {exc.format_message()}{where}", err=True)
             sys.exit(exc.exit_code)
         except click.ClickException as exc:
             exc.show()
@@ -65,9 +74,11 @@ class CappaGroup(click.Group):
             sys.exit(1)
         finally:
             remove_temporaries()  # whatever an interrupt caught half-made
-            # Done or undone: a SIGTERM now changes nothing, and in the interpreter's shutdown
-            # (which resets Python's handlers) it would kill cappa with 143 instead.
+            # Done or undone: a SIGTERM or Ctrl-C now changes nothing, and in the interpreter's
+            # shutdown (which resets Python's handlers) it would kill cappa with 143 or by SIGINT
+            # after its output was whole.
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @click.group(
@@ -83,7 +94,7 @@ def main():
 @click.option(
     "-o",
     "--output",
-    type=click.Path(),
+    type=OUTPUT_PATH,
     help=", ".join(
         f"frames/f_####{f.suffix}" if f.sequence else f"out{f.suffix}" for f in FORMATS.values()
     )
@@ -170,7 +181,7 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
 @click.option(
     "--frame", type=int, help="Frame number (t = output.start + K / fps) [default: 0, or --time]"
 )
-@click.option("-o", "--output", type=click.Path(), required=True, help="Where to write the PNG.")
+@click.option("-o", "--output", type=OUTPUT_PATH, required=True, help="Where to write the PNG.")
 @pass_option
 @device_option
 def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output, pass_name, device):
@@ -189,7 +200,7 @@ def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output,
 @click.option(
     "-o",
     "--output",
-    type=click.Path(),
+    type=OUTPUT_PATH,
     help="Check it for this output too, as render would; default out/<scene name>.mp4",
 )
 def validate(scene_path, overrides, seed, size, fps, frames, output):

@@ -158,3 +158,15 @@ def batch_options(func):
     for option in reversed(options):
         func = option(func)
     return func
+
+
+class OutputPath(click.Path):
+    """A path to write: an empty one is refused (it would quietly mean the default)."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and not value.strip():
+            self.fail("an empty path; name a file or a folder", param, ctx)
+        return super().convert(value, param, ctx)
+
+
+OUTPUT_PATH = OutputPath()

@@ -314,3 +314,34 @@ def test_imageio_ffmpeg_exe_picks_the_ffmpeg_that_encodes(tmp_path):
     result = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 2, "-o", out, "--jobs", 1, env=env)
     assert result.returncode == 0, result.stderr
     assert out.stat().st_size > 0 and "libx264" in calls.read_text()
+
+
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["render", DEFAULT_SCENE, "-o", ""], "'-o' / '--output': an empty path"),
+        (["still", DEFAULT_SCENE, "-o", " "], "'-o' / '--output': an empty path"),
+        (["variants", DEFAULT_SCENE, "--matrix", "seed=1,2", "-o", ""], "an empty path"),
+        (["render", DEFAULT_SCENE, "--jobs", "0"], "Invalid value for '--jobs'"),
+        (["render", DEFAULT_SCENE, "--pass", "bogus"], "Invalid value for '--pass'"),
+        (["render"], "Missing argument 'SCENE'"),
+        (["bogus"], "No such command 'bogus'"),
+    ],
+)
+def test_a_usage_error_is_one_line_and_exit_2(args, says):
+    """Not click's four lines; and an empty -o is refused rather than taken as the default."""
+    result = cappa(*args)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("cappa: error: ") and says in lines[0], lines
+    assert "--help" in lines[0]
+
+
+def test_ffmpeg_exit_status_says_the_errno_it_carries():
+    from renderer.output.ffmpeg import reason
+
+    assert reason("", 228) == "ffmpeg exit status 228: No space left on device"  # -ENOSPC
+    assert reason("", 254) == "ffmpeg exit status 254: No such file or directory"
+    assert reason("", 1) == "ffmpeg exit status 1"
+    said = "av_interleaved_write_frame(): No space left on device"
+    assert reason(said, 228) == said  # its own words first

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import errno
+import os
 import re
 import signal
 import subprocess
@@ -46,7 +48,12 @@ def reason(stderr: str, returncode: int | None) -> str:
         except ValueError:
             died = f"ffmpeg was stopped by signal {-returncode}"
         return f"{died}; {said}" if said else died
-    return said or f"ffmpeg exit status {returncode}"
+    if said or not returncode:
+        return said or f"ffmpeg exit status {returncode}"
+    # ffmpeg exits with its error code, a negated errno, modulo 256: 228 is -28, ENOSPC.
+    code = 256 - returncode
+    why = f": {os.strerror(code)}" if code in errno.errorcode else ""
+    return f"ffmpeg exit status {returncode}{why}"
 
 
 def run(args: list[str], what: str) -> subprocess.CompletedProcess[str]:
