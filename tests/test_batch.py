@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 import signal
 import time
 from pathlib import Path
@@ -475,6 +476,28 @@ def test_chunks_of_a_sequence_leave_one_merged_manifest_and_every_frame(ctx, tmp
     assert names == {*(f"f_{k:02d}.png" for k in range(6)), "f_##.png.json"}
     record = manifest.read(tmp_path / "f_##.png.json")
     assert record["complete"] and record["frames"]["count"] == 6
+
+
+def test_resume_never_takes_an_earlier_sequences_frames_for_its_own(tmp_path):
+    """A render stopped part-way over an earlier sequence leaves the earlier frames after the ones
+    it finished, under the new work's manifest: --resume draws those again."""
+    pattern = tmp_path / "f" / "f_##.png"
+    args = ["render", DEFAULT_SCENE, *SMALL, "--frames", 6, "-o", pattern, "--json"]
+    assert cappa(*args, "--seed", 1).returncode == 0
+    earlier = tmp_path / "earlier"
+    shutil.copytree(pattern.parent, earlier)  # copy2: the earlier frames keep their times
+    assert cappa(*args, "--seed", 2).returncode == 0
+    new = {p.name: p.read_bytes() for p in pattern.parent.glob("*.png")}
+    for name in ("f_03.png", "f_04.png", "f_05.png"):  # as a stop after frame 2 leaves them
+        shutil.copy2(earlier / name, pattern.parent / name)
+    record = json.loads((pattern.parent / "f_##.png.json").read_text())
+    record["complete"] = False
+    (pattern.parent / "f_##.png.json").write_text(json.dumps(record))
+    result = cappa(*args, "--seed", 2, "--resume")
+    assert result.returncode == 0 and json.loads(result.stdout)["frames"] == 3, result.stderr
+    assert {p.name: p.read_bytes() for p in pattern.parent.glob("*.png")} == new
+    again = cappa(*args, "--seed", 2, "--resume")  # the resumed frames and the first three: done
+    assert json.loads(again.stdout)["frames"] == 0
 
 
 def test_chunks_of_an_mp4_join_into_the_one_process_bytes_and_drop_the_parts(ctx, tmp_path):

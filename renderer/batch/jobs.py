@@ -234,6 +234,9 @@ def _render_claimed(
             record = manifest.new_manifest(
                 scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
             )
+            if job.resume and kind.sequence:  # the frames already done stay this work's
+                began = manifest.work_started(output, expected)
+                record["started_ns"] = min(record["started_ns"], began or record["started_ns"])
             record["used"] = renderer.used  # where the GL could not do what the scene asks
             if kind.joinable:  # parts join bit-exactly only on these bounds
                 record["segment_frames"] = o.segment

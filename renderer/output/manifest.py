@@ -15,7 +15,8 @@ import hashlib
 import json
 import os
 import platform
-from collections.abc import Callable, Sequence
+import time
+from collections.abc import Callable, Iterator, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, TypeGuard
@@ -108,6 +109,9 @@ def new_manifest(
         "gl": gl,
         "host": platform.node(),
         "started": _now(),
+        # The clock when the work began: a PNG sequence's frames of this work are files written
+        # after it (frames_done), not those of an earlier render to the same pattern.
+        "started_ns": time.time_ns(),
         "scene": scene_dict(scene),
     }
 
@@ -143,6 +147,8 @@ def merge(parts: list[Record], output: Path, content: Path | None = None) -> Rec
         "count": sum(p["frames"]["count"] for p in parts),
     }
     record["finished"] = tail.get("finished")
+    starts = [p["started_ns"] for p in parts if isinstance(p.get("started_ns"), int)]
+    record["started_ns"] = min(starts) if len(starts) == len(parts) else None
     wall = sum((p.get("timings") or {}).get("wall_s") or 0 for p in parts)
     record["timings"] = {"wall_s": round(wall, 3), "parts": [p.get("timings") for p in parts]}
     record.pop("size_bytes", None)
@@ -220,22 +226,42 @@ def is_complete_output(manifest: Record | None, expected: Record, output: Path) 
 
 def frames_done(output: Path, expected: Record, frame_path: Callable[[int], Path]) -> set[int]:
     """Frames of a PNG sequence already on disk from the same work: any manifest of this pattern
-    (complete or not; each PNG is renamed into place only when whole) that covers them. Only the
-    expected frames are looked at, whatever a manifest claims."""
-    folder, prefix = output.parent, output.name + "."
+    (complete or not; each PNG is renamed into place only when whole) that covers them, written
+    since that work began (a render stopped part-way over an earlier sequence leaves the earlier
+    frames after the ones it finished). Only the expected frames are looked at, whatever a
+    manifest claims. A file system that keeps coarse times can only make a frame look older:
+    then it is drawn again."""
     done: set[int] = set()
-    if not folder.is_dir():
-        return done
-    for entry in folder.iterdir():
-        if not (entry.name.startswith(prefix) and entry.name.endswith(".json")):
-            continue
-        manifest = read(entry)
-        if not same_work(manifest, expected):
-            continue
-        span, wanted = manifest["frames"], expected["frames"]
+    for manifest in _same_work(output, expected):
+        span, wanted, since = manifest["frames"], expected["frames"], manifest["started_ns"]
         first, last = max(span["first"], wanted["first"]), min(span["last"], wanted["last"])
-        done.update(k for k in range(first, last + 1) if frame_path(k).is_file())
+        done.update(k for k in range(first, last + 1) if _written_since(frame_path(k), since))
     return done
+
+
+def work_started(output: Path, expected: Record) -> int | None:
+    """When the same work began at this sequence's pattern, if any manifest there says: a render
+    that resumes it keeps that start, so the frames already done stay its own."""
+    return min((m["started_ns"] for m in _same_work(output, expected)), default=None)
+
+
+def _same_work(output: Path, expected: Record) -> Iterator[Record]:
+    """The manifests of a sequence's pattern that describe `expected`'s work and its start."""
+    folder, prefix = output.parent, output.name + "."
+    if not folder.is_dir():
+        return
+    for entry in folder.iterdir():
+        if entry.name.startswith(prefix) and entry.name.endswith(".json"):
+            manifest = read(entry)
+            if same_work(manifest, expected) and isinstance(manifest.get("started_ns"), int):
+                yield manifest
+
+
+def _written_since(path: Path, since_ns: int) -> bool:
+    try:
+        return path.is_file() and path.stat().st_mtime_ns >= since_ns
+    except OSError:
+        return False
 
 
 def _now() -> str:

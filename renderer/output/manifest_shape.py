@@ -32,6 +32,7 @@ class _Manifest(pydantic.BaseModel):
     pass_: str | None = pydantic.Field(None, alias="pass")
     size_bytes: int | None = pydantic.Field(None, ge=0)
     sha256: str | None = pydantic.Field(None, pattern="^[0-9a-f]{64}$")
+    started_ns: int | None = pydantic.Field(None, ge=0)  # a sequence's frames are newer
 
 
 def problem(data: object) -> str | None:
