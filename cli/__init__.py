@@ -7,11 +7,18 @@ import sys
 
 
 def _stop_while_starting(_signum, _frame):
-    import multiprocessing
-
-    if multiprocessing.parent_process() is None:  # a worker starting leaves the saying to cappa
+    if not _a_worker():  # a worker starting leaves the saying to cappa
         sys.stderr.write("cappa: interrupted\n")
     raise SystemExit(130)
+
+
+def _a_worker() -> bool:
+    """Is this a worker process that multiprocessing spawned? (No import here: the signal may
+    have landed in the middle of one; a spawned worker has multiprocessing whole already.)"""
+    try:
+        return sys.modules["multiprocessing"].parent_process() is not None
+    except Exception:  # not imported, or half-imported: not a worker
+        return False
 
 
 if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
