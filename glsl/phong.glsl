@@ -24,13 +24,10 @@ vec3 phong(vec3 N, vec3 V, vec3 L_incident, vec3 light, Material m) {
 }
 
 // Smooth inverse-square falloff that reaches exactly 0 at the light's range:
-// (1 - (d/range)^4)^2 / (1 + (d/falloff)^2), taken in squared distances (the light table holds
-// 1/range² and 1/falloff²). The quotient is an inverse square root squared: llvmpipe divides to
-// the last bit at several times the cost, and this is every light's, at every pixel (a fifth of
-// the light loop at 1,000 lights; frames within 1 step in a few pixels of 10^5).
+// (1 - (d/range)^4)^2 / (1 + (d/falloff)^2), taken in squared distances so that a light costs
+// no square root or division here (the light table holds 1/range² and 1/falloff²).
 float attenuation(float dist2, float inv_range2, float inv_falloff2) {
     float x = dist2 * inv_range2;
     float window = clamp(1.0 - x * x, 0.0, 1.0);
-    float q = inversesqrt(1.0 + dist2 * inv_falloff2);
-    return window * window * (q * q);
+    return window * window / (1.0 + dist2 * inv_falloff2);
 }
