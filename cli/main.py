@@ -6,6 +6,7 @@ Exit codes: 0 ok, 1 render or runtime failure, 2 bad usage or bad scene, 130 int
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -45,6 +46,7 @@ class CappaGroup(click.Group):
 
         signal.signal(signal.SIGTERM, raise_interrupted)  # like Ctrl-C, in every command
         signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C: KeyboardInterrupt
+        interrupted = False
         try:
             return super().main(*args, standalone_mode=False, **kwargs)
         except click.exceptions.Exit as exc:
@@ -61,13 +63,13 @@ class CappaGroup(click.Group):
             sys.exit(exc.exit_code)
         except click.exceptions.Abort:
             click.echo("cappa: interrupted", err=True)
-            sys.exit(130)
+            interrupted = True
         except CappaError as exc:
             click.echo(f"cappa: error: {exc}", err=True)
             sys.exit(exc.exit_code)
         except KeyboardInterrupt:
             click.echo("cappa: interrupted", err=True)
-            sys.exit(130)
+            interrupted = True
         except OSError as exc:  # a path no layer below named: still one line, never a traceback
             where = f"{exc.filename}: " if exc.filename else ""
             click.echo(f"cappa: error: {where}{cause(exc)}", err=True)
@@ -79,6 +81,10 @@ class CappaGroup(click.Group):
             # after its output was whole.
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if interrupted:  # cleaned up: end now, 130, not by whatever the shutdown meets
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(130)
 
 
 @click.group(
