@@ -234,9 +234,10 @@ def _render_claimed(
             record = manifest.new_manifest(
                 scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
             )
-            if job.resume and kind.sequence:  # the frames already done stay this work's
-                began = manifest.work_started(output, expected)
-                record["started_ns"] = min(record["started_ns"], began or record["started_ns"])
+            resumed = job.resume and kind.sequence
+            began = manifest.work_started(output, expected) if resumed else None
+            if began is not None:  # resumed: the frames already done stay this work's
+                record["started_ns"] = min(record["started_ns"], began)
             record["used"] = renderer.used  # where the GL could not do what the scene asks
             if kind.joinable:  # parts join bit-exactly only on these bounds
                 record["segment_frames"] = o.segment

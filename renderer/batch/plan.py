@@ -137,11 +137,13 @@ def run_chunks(
         record_file if plan.kind.sequence else output, stale=[output.name, record_file.name]
     ):
         # --resume of a joined output that is already whole: nothing to do. (A sequence's chunks
-        # each skip the frames already on disk themselves.)
-        whole = plan.kind.joinable and manifest.is_complete_output(
-            manifest.read(record_file), plan.work, output
-        )
-        if plan.job.resume and whole:
+        # each skip the frames already on disk themselves.) Checked only on --resume: it hashes
+        # the whole output.
+        if (
+            plan.job.resume
+            and plan.kind.joinable
+            and manifest.is_complete_output(manifest.read(record_file), plan.work, output)
+        ):
             return [], []
         client = dask_client(scheduler) if executor == "dask" else None
         try:
