@@ -24,12 +24,14 @@ def bundled_scenes() -> dict[str, Path]:
 
 
 def find_asset(name: str, base_dir: Path | None) -> Path | None:
-    """Resolve an asset path: absolute, else beside the scene file, else in the bundled assets."""
+    """Resolve an asset path: absolute, else beside the scene file, else in the bundled assets.
+    Whatever is there is found (a folder, a FIFO): the image check then says what it is.
+    """
     path = Path(name).expanduser()
     if path.is_absolute():
-        return path if path.is_file() else None
+        return path if path.exists() else None
     for folder in (base_dir, ASSETS_DIR):
-        if folder is not None and (folder / path).is_file():
+        if folder is not None and (folder / path).exists():
             return (folder / path).resolve()
     return None
 

@@ -3,6 +3,7 @@ naming the scene field and the path."""
 
 from __future__ import annotations
 
+import os
 import tracemalloc
 
 import numpy as np
@@ -93,8 +94,17 @@ def test_a_broken_image_is_one_line_naming_the_field_and_the_path(tmp_path, kind
             load_image(str(path), field).close()
         message = str(info.value)
         assert message.startswith(f"{field}: ") and str(path) in message and "\n" not in message
-    if kind in ("not-an-image", "empty", "bad-header"):  # the header already says: at load time
-        _load_error("terrain.textures[1]", path)
+    # and when the scene is loaded (validate, or before a render starts), with the override
+    assert _load_error("terrain.textures[1]", path).startswith("override ")
+
+
+def test_what_is_not_a_file_is_said_to_be_so_not_missing(tmp_path):
+    fifo = tmp_path / "fifo.png"
+    os.mkfifo(fifo)
+    (tmp_path / "folder.png").mkdir()
+    for name in ("fifo.png", "folder.png"):  # relative: beside the scene, as a scene names them
+        with pytest.raises(SceneError, match=f"'{tmp_path / name}' is not a regular file"):
+            load_scene_text("", [f"terrain.heightmap={name}"], source="s.yaml", base_dir=tmp_path)
 
 
 def test_a_1024_height_map_is_within_the_limits(tmp_path):

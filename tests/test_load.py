@@ -290,7 +290,7 @@ def _alias_bomb(levels: int, fan: int) -> str:
         ("a: &x [1, *x]\n", "an alias that contains itself"),
         ("a: &x {b: {c: *x}}\n", "an alias that contains itself"),
         ("balloons: &x\n  <<: *x\n", "an alias that contains itself"),
-        ("seed: " + "9" * 5000 + "\n", "s.yaml:1: Exceeds the limit"),
+        ("seed: " + "9" * 5000 + "\n", "s.yaml:1: seed: a number of 5000 digits is longer than"),
         ("seed: 0b" + "1" * 20000 + "\n", "(got an integer of 20000 bits)"),
         ("".join(f"k{i}: 1\n" for i in range(60_000)), "more than 100000 nodes"),
         ("? [a, b]\n: 1\n", "keys must be strings"),
@@ -351,7 +351,7 @@ def test_an_error_in_an_override_is_blamed_on_the_override(text, item, blamed):
     [
         ("balloons.count=[&a [1, 1], *a", "YAML error"),
         ("x=" + "[" * 100 + "]" * 100, "nested deeper than 32"),
-        ("seed=" + "1" * 5000, "Exceeds the limit"),
+        ("seed=" + "1" * 5000, "a number of 5000 digits is longer than any value"),
         ("name=a\x00b", "character U+0000"),
         ('name="a\\0b"', "control character U+0000"),
         ("name=", "name"),
@@ -362,6 +362,47 @@ def test_an_error_in_an_override_is_blamed_on_the_override(text, item, blamed):
 def test_bad_overrides_are_one_short_line(item, says):
     message = error_of("", [item])
     assert says in message and "\n" not in message and len(message) < 300, message
+
+
+@pytest.mark.parametrize(
+    "text, says",
+    [  # pydantic's lax mode took each of these for the number or switch it resembles
+        ("seed: true\n", "seed: Input should be a valid integer (got true)"),
+        ('balloons: {count: "3"}\n', "balloons.count: Input should be a valid integer (got '3')"),
+        ("output: {frames: 30.0}\n", "output.frames: Input should be a valid integer (got 30.0)"),
+        ('output: {fps: "30"}\n', "output.fps: Input should be a valid number (got '30')"),
+        ("balloons: {height: [20, true]}\n", "balloons.height[1]: Input should be a valid number"),
+        ("output: {fxaa: 1}\n", "output.fxaa: Input should be a valid boolean (got 1)"),
+        ('output: {fxaa: "yes"}\n', "output.fxaa: Input should be a valid boolean (got 'yes')"),
+        ("output: {samples: true}\n", "output.samples: Input should be a number, not true or"),
+        ("name: !!binary aGk=\n", "name: Input should be a valid string (got b'hi')"),
+    ],
+)
+def test_a_value_of_another_type_is_named_not_converted(text, says):
+    message = error_of(text)
+    assert message.startswith("s.yaml:1: ") and says in message, message
+
+
+def test_values_of_their_own_type_still_load():
+    text = "output: {fps: 24, fxaa: yes, samples: 4}\nballoons: {height: [20, 30]}"
+    scene = load_scene_text(text)
+    assert (scene.output.fps, scene.output.fxaa, scene.output.samples) == (24.0, True, 4)
+    assert isinstance(scene.output.fps, float) and scene.balloons.height == (20.0, 30.0)
+
+
+@pytest.mark.parametrize(
+    "text, says",
+    [
+        ("terrain: {textures: [a.png]}\n", "terrain.textures: should have 2 items, not 1"),
+        ("terrain: {textures: []}\n", "terrain.textures: should have 2 items, not 0"),
+        ("sky: {zenith: [0.1, 0.2]}\n", "sky.zenith: should have 3 items, not 2"),
+        ("balloons: {height: [1, 2, 3]}\n", "balloons.height: should have 2 items, not 3"),
+        ("balloons: {height: 20}\n", "balloons.height: Input should be a list (got 20)"),
+    ],
+)
+def test_a_list_of_the_wrong_length_says_how_long_it_should_be(text, says):
+    message = error_of(text)
+    assert message.startswith("s.yaml:1: ") and says in message and "\n" not in message, message
 
 
 def test_a_file_name_that_is_no_name_still_gives_a_scene_name(tmp_path):

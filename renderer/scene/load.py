@@ -28,7 +28,7 @@ from yaml.resolver import Resolver
 from renderer.errors import SceneError
 from renderer.resources import find_asset
 from renderer.scene.assets import KeyPath, map_assets
-from renderer.scene.images import open_image, require_square
+from renderer.scene.images import open_image, require_square, verify_image
 from renderer.scene.model import Scene
 from renderer.scene.validator import scene_validator
 
@@ -252,7 +252,14 @@ class _Builder:
             try:
                 return self.loader.construct_object(node)
             except (ValueError, OverflowError) as exc:  # e.g. an int of 5,000 digits
-                raise SceneError(f"{self.line(node)}: {_one_line(exc)}") from None
+                digits = sum(c.isdigit() for c in node.value)
+                problem = (
+                    f"{_dotted(path) + ': ' if path else ''}a number of {digits} digits is "
+                    "longer than any value"
+                    if digits > 4000
+                    else _one_line(exc)
+                )
+                raise SceneError(f"{self.line(node)}: {problem}") from None
         self.open.add(id(node))
         try:
             if isinstance(node, yaml.SequenceNode):
@@ -390,6 +397,8 @@ def _clean_loc(loc: tuple[str | int, ...], data: Any) -> KeyPath:
 
 
 def _shown(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"  # as YAML writes it
     if isinstance(value, int) and value.bit_length() > 64:
         return f"an integer of {value.bit_length()} bits"  # repr() of 4,300+ digits raises
     text = repr(value)
@@ -416,11 +425,29 @@ def format_errors(exc: ValidationError, where: dict[KeyPath, str], data: Any) ->
             hint = f" (did you mean '{guess[0]}'?)" if guess else f" (known: {', '.join(known)})"
             lines[f"{origin}: unknown key '{_dotted(path)}'{hint}"] = None
             continue
-        msg = err["msg"].removeprefix("Value error, ")
+        msg = _message(err, path, errors)
         shown = err.get("input")
         got = "" if isinstance(shown, dict) else f" (got {_shown(shown)})"
         lines[f"{origin}: {_dotted(path)}: {msg}{got}"] = None
     return "\n".join(lines)
+
+
+def _message(err: Any, path: KeyPath, errors: list[tuple[Any, KeyPath]]) -> str:
+    """pydantic's message in a scene file's words: YAML has lists, not tuples, and a list one
+    item short is not a missing field."""
+    loc = err["loc"]
+    if (
+        err["type"] == "missing"
+        and loc
+        and isinstance(loc[-1], int)
+        and isinstance(err.get("input"), list)
+    ):
+        items = 1 + max(e["loc"][-1] for e, p in errors if p == path and e["type"] == "missing")
+        return f"should have {items} items, not {len(err['input'])}"
+    if err["type"] == "too_long" and err.get("ctx", {}).get("field_type") == "Tuple":
+        return f"should have {err['ctx']['max_length']} items, not {err['ctx']['actual_length']}"
+    msg: str = err["msg"].removeprefix("Value error, ")
+    return msg.replace(" after validation", "").replace("a valid tuple", "a list")
 
 
 def _known_keys(path: KeyPath) -> list[str]:
@@ -450,7 +477,8 @@ def _dataclass_in(hint: Any) -> Any:
 
 def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | None) -> Scene:
     """Replace asset names by absolute paths, or fail naming the key that points nowhere or at
-    an image that cannot be one (its header is read and its size checked, nothing decoded)."""
+    an image that cannot be one (its header read, its size checked and its structure verified,
+    no pixel decoded)."""
 
     sizes: dict[KeyPath, tuple[int, int]] = {}
 
@@ -467,6 +495,7 @@ def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | Non
                 if path == ("terrain", "heightmap"):
                     require_square(image, str(found), field)
                 sizes[path] = image.size
+                verify_image(image, str(found), field)
         except SceneError as exc:
             raise SceneError(f"{at}: {exc}") from None
         return str(found)

@@ -118,12 +118,47 @@ _T = TypeVar("_T")
 _CONFIG = {"extra": "forbid", "allow_inf_nan": False}  # a pydantic ConfigDict
 
 
+def _no_bool(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError("Input should be a number, not true or false")
+    return value
+
+
+def _exact_types(schema: Any) -> Any:
+    """The core schema with every int, float, bool and str taking only a value of its own type
+    (an int is still a float). pydantic's lax mode would read '3', 3.0 and true as 3, and 1 or
+    'yes' as true: a scene file says what it means, and a quoted number is a mistake to name.
+    (pydantic's strict mode as a whole would also refuse YAML's lists for tuples and its
+    mappings for dataclasses.) A literal of numbers gets a check of its own: its strict mode
+    still takes true for 1."""
+    if isinstance(schema, (list, tuple)):
+        return type(schema)(_exact_types(item) for item in schema)
+    if not isinstance(schema, dict):
+        return schema
+    for key, value in schema.items():
+        schema[key] = _exact_types(value)
+    kind = schema.get("type")
+    if kind in ("int", "float", "bool", "str"):
+        schema["strict"] = True
+    if kind == "literal" and all(type(v) is int for v in schema["expected"]):
+        from pydantic_core import core_schema
+
+        return core_schema.no_info_before_validator_function(_no_bool, schema)
+    return schema
+
+
+def _exact_schema(cls: type, source: Any, handler: Callable[[Any], CoreSchema]) -> CoreSchema:
+    return _exact_types(handler(source))  # type: ignore[no-any-return]
+
+
 @dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field,))
 def scene_type(cls: type[_T]) -> type[_T]:
-    """A frozen dataclass whose unknown keys are errors and whose floats are finite (its
-    attribute docstrings are the schema's descriptions: renderer/scene/schema.py reads them)."""
+    """A frozen dataclass whose unknown keys are errors, whose values must be of their field's
+    own type (no '3' for 3) and whose floats are finite (its attribute docstrings are the
+    schema's descriptions: renderer/scene/schema.py reads them)."""
     cls = dataclasses.dataclass(frozen=True)(cls)
     cls.__pydantic_config__ = _CONFIG  # type: ignore[attr-defined]  # pydantic reads it
+    cls.__get_pydantic_core_schema__ = classmethod(_exact_schema)  # type: ignore[attr-defined]
     return cls
 
 
