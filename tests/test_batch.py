@@ -132,6 +132,12 @@ def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
     assert sha256(tmp_path / "joined.mp4") == sha256(tmp_path / "full.mp4")  # the same bytes
     record = json.loads((tmp_path / "joined.mp4.json").read_text())
     assert record["frames"] == {"first": 0, "last": 6, "count": 7} and record["complete"]
+    assert "warning" not in joined.stderr
+    again = cappa("concat", *parts, "-o", tmp_path / "joined.mp4")  # the same frames: no word
+    assert again.returncode == 0 and "warning" not in again.stderr, again.stderr
+    some = cappa("concat", parts[0], "-o", tmp_path / "joined.mp4")  # a shard left out
+    assert some.returncode == 0, some.stderr
+    assert "joined.mp4: replacing its 7 frames (0-6) with the join's 3" in some.stderr
 
     wrong_order = cappa("concat", parts[1], parts[0], "-o", tmp_path / "x.mp4")
     assert wrong_order.returncode == 2 and "frame order" in wrong_order.stderr

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from renderer.errors import EncoderError, SceneError
+from renderer.notices import warn
 from renderer.output import ffmpeg, manifest
 from renderer.output.commit import claim, commit, discard, temporary_beside
 from renderer.output.formats import check_not_inputs, format_of, manifest_path
@@ -98,6 +99,7 @@ def join_parts(parts: list[Path], output: Path) -> dict[str, Any]:
                 f"{part}: holds {counts[-1]} frames, its manifest says "
                 f"{record['frames']['count']} (truncated?)"
             )
+    _say_what_is_replaced(output, sum(counts))
     temp = temporary_beside(output)
     listing = temporary_beside(output, suffix=".txt")
     try:
@@ -117,6 +119,18 @@ def join_parts(parts: list[Path], output: Path) -> dict[str, Any]:
         discard(listing)
     commit([(temp, output), (record_temp, record_file)])
     return record
+
+
+def _say_what_is_replaced(output: Path, frames: int) -> None:
+    """A join of fewer frames than the output it replaces holds is likely some of the shards
+    only: it still replaces it (the join is what was asked for), and says so."""
+    earlier = manifest.read(manifest_path(output)) if output.exists() else None
+    if earlier is not None and earlier.get("complete") and earlier["frames"]["count"] > frames:
+        held = earlier["frames"]
+        warn(
+            f"{output}: replacing its {held['count']} frames ({held['first']}-{held['last']}) "
+            f"with the join's {frames}"
+        )
 
 
 def _joined_manifest(
