@@ -14,6 +14,7 @@ from renderer.gl.chimney_light import SIDE, SILHOUETTE, TOP, ChimneyLight
 from renderer.gl.renderer import _scene_uniforms
 from renderer.gl.textures import height_texture
 from tests.conftest import tiny
+from tests.test_textures import fetched
 
 
 def disc_below(t, radius):
@@ -41,9 +42,8 @@ def expected(columns, x, z, y, towards_sun, radius):
     return sun, sky
 
 
-@pytest.fixture
-def drawn(ctx):
-    """Two chimneys on flat ground, a low sun from +x; the texture read back."""
+def chimney_light(ctx) -> ChimneyLight:
+    """Two chimneys on flat ground, a low sun from +x."""
     scene = tiny("sun.elevation=6", "sun.azimuth=90")
     t = scene.terrain
     field = HeightField(np.full((64, 64), 0.3, np.float32), t.size, t.y_offset)
@@ -56,8 +56,27 @@ def drawn(ctx):
     light = ChimneyLight(
         ctx, columns, field, height_map, towards, sun_angular_radius(scene), uniforms
     )
+    light.scene, light.field, light.columns = scene, field, columns
+    return light
+
+
+@pytest.fixture
+def drawn(ctx):
+    """chimney_light's texture read back, with what it was drawn from."""
+    light = chimney_light(ctx)
     texels = np.frombuffer(light.texture.read(), np.float16).reshape(SIDE, SIDE, 2)
-    return scene, field, columns, texels.astype(np.float64)
+    return light.scene, light.field, light.columns, texels.astype(np.float64)
+
+
+def test_its_mip_levels_kept_with_the_bake_are_the_gls_own(ctx):
+    first, kept = chimney_light(ctx), chimney_light(ctx)  # drawn, then read from the cache
+    fresh = ctx.texture((SIDE, SIDE), 2, first.texture.read(), dtype="f2")
+    fresh.build_mipmaps()
+    for level in range(SIDE.bit_length()):
+        size = SIDE >> level
+        want = fetched(ctx, fresh, level, size, dtype="f4")
+        for light in (first, kept):
+            assert np.array_equal(fetched(ctx, light.texture, level, size, dtype="f4"), want)
 
 
 def test_the_drawn_texture_is_the_closed_form(drawn):

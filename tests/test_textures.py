@@ -46,18 +46,22 @@ def gl_levels(ctx, rgba: np.ndarray) -> list[np.ndarray]:
     return levels
 
 
-def fetched(ctx, texture, level: int, size: int, layer: int | None = None) -> np.ndarray:
-    """Every texel of one level of `texture` as the shaders read it (texelFetch)."""
+def fetched(
+    ctx, texture, level: int, size: int, layer: int | None = None, dtype: str = "f1"
+) -> np.ndarray:
+    """Every texel of one level of `texture` as the shaders read it (texelFetch), as RGBA of
+    `dtype` (moderngl's: f1 bytes, f4 floats)."""
     source = FETCH if layer is None else FETCH_LAYER
     program = ctx.program(vertex_shader=FULL_SCREEN, fragment_shader=source)
     program["u_level"] = level
     if layer is not None:
         program["u_layer"] = layer
     texture.use(0)
-    target = ctx.simple_framebuffer((size, size), components=4)
+    target = ctx.framebuffer([ctx.texture((size, size), 4, dtype=dtype)])
     target.use()
     ctx.vertex_array(program, []).render(vertices=3)
-    return np.frombuffer(target.read(components=4), np.uint8).reshape(size, size, 4)
+    pixels = target.read(components=4, dtype=dtype)
+    return np.frombuffer(pixels, {"f1": np.uint8, "f4": np.float32}[dtype]).reshape(size, size, 4)
 
 
 def bundled_images() -> list[np.ndarray]:

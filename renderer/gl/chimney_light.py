@@ -19,11 +19,14 @@ from renderer.frame.bakes import cached
 from renderer.frame.chimneys import Chimneys
 from renderer.frame.terrain_data import HeightField
 from renderer.gl.shaders import Uniforms, build_program, set_uniforms
+from renderer.gl.textures import upload_levels
 from renderer.resources import GLSL_DIR
 
 _SOURCES = ("chimney_light.vert", "chimney_light.frag", "heightmap.glsl", "common.glsl")
 
 SIDE = 1024  # texels a side: 0.17 units on the default valley
+LEVELS = SIDE.bit_length()  # its mip levels, 1024² to 1²
+SIDES = [SIDE >> k for k in range(LEVELS)]
 SILHOUETTE = 0.75  # the column's mean radius over its height, of the foot's (chimneys.COLUMN, CAP)
 TOP = 1.0  # its top, of its height: the cap's rim is at 0.9, its dome at 1.13
 SKY_CUT = 1e-3  # a chimney's reach ends where it hides less of the sky than this
@@ -126,7 +129,10 @@ class ChimneyLight:
                 quad.render(moderngl.TRIANGLE_STRIP, instances=2 * n)  # shadows, then skies
                 ctx.disable(moderngl.BLEND)
                 self._keep = (program, quad, target)  # released with the texture, not before
-            return np.frombuffer(self.texture.read(), np.float16).reshape(SIDE, SIDE, 2)
+            self.texture.build_mipmaps()  # the GL's own levels, kept with the bake (0.1 s)
+            return np.concatenate(
+                [np.frombuffer(self.texture.read(level=k), np.float16) for k in range(LEVELS)]
+            )
 
         # Kept on disk with the bakes, keyed by all that it is drawn from.
         sources = (
@@ -134,6 +140,10 @@ class ChimneyLight:
         )
         inputs = sorted(map(repr, uniforms.items()))
         key = rows.tobytes() + field.heights.tobytes() + repr(inputs).encode() + sources
-        self.texture.write(cached(key, draw).tobytes())
-        self.texture.build_mipmaps()
+        levels = np.split(cached(key, draw), np.cumsum([2 * n * n for n in SIDES[:-1]]))
+        self.texture.write(levels[0].tobytes())
+        upload_levels(
+            self.texture,
+            [level.reshape(n, n, 2) for level, n in zip(levels[1:], SIDES[1:], strict=True)],
+        )
         self.texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)

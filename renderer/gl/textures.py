@@ -43,23 +43,27 @@ def mip_chain(rgba: np.ndarray) -> list[np.ndarray] | None:
 
 _RGBA, _UNSIGNED_BYTE, _TEXTURE_2D, _TEXTURE_2D_ARRAY = 0x1908, 0x1401, 0x0DE1, 0x8C1A
 _RGBA8 = 0x8058
+# (internal format, format, type) by moderngl's (components, dtype)
+_FORMATS = {(4, "f1"): (_RGBA8, _RGBA, _UNSIGNED_BYTE), (2, "f2"): (0x822F, 0x8227, 0x140B)}
 
 
-def _upload_levels(texture: _Mipmapped, levels: list[np.ndarray]) -> None:
-    """Define the texture's levels 1… from `levels` (moderngl writes only levels that exist)."""
+def upload_levels(texture: _Mipmapped, levels: list[np.ndarray]) -> None:
+    """Define the texture's levels 1… from `levels`, each (layers ×) n × n × components, in the
+    texture's own format (RGBA8 or RG16F): moderngl writes only levels that exist."""
     texture.use(0)
+    internal, fmt, kind = _FORMATS[(texture.components, texture.dtype)]
     if isinstance(texture, moderngl.TextureArray):
         image = gl_function("glTexImage3D", None, *[ctypes.c_uint32] * 9, ctypes.c_void_p)
         for k, level in enumerate(levels, 1):
             n, layers = level.shape[-2], level.shape[0]
             pixels = np.ascontiguousarray(level).ctypes.data
-            image(_TEXTURE_2D_ARRAY, k, _RGBA8, n, n, layers, 0, _RGBA, _UNSIGNED_BYTE, pixels)
+            image(_TEXTURE_2D_ARRAY, k, internal, n, n, layers, 0, fmt, kind, pixels)
     else:
         image = gl_function("glTexImage2D", None, *[ctypes.c_uint32] * 8, ctypes.c_void_p)
         for k, level in enumerate(levels, 1):
             n = level.shape[-2]
             pixels = np.ascontiguousarray(level).ctypes.data
-            image(_TEXTURE_2D, k, _RGBA8, n, n, 0, _RGBA, _UNSIGNED_BYTE, pixels)
+            image(_TEXTURE_2D, k, internal, n, n, 0, fmt, kind, pixels)
 
 
 def _mipmapped(texture: _Mipmapped, rgba: np.ndarray) -> _Mipmapped:
@@ -72,7 +76,7 @@ def _mipmapped(texture: _Mipmapped, rgba: np.ndarray) -> _Mipmapped:
             last = int(np.log2(max(texture.size)))
             texture.extra = np.frombuffer(texture.read(level=last), np.uint8) / 255.0
     else:
-        _upload_levels(texture, levels)
+        upload_levels(texture, levels)
         texture.extra = levels[-1].ravel() / 255.0
     texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
     texture.repeat_x = texture.repeat_y = True
