@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import errno
+import os
 import shutil
+import signal
+import time
 
 import imageio.v3 as iio
 import numpy as np
@@ -11,7 +14,7 @@ import pytest
 
 from renderer.errors import EncoderError, SceneError
 from renderer.output.formats import FORMATS, open_sink
-from renderer.output.sinks import Mp4Sink, PngSequence
+from renderer.output.sinks import Mp4Sink, PngSequence, _Encoder
 from renderer.pipeline import render_to_sink
 from renderer.scene.load import load_scene_text
 
@@ -123,6 +126,29 @@ def test_ffmpeg_failure_reports_ffmpeg_own_words(tmp_path):
     assert "\n" not in str(failure.value) and "version" not in str(failure.value)
     assert not path.exists()
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("when", ["writing", "finishing"])
+def test_a_stopped_ffmpeg_is_killed_and_said_not_waited_on_for_ever(tmp_path, monkeypatch, when):
+    monkeypatch.setattr(_Encoder, "STALL_S", 1.0)
+    monkeypatch.setattr(_Encoder, "POLL_S", 0.1)
+    path = tmp_path / "v.mp4"
+    path.write_bytes(b"an earlier good render")
+    sink = Mp4Sink(path, 320, 240, 24, crf=18, preset="ultrafast")
+    big = np.zeros((240, 320, 4), np.uint8)  # 300 KB: more than a pipe holds
+    sink.write(0, big)
+    process = sink.encoders[0].process
+    os.kill(process.pid, signal.SIGSTOP)
+    started = time.monotonic()
+    with pytest.raises(EncoderError, match=r"ffmpeg stopped encoding .*v\.mp4: no frame taken"):
+        if when == "writing":
+            for i in range(1, 4):
+                sink.write(i, big)
+        sink.finish()
+    assert time.monotonic() - started < 10 and process.poll() is not None  # killed
+    sink.abort()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
+    assert path.read_bytes() == b"an earlier good render"
 
 
 def test_unknown_output_type_is_a_clear_error(tmp_path):

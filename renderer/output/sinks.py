@@ -15,10 +15,13 @@ bounds fall on segment bounds gives the same file, byte for byte.
 from __future__ import annotations
 
 import bisect
+import os
 import re
+import select
 import shutil
 import subprocess
 import tempfile
+import time
 import typing
 from pathlib import Path
 from typing import IO
@@ -105,8 +108,25 @@ def frame_name(pattern: str, index: int) -> str:
     return _PADDING.sub(lambda m: f"{index:0{len(m.group(0))}d}", pattern, count=1)
 
 
+def _cpu_ticks(pid: int) -> int | None:
+    """The process's CPU time so far, in clock ticks (Linux's /proc; None elsewhere or gone)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as stat:
+            fields = stat.read().rsplit(b")", 1)[1].split()
+        return int(fields[11]) + int(fields[12])  # utime, stime (fields 14 and 15)
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 class _Encoder:
-    """One ffmpeg process turning raw RGBA frames on its stdin into `output`."""
+    """One ffmpeg process turning raw RGBA frames on its stdin into `output`.
+
+    Watched: an ffmpeg that neither takes input nor uses CPU for STALL_S (stopped, or hung on
+    something) is killed and its failure said, where a blocking write or wait would hang the
+    render, and a batch, for ever. A legitimate encoder uses CPU whenever it holds frames."""
+
+    STALL_S = 300.0  # an 8K frame at x264's slowest presets takes well under a minute here
+    POLL_S = 1.0
 
     def __init__(self, output: Path, target: Path, width: int, height: int, fps: float,
                  codec_args: list[str], container: str):  # fmt: skip
@@ -131,18 +151,41 @@ class _Encoder:
             self.log.close()
             raise EncoderError(f"cannot start ffmpeg for {target}: {exc}") from None
         self._stdin = typing.cast(IO[bytes], self.process.stdin)  # a pipe: stdin=PIPE
+        os.set_blocking(self._stdin.fileno(), False)  # writes wait in select, watched
+        self._progress = (time.monotonic(), _cpu_ticks(self.process.pid))
 
     def _failure(self) -> EncoderError:
         self.log.seek(0)
         said = ffmpeg.reason(self.log.read().decode(errors="replace"), self.process.returncode)
         return EncoderError(f"ffmpeg failed writing {self.target}: {said}")
 
+    def _watch(self, moved: bool) -> None:
+        """Note progress (input taken, or CPU used since the last look); an EncoderError, ffmpeg
+        killed, once there has been none for STALL_S."""
+        now, ticks = time.monotonic(), _cpu_ticks(self.process.pid)
+        if moved or ticks != self._progress[1]:
+            self._progress = (now, ticks)
+        elif now - self._progress[0] > self.STALL_S:
+            self.kill()
+            raise EncoderError(
+                f"ffmpeg stopped encoding {self.target}: no frame taken and no CPU used in "
+                f"{self.STALL_S:g} s (stopped or hung); killed"
+            )
+
     def write(self, frame: np.ndarray) -> None:
-        try:
-            self._stdin.write(frame.data.cast("B"))
-        except OSError:
-            self.process.wait()
-            raise self._failure() from None
+        data, fd = memoryview(frame.data.cast("B")), self._stdin.fileno()
+        while data:
+            if not select.select([], [fd], [], self.POLL_S)[1]:
+                self._watch(moved=False)
+                continue
+            try:
+                data = data[os.write(fd, data) :]
+            except BlockingIOError:
+                continue
+            except OSError:  # it exited: its own message says why
+                self.process.wait()
+                raise self._failure() from None
+            self._watch(moved=True)
 
     def end_input(self) -> None:
         try:
@@ -153,7 +196,13 @@ class _Encoder:
     def wait(self) -> None:
         """Until the file is complete; an EncoderError if ffmpeg failed."""
         self.end_input()
-        if self.process.wait() != 0:
+        while True:
+            try:
+                status = self.process.wait(self.POLL_S)
+                break
+            except subprocess.TimeoutExpired:
+                self._watch(moved=False)
+        if status != 0:
             raise self._failure()
         self.log.close()
 
