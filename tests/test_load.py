@@ -374,13 +374,39 @@ def test_bad_overrides_are_one_short_line(item, says):
         ("balloons: {height: [20, true]}\n", "balloons.height[1]: Input should be a valid number"),
         ("output: {fxaa: 1}\n", "output.fxaa: Input should be a valid boolean (got 1)"),
         ('output: {fxaa: "yes"}\n', "output.fxaa: Input should be a valid boolean (got 'yes')"),
-        ("output: {samples: true}\n", "output.samples: Input should be a number, not true or"),
+        ("output: {samples: true}\n", "output.samples: Input should be a whole number (got tr"),
+        ("output: {samples: 4.0}\n", "output.samples: Input should be a whole number (got 4.0)"),
         ("name: !!binary aGk=\n", "name: Input should be a valid string (got b'hi')"),
     ],
 )
 def test_a_value_of_another_type_is_named_not_converted(text, says):
     message = error_of(text)
     assert message.startswith("s.yaml:1: ") and says in message, message
+
+
+def test_numbers_are_read_as_yaml_1_2_and_json_write_them():
+    """PyYAML reads YAML 1.1, where 1e3 and 2e-3 are text: they are numbers here, as JSON (and
+    Python's json.dumps, which writes 0.00001 as 1e-05) and editors following the schema say."""
+    for text in ("2e-3", "2E-3", "+2e-3", ".2e-2", "0.2e-2", "2.0e-3", "2_0e-4"):
+        assert load_scene_text(f"sky: {{haze: {text}}}").sky.haze == pytest.approx(0.002), text
+    assert load_scene_text('{"sky": {"haze": 1e-05}}').sky.haze == pytest.approx(1e-5)
+    assert load_scene_text("", ["sky.haze=5e-3"]).sky.haze == pytest.approx(0.005)
+    assert "sky.haze: Input should be less than or equal to 1 (got 1000.0)" in error_of(
+        "sky: {haze: 1e3}"
+    )
+    assert load_scene_text("name: 1e3x").name == "1e3x"  # text stays text
+
+
+def test_a_date_is_text_not_a_datetime():
+    assert load_scene_text("name: 2024-06-01").name == "2024-06-01"
+    assert "(got '2024-13-45')" in error_of("output: {fps: 2024-13-45}")
+
+
+def test_errors_are_listed_in_the_files_order_then_the_overrides():
+    text = "sky: {haze: 5}\noutput: {fps: 0}\nsun: {elevation: 500}\n"
+    lines = error_of(text, ["seed=-1"]).splitlines()
+    assert [line.split(":")[1] for line in lines[:3]] == ["1", "2", "3"], lines
+    assert lines[3].startswith("override 'seed=-1'")
 
 
 def test_values_of_their_own_type_still_load():
@@ -396,7 +422,11 @@ def test_values_of_their_own_type_still_load():
         ("terrain: {textures: [a.png]}\n", "terrain.textures: should have 2 items, not 1"),
         ("terrain: {textures: []}\n", "terrain.textures: should have 2 items, not 0"),
         ("sky: {zenith: [0.1, 0.2]}\n", "sky.zenith: should have 3 items, not 2"),
-        ("balloons: {height: [1, 2, 3]}\n", "balloons.height: should have 2 items, not 3"),
+        ("balloons: {height: [1, 2, 3]}\n", "balloons.height: should have at most 2 items, no"),
+        ("balloons: {light: {colors: []}}\n", "colors: should have at least 1 item, not 0"),
+        ("sky: {zenith: [true, 0, 0]}\n", "sky.zenith[0]: Input should be a valid number (got tr"),
+        ("output: 3\n", "output: should be a mapping of keys (got 3)"),
+        ("output: {fps: null}\n", "output.fps: Input should be a valid number (got null)"),
         ("balloons: {height: 20}\n", "balloons.height: Input should be a list (got 20)"),
     ],
 )

@@ -169,6 +169,17 @@ class _BoundedLoader(_SafeLoader):
             self.depth -= 1
 
 
+# YAML 1.2's numbers, as JSON and editors following `cappa schema` write them: PyYAML reads YAML
+# 1.1, where 1e3 and 2e-3 (no dot, or no sign in the exponent) are text. And no field is a date:
+# 2024-06-01 stays text, where YAML 1.1 would make it a datetime.
+_EXPONENT = re.compile(r"^[-+]?(\.[0-9]+|[0-9][0-9_]*(\.[0-9_]*)?)[eE][-+]?[0-9]+$")
+_BoundedLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:timestamp"]
+    for first, resolvers in _BoundedLoader.yaml_implicit_resolvers.items()
+}
+_BoundedLoader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT, list("-+0123456789."))
+
+
 class _Mark(typing.Protocol):
     """A place in the text, from PyYAML's Python parser or libyaml's."""
 
@@ -254,12 +265,12 @@ class _Builder:
             except (ValueError, OverflowError) as exc:  # e.g. an int of 5,000 digits
                 digits = sum(c.isdigit() for c in node.value)
                 problem = (
-                    f"{_dotted(path) + ': ' if path else ''}a number of {digits} digits is "
-                    "longer than any value"
+                    f"a number of {digits} digits is longer than any value"
                     if digits > 4000
                     else _one_line(exc)
                 )
-                raise SceneError(f"{self.line(node)}: {problem}") from None
+                key = f"{_dotted(path)}: " if path else ""  # an override's value: it says the key
+                raise SceneError(f"{self.line(node)}: {key}{problem}") from None
         self.open.add(id(node))
         try:
             if isinstance(node, yaml.SequenceNode):
@@ -303,8 +314,8 @@ class _Builder:
         key = self.loader.construct_object(node) if isinstance(node, yaml.ScalarNode) else node
         if not isinstance(key, str):
             collection = typing.cast(yaml.SequenceNode | yaml.MappingNode, node)
-            shown = key if isinstance(node, yaml.ScalarNode) else f"a {collection.id}"
-            raise SceneError(f"{self.line(node)}: keys must be strings, not {shown!r}")
+            shown = _shown(key) if isinstance(node, yaml.ScalarNode) else f"a {collection.id}"
+            raise SceneError(f"{self.line(node)}: keys must be strings, not {shown}")
         return key
 
 
@@ -397,12 +408,22 @@ def _clean_loc(loc: tuple[str | int, ...], data: Any) -> KeyPath:
 
 
 def _shown(value: Any) -> str:
+    """A value as a scene file would write it (true, null, [1, 2]), shortened to one line."""
+    text = _yamlish(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _yamlish(value: Any) -> str:
     if isinstance(value, bool):
-        return "true" if value else "false"  # as YAML writes it
+        return "true" if value else "false"
+    if value is None:
+        return "null"
     if isinstance(value, int) and value.bit_length() > 64:
         return f"an integer of {value.bit_length()} bits"  # repr() of 4,300+ digits raises
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+    if isinstance(value, (list, tuple)):
+        inner = ", ".join(_yamlish(v) for v in value[:20])
+        return f"[{inner}{', ...' if len(value) > 20 else ''}]"
+    return repr(value)
 
 
 def format_errors(exc: ValidationError, where: dict[KeyPath, str], data: Any) -> str:
@@ -411,11 +432,8 @@ def format_errors(exc: ValidationError, where: dict[KeyPath, str], data: Any) ->
     # validation") only repeats the item's error.
     deeper = {p[:cut] for _, p in errors for cut in range(len(p))}
     overrides = {k: o for k, o in where.items() if o.startswith("override")}
-    lines: dict[str, None] = {}
-    for count, (err, path) in enumerate(errors):
-        if len(lines) == MAX_ERRORS:  # enough said: the rest only counted
-            lines[f"… and {len(errors) - count} more errors"] = None
-            break
+    lines: dict[str, tuple[int, int]] = {}  # each line said once, with where it sorts
+    for err, path in errors:
         if path in deeper:
             continue
         origin = _origin(path, where, overrides)
@@ -423,13 +441,24 @@ def format_errors(exc: ValidationError, where: dict[KeyPath, str], data: Any) ->
             known = _known_keys(path[:-1])
             guess = difflib.get_close_matches(str(path[-1]), known, n=1)
             hint = f" (did you mean '{guess[0]}'?)" if guess else f" (known: {', '.join(known)})"
-            lines[f"{origin}: unknown key '{_dotted(path)}'{hint}"] = None
-            continue
-        msg = _message(err, path, errors)
-        shown = err.get("input")
-        got = "" if isinstance(shown, dict) else f" (got {_shown(shown)})"
-        lines[f"{origin}: {_dotted(path)}: {msg}{got}"] = None
-    return "\n".join(lines)
+            line = f"{origin}: unknown key '{_dotted(path)}'{hint}"
+        else:
+            msg = _message(err, path, errors)
+            shown = err.get("input")
+            got = "" if isinstance(shown, dict) else f" (got {_shown(shown)})"
+            line = f"{origin}: {_dotted(path)}: {msg}{got}"
+        lines.setdefault(line, _reading_order(origin))
+    ordered = sorted(lines, key=lines.__getitem__)  # by the file's lines, then the overrides
+    if len(ordered) > MAX_ERRORS:  # enough said: the rest only counted
+        ordered = [*ordered[:MAX_ERRORS], f"… and {len(ordered) - MAX_ERRORS} more errors"]
+    return "\n".join(ordered)
+
+
+def _reading_order(origin: str) -> tuple[int, int]:
+    """Where an error's origin comes in the scene: a line of the file (by number), else an
+    override (after the file, in the order given: a stable sort keeps it)."""
+    number = origin.rpartition(":")[2]
+    return (0, int(number)) if number.isdigit() and not origin.startswith("override") else (1, 0)
 
 
 def _message(err: Any, path: KeyPath, errors: list[tuple[Any, KeyPath]]) -> str:
@@ -443,11 +472,21 @@ def _message(err: Any, path: KeyPath, errors: list[tuple[Any, KeyPath]]) -> str:
         and isinstance(err.get("input"), list)
     ):
         items = 1 + max(e["loc"][-1] for e, p in errors if p == path and e["type"] == "missing")
-        return f"should have {items} items, not {len(err['input'])}"
-    if err["type"] == "too_long" and err.get("ctx", {}).get("field_type") == "Tuple":
-        return f"should have {err['ctx']['max_length']} items, not {err['ctx']['actual_length']}"
+        return f"should have {_items(items)}, not {len(err['input'])}"
+    ctx = err.get("ctx", {})
+    if err["type"] in ("too_long", "too_short") and ctx.get("field_type") == "Tuple":
+        most = err["type"] == "too_long"
+        bound = ctx["max_length"] if most else ctx["min_length"]
+        actual = ctx.get("actual_length", len(err.get("input") or ()))
+        return f"should have {'at most' if most else 'at least'} {_items(bound)}, not {actual}"
+    if err["type"] in ("dict_type", "dataclass_type"):
+        return "should be a mapping of keys"
     msg: str = err["msg"].removeprefix("Value error, ")
     return msg.replace(" after validation", "").replace("a valid tuple", "a list")
+
+
+def _items(count: int) -> str:
+    return f"{count} item" if count == 1 else f"{count} items"
 
 
 def _known_keys(path: KeyPath) -> list[str]:

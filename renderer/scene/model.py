@@ -118,9 +118,9 @@ _T = TypeVar("_T")
 _CONFIG = {"extra": "forbid", "allow_inf_nan": False}  # a pydantic ConfigDict
 
 
-def _no_bool(value: Any) -> Any:
-    if isinstance(value, bool):
-        raise ValueError("Input should be a number, not true or false")
+def _whole_number(value: Any) -> Any:
+    if isinstance(value, (bool, float)):
+        raise ValueError("Input should be a whole number")
     return value
 
 
@@ -130,7 +130,7 @@ def _exact_types(schema: Any) -> Any:
     'yes' as true: a scene file says what it means, and a quoted number is a mistake to name.
     (pydantic's strict mode as a whole would also refuse YAML's lists for tuples and its
     mappings for dataclasses.) A literal of numbers gets a check of its own: its strict mode
-    still takes true for 1."""
+    still takes true for 1 and 4.0 for 4."""
     if isinstance(schema, (list, tuple)):
         return type(schema)(_exact_types(item) for item in schema)
     if not isinstance(schema, dict):
@@ -143,7 +143,7 @@ def _exact_types(schema: Any) -> Any:
     if kind == "literal" and all(type(v) is int for v in schema["expected"]):
         from pydantic_core import core_schema
 
-        return core_schema.no_info_before_validator_function(_no_bool, schema)
+        return core_schema.no_info_before_validator_function(_whole_number, schema)
     return schema
 
 
