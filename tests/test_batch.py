@@ -137,7 +137,11 @@ def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
     assert again.returncode == 0 and "warning" not in again.stderr, again.stderr
     some = cappa("concat", parts[0], "-o", tmp_path / "joined.mp4")  # a shard left out
     assert some.returncode == 0, some.stderr
-    assert "joined.mp4: replacing its 7 frames (0-6) with the join's 3" in some.stderr
+    assert "joined.mp4: replacing its frames 0-6 with the join's frames 0-2" in some.stderr
+    (tmp_path / "joined.mp4").unlink()
+    assert cappa("concat", parts[0], "-o", tmp_path / "joined.mp4").returncode == 0
+    later = cappa("concat", parts[1], "-o", tmp_path / "joined.mp4")  # as many frames, not these
+    assert "replacing its frames 0-2 with the join's frames 3-6" in later.stderr, later.stderr
 
     wrong_order = cappa("concat", parts[1], parts[0], "-o", tmp_path / "x.mp4")
     assert wrong_order.returncode == 2 and "frame order" in wrong_order.stderr

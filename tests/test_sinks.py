@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from renderer.errors import EncoderError, SceneError
+from renderer.output import ffmpeg
+from renderer.output.ffmpeg import count_frames
 from renderer.output.formats import FORMATS, open_sink
 from renderer.output.sinks import Mp4Sink, PngSequence, _Encoder
 from renderer.pipeline import render_to_sink
@@ -149,6 +151,70 @@ def test_a_stopped_ffmpeg_is_killed_and_said_not_waited_on_for_ever(tmp_path, mo
     sink.abort()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
     assert path.read_bytes() == b"an earlier good render"
+
+
+def test_a_wrapper_scripts_ffmpeg_is_counted_as_working_and_dies_with_it(tmp_path, monkeypatch):
+    """IMAGEIO_FFMPEG_EXE may be a script that runs ffmpeg without exec: the script uses no CPU
+    while its ffmpeg encodes, and killing the script alone would orphan the ffmpeg."""
+    real = ffmpeg.exe()
+    wrapper = tmp_path / "ffmpeg-wrapper"
+    wrapper.write_text(f'#!/bin/sh\n"{real}" "$@"\n')
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(wrapper))
+    monkeypatch.setattr(_Encoder, "STALL_S", 0.5)
+    monkeypatch.setattr(_Encoder, "POLL_S", 0.05)
+    frame = np.random.default_rng(0).integers(0, 255, (360, 640, 4), np.uint8)
+    sink = Mp4Sink(tmp_path / "v.mp4", 640, 360, 24, crf=18, preset="veryslow")
+    for i in range(24):  # seconds of veryslow work, the pipe full, the script idle
+        sink.write(i, frame)
+    for temp, target in sink.finish():  # no false stall
+        temp.replace(target)
+    assert count_frames(tmp_path / "v.mp4") == 24
+
+    sink = Mp4Sink(tmp_path / "w.mp4", 640, 360, 24, crf=18, preset="ultrafast")
+    sink.write(0, frame)
+    group = sink.encoders[0].process.pid
+    children = [int(p) for p in os.popen(f"pgrep -g {group}").read().split()]
+    assert len(children) == 2  # the script and its ffmpeg
+    os.killpg(group, signal.SIGSTOP)
+    with pytest.raises(EncoderError, match="ffmpeg stopped encoding"):
+        for i in range(1, 4):
+            sink.write(i, frame)
+    sink.abort()
+    time.sleep(0.2)
+    assert not [p for p in children if _alive(p)]  # both gone, none orphaned
+
+
+def _alive(pid: int) -> bool:
+    """Running or stopped; not gone, nor a zombie waiting for init to reap it."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as stat:
+            return stat.read().rsplit(b")", 1)[1].split()[0] not in (b"Z", b"X")
+    except FileNotFoundError:
+        return False
+
+
+def test_an_encoder_writes_past_descriptor_1023(tmp_path):
+    """poll, not select: a process holding many files (a long-lived worker) still encodes."""
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if min(hard, 4096) < 1200:
+        pytest.skip("too few file descriptors allowed here")
+    resource.setrlimit(resource.RLIMIT_NOFILE, (max(soft, 1200), hard))
+    held = [open(os.devnull) for _ in range(1100)]
+    try:
+        sink = Mp4Sink(tmp_path / "v.mp4", 64, 48, 24, crf=18, preset="ultrafast")
+        for i, f in frames(3):
+            sink.write(i, f)
+        assert sink.encoders[0]._stdin.fileno() > 1023
+        for temp, target in sink.finish():
+            temp.replace(target)
+    finally:
+        for f in held:
+            f.close()
+        resource.setrlimit(resource.RLIMIT_NOFILE, (soft, hard))
+    assert count_frames(tmp_path / "v.mp4") == 3
 
 
 def test_unknown_output_type_is_a_clear_error(tmp_path):

@@ -99,7 +99,7 @@ def join_parts(parts: list[Path], output: Path) -> dict[str, Any]:
                 f"{part}: holds {counts[-1]} frames, its manifest says "
                 f"{record['frames']['count']} (truncated?)"
             )
-    _say_what_is_replaced(output, sum(counts))
+    _say_what_is_replaced(output, manifests, sum(counts))
     temp = temporary_beside(output)
     listing = temporary_beside(output, suffix=".txt")
     try:
@@ -121,16 +121,26 @@ def join_parts(parts: list[Path], output: Path) -> dict[str, Any]:
     return record
 
 
-def _say_what_is_replaced(output: Path, frames: int) -> None:
-    """A join of fewer frames than the output it replaces holds is likely some of the shards
-    only: it still replaces it (the join is what was asked for), and says so."""
+def _say_what_is_replaced(
+    output: Path, manifests: list[dict[str, Any] | None], frames: int
+) -> None:
+    """A join that holds less than the complete output it replaces (fewer frames, or not all of
+    its frames: some of the shards only) still replaces it, as asked, and says so."""
     earlier = manifest.read(manifest_path(output)) if output.exists() else None
-    if earlier is not None and earlier.get("complete") and earlier["frames"]["count"] > frames:
-        held = earlier["frames"]
-        warn(
-            f"{output}: replacing its {held['count']} frames ({held['first']}-{held['last']}) "
-            f"with the join's {frames}"
-        )
+    if earlier is None or not earlier.get("complete"):
+        return
+    held = earlier["frames"]
+    known = [m for m in manifests if m is not None]
+    if len(known) == len(manifests):  # the join's frames are known, not only counted
+        first, last = known[0]["frames"]["first"], known[-1]["frames"]["last"]
+        if first <= held["first"] and held["last"] <= last:
+            return
+        joined = f"frames {first}-{last}"
+    elif frames >= held["count"]:
+        return
+    else:
+        joined = f"{frames} frames"
+    warn(f"{output}: replacing its frames {held['first']}-{held['last']} with the join's {joined}")
 
 
 def _joined_manifest(
