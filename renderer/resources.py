@@ -23,14 +23,14 @@ def bundled_scenes() -> dict[str, Path]:
     return {path.stem: path for path in sorted(SCENES_DIR.glob("*.yaml"))}
 
 
-def find_asset(name: str, base_dir: Path | None) -> Path | None:
-    """Resolve an asset path: absolute, else beside the scene file, else in the bundled assets.
-    Whatever is there is found (a folder, a FIFO): the image check then says what it is.
-    """
+def find_asset(name: str, *folders: Path | None) -> Path | None:
+    """Resolve an asset path: absolute, else in the first of `folders` (those not None) that
+    has it, else in the bundled assets. Whatever is there is found (a folder, a FIFO): the image
+    check then says what it is."""
     path = Path(name).expanduser()
     if path.is_absolute():
         return path if path.exists() else None
-    for folder in (base_dir, ASSETS_DIR):
+    for folder in (*folders, ASSETS_DIR):
         if folder is not None and (folder / path).exists():
             return (folder / path).resolve()
     return None

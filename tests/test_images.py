@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from renderer.batch.jobs import SceneSource
 from renderer.errors import SceneError
 from renderer.frame.terrain_data import read_heightmap
 from renderer.gl.textures import read_rgba
@@ -96,6 +97,27 @@ def test_a_broken_image_is_one_line_naming_the_field_and_the_path(tmp_path, kind
         assert message.startswith(f"{field}: ") and str(path) in message and "\n" not in message
     # and when the scene is loaded (validate, or before a render starts), with the override
     assert _load_error("terrain.textures[1]", path).startswith("override ")
+
+
+def test_a_relative_path_on_the_command_line_is_from_the_current_folder(tmp_path, monkeypatch):
+    here, scene_folder = tmp_path / "here", tmp_path / "scenes"
+    here.mkdir()
+    scene_folder.mkdir()
+    Image.new("RGB", (8, 8), (10, 20, 30)).save(here / "wicker.png")
+    Image.new("RGB", (8, 8)).save(scene_folder / "beside.png")
+    monkeypatch.chdir(here)
+    text = "balloons: {basket_texture: beside.png}\n"
+    from_file = load_scene_text(text, source="s.yaml", base_dir=scene_folder)
+    assert from_file.balloons.basket_texture == str(scene_folder / "beside.png")  # the file's
+    given = load_scene_text(text, ["balloons.basket_texture=wicker.png"], "s.yaml", scene_folder)
+    assert given.balloons.basket_texture == str(here / "wicker.png")  # the command line's
+    with pytest.raises(SceneError, match="file not found: 'wicker.png'"):
+        load_scene_text("balloons: {basket_texture: wicker.png}", [], "s.yaml", scene_folder)
+    # a job carries the folder it was given in: a worker elsewhere finds the same file
+    (scene_folder / "s.yaml").write_text(text)
+    job = SceneSource.from_path(scene_folder / "s.yaml", ["balloons.basket_texture=wicker.png"])
+    monkeypatch.chdir(tmp_path)
+    assert job.load().balloons.basket_texture == str(here / "wicker.png")
 
 
 def test_what_is_not_a_file_is_said_to_be_so_not_missing(tmp_path):

@@ -16,7 +16,7 @@ import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
@@ -47,26 +47,34 @@ OnFrame = Callable[[int], None]  # called with each frame rendered
 
 @dataclass(frozen=True)
 class SceneSource:
-    """A scene file's text and where it came from, plus the overrides to apply."""
+    """A scene file's text and where it came from, plus the overrides to apply and the folder
+    they were given in (their relative paths are from there, on whichever worker loads it)."""
 
     text: str
     source: str
     base_dir: str | None = None
     name: str | None = None
     overrides: tuple[str, ...] = ()
+    command_dir: str | None = None
 
     @classmethod
     def from_path(cls, path: str | Path, overrides: Iterable[str] = ()) -> SceneSource:
         path = Path(path)
         text = read_scene_file(path)  # bounded: size, encoding, regular file
-        return cls(text, str(path), str(path.resolve().parent), path.stem, tuple(overrides))
+        folder = str(path.resolve().parent)
+        try:
+            here: str | None = os.getcwd()
+        except OSError:  # the current folder was removed: overrides' relative paths find nothing
+            here = None
+        return cls(text, str(path), folder, path.stem, tuple(overrides), here)
 
     def with_overrides(self, extra: Iterable[str]) -> SceneSource:
-        more = self.overrides + tuple(extra)
-        return SceneSource(self.text, self.source, self.base_dir, self.name, more)
+        return replace(self, overrides=self.overrides + tuple(extra))
 
     def load(self) -> Scene:
-        return load_scene_text(self.text, self.overrides, self.source, self.base_dir, self.name)
+        return load_scene_text(
+            self.text, self.overrides, self.source, self.base_dir, self.name, self.command_dir
+        )
 
 
 def select_frames(

@@ -100,12 +100,16 @@ def load_scene_text(
     source: str = "<scene>",
     base_dir: str | Path | None = None,
     default_name: str | None = None,
+    command_dir: str | Path | None = None,
 ) -> Scene:
+    """`base_dir`: where the file's relative asset paths are from (its folder); `command_dir`:
+    where the overrides' are from (the folder the command was given in; default: this one)."""
     data, where = parse_yaml(text, source)
     if default_name is not None:  # the file's stem, which may hold what a name may not
         name = "".join(c if c.isprintable() else "_" for c in default_name)[:128]
         data.setdefault("name", name or "scene")
-    return build_scene(data, where, overrides, base_dir=Path(base_dir) if base_dir else None)
+    base = Path(base_dir) if base_dir else None
+    return build_scene(data, where, overrides, base, Path(command_dir) if command_dir else None)
 
 
 def build_scene(
@@ -113,6 +117,7 @@ def build_scene(
     where: dict[KeyPath, str],
     overrides: typing.Sequence[str],
     base_dir: Path | None,
+    command_dir: Path | None = None,
 ) -> Scene:
     for item in overrides:
         key_path, value = parse_override(item)
@@ -123,7 +128,7 @@ def build_scene(
         scene = scene_validator().validate_python(data)
     except ValidationError as exc:
         raise SceneError(format_errors(exc, where, data)) from None
-    return resolve_assets(scene, where, base_dir)
+    return resolve_assets(scene, where, base_dir, command_dir)
 
 
 # --- YAML with positions, within bounds ----------------------------------------------------------
@@ -514,17 +519,21 @@ def _dataclass_in(hint: Any) -> Any:
 # --- assets --------------------------------------------------------------------------------------
 
 
-def resolve_assets(scene: Scene, where: dict[KeyPath, str], base_dir: Path | None) -> Scene:
+def resolve_assets(
+    scene: Scene, where: dict[KeyPath, str], base_dir: Path | None, command_dir: Path | None = None
+) -> Scene:
     """Replace asset names by absolute paths, or fail naming the key that points nowhere or at
     an image that cannot be one (its header read, its size checked and its structure verified,
-    no pixel decoded)."""
+    no pixel decoded). A relative path is from `base_dir` (the scene file's folder), or from
+    `command_dir` (default: the current folder) where an override on the command line gave it."""
 
     sizes: dict[KeyPath, tuple[int, int]] = {}
 
     def find(name: str, path: KeyPath) -> str:
         at, field = _origin(path, where), _dotted(path)
         try:
-            found = find_asset(name, base_dir)
+            given = at.startswith("override")  # on the command line: from where it was given
+            found = find_asset(name, *([command_dir or Path.cwd()] if given else []), base_dir)
         except (OSError, ValueError, RuntimeError) as exc:  # a name too long, ~nobody/, …
             raise SceneError(f"{at}: {field}: cannot open '{name}': {_one_line(exc)}") from None
         if found is None:
