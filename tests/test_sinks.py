@@ -16,7 +16,7 @@ from renderer.errors import EncoderError, SceneError
 from renderer.output import ffmpeg
 from renderer.output.ffmpeg import count_frames
 from renderer.output.formats import FORMATS, open_sink
-from renderer.output.sinks import Mp4Sink, PngSequence, _Encoder
+from renderer.output.sinks import Mp4Sink, PngSequence
 from renderer.pipeline import render_to_sink
 from renderer.scene.load import load_scene_text
 
@@ -132,8 +132,8 @@ def test_ffmpeg_failure_reports_ffmpeg_own_words(tmp_path):
 
 @pytest.mark.parametrize("when", ["writing", "finishing"])
 def test_a_stopped_ffmpeg_is_killed_and_said_not_waited_on_for_ever(tmp_path, monkeypatch, when):
-    monkeypatch.setattr(_Encoder, "STALL_S", 1.0)
-    monkeypatch.setattr(_Encoder, "POLL_S", 0.1)
+    monkeypatch.setattr(ffmpeg, "STALL_S", 1.0)
+    monkeypatch.setattr(ffmpeg, "POLL_S", 0.1)
     path = tmp_path / "v.mp4"
     path.write_bytes(b"an earlier good render")
     sink = Mp4Sink(path, 320, 240, 24, crf=18, preset="ultrafast")
@@ -142,7 +142,7 @@ def test_a_stopped_ffmpeg_is_killed_and_said_not_waited_on_for_ever(tmp_path, mo
     process = sink.encoders[0].process
     os.kill(process.pid, signal.SIGSTOP)
     started = time.monotonic()
-    with pytest.raises(EncoderError, match=r"ffmpeg stopped encoding .*v\.mp4: no frame taken"):
+    with pytest.raises(EncoderError, match=r"writing .*v\.mp4: ffmpeg took no input and used no"):
         if when == "writing":
             for i in range(1, 4):
                 sink.write(i, big)
@@ -161,8 +161,8 @@ def test_a_wrapper_scripts_ffmpeg_is_counted_as_working_and_dies_with_it(tmp_pat
     wrapper.write_text(f'#!/bin/sh\n"{real}" "$@"\n')
     wrapper.chmod(0o755)
     monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(wrapper))
-    monkeypatch.setattr(_Encoder, "STALL_S", 0.5)
-    monkeypatch.setattr(_Encoder, "POLL_S", 0.05)
+    monkeypatch.setattr(ffmpeg, "STALL_S", 0.5)
+    monkeypatch.setattr(ffmpeg, "POLL_S", 0.05)
     frame = np.random.default_rng(0).integers(0, 255, (360, 640, 4), np.uint8)
     sink = Mp4Sink(tmp_path / "v.mp4", 640, 360, 24, crf=18, preset="veryslow")
     for i in range(24):  # seconds of veryslow work, the pipe full, the script idle
@@ -177,7 +177,7 @@ def test_a_wrapper_scripts_ffmpeg_is_counted_as_working_and_dies_with_it(tmp_pat
     children = [int(p) for p in os.popen(f"pgrep -g {group}").read().split()]
     assert len(children) == 2  # the script and its ffmpeg
     os.killpg(group, signal.SIGSTOP)
-    with pytest.raises(EncoderError, match="ffmpeg stopped encoding"):
+    with pytest.raises(EncoderError, match="took no input and used no CPU"):
         for i in range(1, 4):
             sink.write(i, frame)
     sink.abort()
@@ -192,6 +192,19 @@ def _alive(pid: int) -> bool:
             return stat.read().rsplit(b")", 1)[1].split()[0] not in (b"Z", b"X")
     except FileNotFoundError:
         return False
+
+
+def test_a_stopped_ffmpeg_is_killed_in_a_join_and_a_count_too(tmp_path, monkeypatch):
+    stops = tmp_path / "ffmpeg-stops"
+    stops.write_text("#!/bin/sh\nkill -STOP $$\n")  # an ffmpeg that hangs before it starts
+    stops.chmod(0o755)
+    monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(stops))
+    monkeypatch.setattr(ffmpeg, "STALL_S", 0.5)
+    monkeypatch.setattr(ffmpeg, "POLL_S", 0.05)
+    with pytest.raises(EncoderError, match=r"v\.mp4: cannot count its frames: ffmpeg took no"):
+        count_frames(tmp_path / "v.mp4")
+    with pytest.raises(EncoderError, match=r"cannot join into .*j\.mp4: ffmpeg took no input"):
+        ffmpeg.join([tmp_path / "v.mp4"], tmp_path / "j.mp4", tmp_path / "list.txt")
 
 
 def test_an_encoder_writes_past_descriptor_1023(tmp_path):

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import re
 import signal
 import subprocess
+import tempfile
+import time
 from pathlib import Path
 
 from renderer.errors import EncoderError
@@ -56,12 +59,104 @@ def reason(stderr: str, returncode: int | None) -> str:
     return f"ffmpeg exit status {returncode}{why}"
 
 
-def run(args: list[str], what: str) -> subprocess.CompletedProcess[str]:
-    """ffmpeg with `args`; an EncoderError saying `what` failed, and why, if it does."""
-    done = subprocess.run([exe(), "-hide_banner", *args], capture_output=True, text=True)
-    if done.returncode != 0:
-        raise EncoderError(f"{what}: {reason(done.stderr, done.returncode)}")
-    return done
+STALL_S = 300.0  # no input taken and no CPU used this long: stopped or hung (an 8K frame at
+POLL_S = 1.0  # x264's slowest presets takes well under a minute here)
+
+
+def _group_cpu_ticks(group: int) -> int | None:
+    """The CPU time so far of every process in a process group (ffmpeg's: ffmpeg, or a wrapper
+    script and the ffmpeg it runs), in clock ticks; None without Linux's /proc."""
+    total, seen = 0, False
+    try:
+        entries = os.scandir("/proc")
+    except OSError:
+        return None
+    with entries:
+        for entry in entries:
+            if not entry.name.isdigit():
+                continue
+            try:
+                with open(f"/proc/{entry.name}/stat", "rb") as stat:
+                    fields = stat.read().rsplit(b")", 1)[1].split()
+            except OSError:  # gone meanwhile
+                continue
+            if int(fields[2]) == group:  # pgrp; utime and stime are fields 14 and 15
+                total, seen = total + int(fields[11]) + int(fields[12]), True
+    return total if seen else None
+
+
+def kill_group(process: subprocess.Popen) -> None:  # type: ignore[type-arg]
+    """SIGKILL a process started in a session of its own, and its group: a wrapper script's
+    ffmpeg too. (While the leader lives, the group's id is its pid, so no other is hit.)"""
+    if process.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
+
+
+class Watch:
+    """Whether an ffmpeg started in a session of its own is getting anywhere: it is, while it
+    takes input (`moved`) or its process group uses CPU. Once it has done neither for STALL_S
+    (stopped, or hung on something), `idle` kills the group and raises an EncoderError. Where
+    the CPU cannot be read (no /proc), nothing is judged."""
+
+    def __init__(self, process: subprocess.Popen, doing: str):  # type: ignore[type-arg]
+        """`doing`: what a stall fails, as its error says it ("cannot join into v.mp4")."""
+        self.process, self.doing = process, doing
+        self.last, self.ticks = time.monotonic(), _group_cpu_ticks(process.pid)
+
+    def moved(self) -> None:
+        self.last = time.monotonic()
+
+    def idle(self) -> None:
+        now, ticks = time.monotonic(), _group_cpu_ticks(self.process.pid)
+        if ticks is None:
+            return
+        if ticks != self.ticks:
+            self.last, self.ticks = now, ticks
+        elif now - self.last > STALL_S:
+            kill_group(self.process)
+            self.process.wait()
+            raise EncoderError(
+                f"{self.doing}: ffmpeg took no input and used no CPU for {STALL_S:g} s "
+                "(stopped, or hung), so it was killed"
+            )
+
+    def wait(self) -> int:
+        """Its exit status, once it exits."""
+        while True:
+            try:
+                return self.process.wait(POLL_S)
+            except subprocess.TimeoutExpired:
+                self.idle()
+
+
+def _run(args: list[str], doing: str) -> tuple[int, str]:
+    """ffmpeg with `args`, watched: its exit status and stderr. Killed with its group if this
+    is interrupted (it runs in a session of its own, as the encoders do)."""
+    with tempfile.TemporaryFile() as log:
+        process = subprocess.Popen(
+            [exe(), "-hide_banner", *args],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=log,
+            start_new_session=True,
+        )
+        try:
+            status = Watch(process, doing).wait()
+        except BaseException:
+            kill_group(process)
+            process.wait()
+            raise
+        log.seek(0)
+        return status, log.read().decode(errors="replace")
+
+
+def run(args: list[str], what: str) -> str:
+    """ffmpeg with `args`; its stderr, or an EncoderError saying `what` failed, and why."""
+    status, stderr = _run(args, what)
+    if status != 0:
+        raise EncoderError(f"{what}: {reason(stderr, status)}")
+    return stderr
 
 
 def join(parts: list[Path], output: Path, listing: Path) -> None:
@@ -85,8 +180,8 @@ def count_frames(path: Path) -> int:
     """The video frames in a file, counted by copying its packets to the null muxer: no decoding
     (imageio_ffmpeg.count_frames_and_secs decodes every frame, 10× slower)."""
     command = ["-i", str(path), "-map", "0:v:0", "-c", "copy", "-f", "null", "-"]
-    done = subprocess.run([exe(), "-hide_banner", *command], capture_output=True, text=True)
-    found = re.findall(r"frame=\s*(\d+)", done.stderr)
-    if done.returncode != 0 or not found:
-        raise EncoderError(f"{path}: not a readable video: {reason(done.stderr, done.returncode)}")
+    status, stderr = _run(command, f"{path}: cannot count its frames")
+    found = re.findall(r"frame=\s*(\d+)", stderr)
+    if status != 0 or not found:
+        raise EncoderError(f"{path}: not a readable video: {reason(stderr, status)}")
     return int(found[-1])

@@ -15,15 +15,12 @@ bounds fall on segment bounds gives the same file, byte for byte.
 from __future__ import annotations
 
 import bisect
-import contextlib
 import os
 import re
 import select
 import shutil
-import signal
 import subprocess
 import tempfile
-import time
 import typing
 from pathlib import Path
 from typing import IO
@@ -110,39 +107,12 @@ def frame_name(pattern: str, index: int) -> str:
     return _PADDING.sub(lambda m: f"{index:0{len(m.group(0))}d}", pattern, count=1)
 
 
-def _group_cpu_ticks(group: int) -> int | None:
-    """The CPU time so far of every process in a process group (an encoder's: ffmpeg, or a
-    wrapper script and the ffmpeg it runs), in clock ticks; None without Linux's /proc."""
-    total, seen = 0, False
-    try:
-        entries = os.scandir("/proc")
-    except OSError:
-        return None
-    with entries:
-        for entry in entries:
-            if not entry.name.isdigit():
-                continue
-            try:
-                with open(f"/proc/{entry.name}/stat", "rb") as stat:
-                    fields = stat.read().rsplit(b")", 1)[1].split()
-            except OSError:  # gone meanwhile
-                continue
-            if int(fields[2]) == group:  # pgrp; utime and stime are fields 14 and 15
-                total, seen = total + int(fields[11]) + int(fields[12]), True
-    return total if seen else None
-
-
 class _Encoder:
     """One ffmpeg process turning raw RGBA frames on its stdin into `output`.
 
-    Watched: an ffmpeg that neither takes input nor uses CPU for STALL_S (stopped, or hung on
-    something) is killed and its failure said, where a blocking write or wait would hang the
-    render, and a batch, for ever. A legitimate encoder uses CPU whenever it holds frames. The
-    CPU counted is its process group's (a wrapper's ffmpeg counts; killing takes the group);
-    where it cannot be read (no /proc) nothing is judged."""
-
-    STALL_S = 300.0  # an 8K frame at x264's slowest presets takes well under a minute here
-    POLL_S = 1.0
+    Watched (ffmpeg.Watch): one that neither takes a frame nor uses CPU for ffmpeg.STALL_S is
+    killed and its failure said, where a blocking write or wait would hang the render, and a
+    batch, for ever."""
 
     def __init__(self, output: Path, target: Path, width: int, height: int, fps: float,
                  codec_args: list[str], container: str):  # fmt: skip
@@ -170,34 +140,18 @@ class _Encoder:
         os.set_blocking(self._stdin.fileno(), False)  # writes wait in poll, watched
         self._writable = select.poll()  # not select(): descriptors past 1023 are fine
         self._writable.register(self._stdin.fileno(), select.POLLOUT)
-        self._last_progress = time.monotonic()
-        self._ticks: int | None = None  # its group's CPU at the last look
+        self._watch = ffmpeg.Watch(self.process, f"ffmpeg failed writing {target}")
 
     def _failure(self) -> EncoderError:
         self.log.seek(0)
         said = ffmpeg.reason(self.log.read().decode(errors="replace"), self.process.returncode)
         return EncoderError(f"ffmpeg failed writing {self.target}: {said}")
 
-    def _idle(self) -> None:
-        """ffmpeg took nothing for POLL_S: progress if its group used CPU since the last look;
-        an EncoderError, ffmpeg killed, once there has been none for STALL_S."""
-        now, ticks = time.monotonic(), _group_cpu_ticks(self.process.pid)
-        if ticks is None:
-            return  # no way to tell a slow encoder from a stopped one: never judged
-        if ticks != self._ticks:
-            self._last_progress, self._ticks = now, ticks
-        elif now - self._last_progress > self.STALL_S:
-            self.kill()
-            raise EncoderError(
-                f"ffmpeg stopped encoding {self.target}: no frame taken and no CPU used in "
-                f"{self.STALL_S:g} s (stopped or hung); killed"
-            )
-
     def write(self, frame: np.ndarray) -> None:
         data, fd = memoryview(frame.data.cast("B")), self._stdin.fileno()
         while data:
-            if not self._writable.poll(self.POLL_S * 1000):
-                self._idle()
+            if not self._writable.poll(ffmpeg.POLL_S * 1000):
+                self._watch.idle()
                 continue
             try:
                 data = data[os.write(fd, data) :]
@@ -206,7 +160,7 @@ class _Encoder:
             except OSError:  # it exited: its own message says why
                 self.process.wait()
                 raise self._failure() from None
-            self._last_progress = time.monotonic()
+            self._watch.moved()
 
     def end_input(self) -> None:
         try:
@@ -217,21 +171,12 @@ class _Encoder:
     def wait(self) -> None:
         """Until the file is complete; an EncoderError if ffmpeg failed."""
         self.end_input()
-        while True:
-            try:
-                status = self.process.wait(self.POLL_S)
-                break
-            except subprocess.TimeoutExpired:
-                self._idle()
-        if status != 0:
+        if self._watch.wait() != 0:
             raise self._failure()
         self.log.close()
 
     def kill(self) -> None:
-        # Its group, a wrapper's ffmpeg too; while it lives the group's id is its pid.
-        if self.process.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(self.process.pid, signal.SIGKILL)
+        ffmpeg.kill_group(self.process)
         self.end_input()
         self.process.wait()
         self.log.close()
