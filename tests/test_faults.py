@@ -15,8 +15,11 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+from PIL import Image
 
+from renderer.output.ffmpeg import count_frames
 from renderer.output.formats import FORMATS
 from renderer.resources import DEFAULT_SCENE
 from tests.conftest import SMALL, _command, _env, cappa
@@ -131,10 +134,44 @@ def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, comm
             assert len(said) == 1, stderr
             assert said[0] == "cappa: interrupted" or said[0].endswith("interrupted by SIGTERM")
             assert signum == signal.SIGTERM or said[0] == "cappa: interrupted"
-            assert not out.exists()
+            # Nothing half-made: no output, or (a signal in the instant after the last rename,
+            # delivered as the rename returns) the whole new one with its complete manifest.
+            assert not out.exists() or _whole(out), out
         out.unlink(missing_ok=True)
         (tmp_path / (out.name + ".json")).unlink(missing_ok=True)
     assert 130 in codes
+
+
+def _whole(out: Path) -> bool:
+    """A still's PNG that decodes whole, or a video as long as its complete manifest says."""
+    if out.suffix == ".png":
+        return np.asarray(Image.open(out)).shape[:2] == (360, 640)
+    record = json.loads(out.with_name(out.name + ".json").read_text())
+    return bool(record["complete"]) and count_frames(out) == record["frames"]["count"]
+
+
+def test_an_interrupt_just_after_the_last_rename_leaves_the_whole_output(tmp_path):
+    """The race the test above can meet, made certain: SIGINT sent as the final commit returns."""
+    probe = (
+        "import os, signal, sys\n"
+        "import renderer.output.commit as c\n"
+        "def commit(pairs, _commit=c.commit):\n"
+        "    _commit(pairs)\n"
+        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "c.commit = commit\n"
+        "import renderer.output.sinks as sinks\n"
+        "sinks.commit = commit\n"
+        "from cli.main import main\n"
+        "sys.argv[0] = 'cappa'\n"
+        "main()\n"
+    )
+    out = tmp_path / "s.png"
+    done = subprocess.run(
+        [sys.executable, "-c", probe, "still", DEFAULT_SCENE, "--size", "640x360", "-o", out],
+        capture_output=True, text=True, env=_env(),
+    )  # fmt: skip
+    assert done.returncode == 130 and done.stderr.strip() == "cappa: interrupted", done.stderr
+    assert _whole(out) and leftovers(tmp_path) == []
 
 
 def test_the_gl_work_holds_signals_back_until_it_returns(ctx):
