@@ -120,6 +120,19 @@ def test_a_relative_path_on_the_command_line_is_from_the_current_folder(tmp_path
     assert job.load().balloons.basket_texture == str(here / "wicker.png")
 
 
+@pytest.mark.parametrize("kind", ["JPEG", "WEBP", "BMP", "TIFF"])
+def test_a_truncated_image_of_any_format_is_refused_at_load(tmp_path, kind):
+    pixels = np.random.default_rng(2).integers(0, 255, (64, 64, 3), np.uint8)
+    whole = tmp_path / f"whole.{kind.lower()}"
+    Image.fromarray(pixels).save(whole, format=kind)
+    data = whole.read_bytes()
+    cut = tmp_path / f"cut.{kind.lower()}"
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    assert load_scene_text("", [f"terrain.heightmap={whole}"], "s.yaml")  # whole: fine
+    message = _load_error("terrain.heightmap", cut)
+    assert message.startswith("override ") and "cannot read" in message, message
+
+
 def test_what_is_not_a_file_is_said_to_be_so_not_missing(tmp_path):
     fifo = tmp_path / "fifo.png"
     os.mkfifo(fifo)

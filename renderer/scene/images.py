@@ -64,12 +64,17 @@ def require_square(image: Image.Image, path: str, field: str, least: int = 4) ->
 
 
 def verify_image(image: Image.Image, path: str, field: str) -> None:
-    """The file's structure checked without decoding pixels (a PNG's chunks and their CRCs, read
-    through to the end: about 0.1 ms for each bundled image), so that a truncated or damaged one
-    is refused with the scene's line when the scene is loaded, not part-way into a render. The
-    image cannot be used after this (Pillow's verify)."""
+    """The whole file checked, so that a truncated or damaged one is refused with the scene's
+    line when the scene is loaded, not part-way into a render: a PNG's chunks and their CRCs,
+    read through to the end without decoding (about 0.1 ms for each bundled image); any other
+    format, whose verify checks little, decoded. The image cannot be used after this."""
     try:
-        image.verify()
+        if image.format == "PNG":
+            image.verify()
+        else:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", Image.DecompressionBombWarning)
+                image.load()
     except Exception as exc:  # Pillow raises OSError, SyntaxError, struct.error, …
         raise SceneError(f"{field}: cannot read '{path}': {_reason(exc)}") from None
 
