@@ -523,8 +523,8 @@ def resolve_assets(
     scene: Scene, where: dict[KeyPath, str], base_dir: Path | None, command_dir: Path | None = None
 ) -> Scene:
     """Replace asset names by absolute paths, or fail naming the key that points nowhere or at
-    an image that cannot be one (its header read, its size checked and its structure verified,
-    no pixel decoded). A relative path is from `base_dir` (the scene file's folder), or from
+    an image that cannot be one (its header read, its size checked, and the whole file checked:
+    images.verify_image). A relative path is from `base_dir` (the scene file's folder), or from
     `command_dir` (default: the current folder) where an override on the command line gave it."""
 
     sizes: dict[KeyPath, tuple[int, int]] = {}
