@@ -26,12 +26,25 @@ def _a_worker() -> bool:
 
 
 def _interrupted_hook(kind, value, traceback):
-    """Ctrl-C before a command catches it (in an import) ends cappa as SIGTERM does; any other
-    exception that nothing caught is Python's to show. (A hook, not a SIGINT handler: whatever
-    else imports this package, a test runner say, keeps its own Ctrl-C.)"""
-    if not issubclass(kind, KeyboardInterrupt):
+    """Ctrl-C before a command catches it (in an import) ends cappa as SIGTERM does, also where
+    Python wrapped it in another error (a KeyboardInterrupt in a class's __set_name__ surfaces as
+    a RuntimeError caused by it); any other exception that nothing caught is Python's to show.
+    (A hook, not a SIGINT handler: whatever else imports this package, a test runner say, keeps
+    its own Ctrl-C.)"""
+    if not _from_an_interrupt(value):
         return sys.__excepthook__(kind, value, traceback)
     _stop_while_starting()
+
+
+def _from_an_interrupt(error) -> bool:
+    """Is `error` a KeyboardInterrupt, or an exception raised while handling one or from one?"""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return False
 
 
 if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:

@@ -142,6 +142,24 @@ def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, comm
     assert 130 in codes
 
 
+@pytest.mark.parametrize(
+    "raised, interrupt",
+    [
+        ("KeyboardInterrupt()", True),
+        # Python wraps a Ctrl-C that lands in a class's __set_name__ (CI met one in an import)
+        ("RuntimeError('Error calling __set_name__') from KeyboardInterrupt()", True),
+        ("RuntimeError('a bug')", False),
+    ],
+)
+def test_an_interrupt_in_the_imports_is_one_line_even_when_python_wraps_it(raised, interrupt):
+    probe = f"import cli\nraise {raised}\n"
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=_env())
+    if interrupt:
+        assert done.returncode == 130 and done.stderr == "cappa: interrupted\n", done.stderr
+    else:  # a real error is still Python's to show
+        assert done.returncode == 1 and "Traceback" in done.stderr and "a bug" in done.stderr
+
+
 def _whole(out: Path) -> bool:
     """A still's PNG that decodes whole, or a video as long as its complete manifest says."""
     if out.suffix == ".png":
