@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import tracemalloc
+import zlib
 
 import numpy as np
 import pytest
@@ -172,3 +173,99 @@ def test_the_envelope_texture_array_has_a_budget_in_all(tmp_path):
     # 5 x 16 Mpixels: 80 > 64
     with pytest.raises(SceneError, match="5 layers of 4096x4096 are more than 64 Mpixels"):
         load_scene_text("", [f"balloons.envelope_textures=[{names}]"])
+
+
+def _chunks(data: bytes) -> list[tuple[bytes, bytes]]:
+    """A PNG's chunks as (type, data)."""
+    chunks, at = [], 8
+    while at < len(data):
+        length = int.from_bytes(data[at : at + 4], "big")
+        chunks.append((data[at + 4 : at + 8], data[at + 8 : at + 8 + length]))
+        at += 12 + length
+    return chunks
+
+
+def _png(chunks: list[tuple[bytes, bytes]]) -> bytes:
+    """A PNG of these chunks, each with its right CRC."""
+    out = [b"\x89PNG\r\n\x1a\n"]
+    for kind, body in chunks:
+        crc = zlib.crc32(kind + body).to_bytes(4, "big")
+        out.append(len(body).to_bytes(4, "big") + kind + body + crc)
+    return b"".join(out)
+
+
+def _with_pixels(chunks, raw: bytes) -> list[tuple[bytes, bytes]]:
+    """The chunks with their image data replaced by `raw` (already deflated, or not)."""
+    return [c for c in chunks if c[0] != b"IDAT"][:-1] + [(b"IDAT", raw), (b"IEND", b"")]
+
+
+@pytest.mark.parametrize("interlace", [False, True])
+@pytest.mark.parametrize("mode", ["L", "RGB", "RGBA", "I;16", "P", "1"])
+def test_a_png_whose_image_data_is_damaged_under_good_crcs_is_refused_at_load(
+    tmp_path, mode, interlace
+):
+    """verify() checks a PNG's chunks and CRCs, not its deflate stream: a file whose pixels cannot
+    be decoded passed validate and failed at render start. Each damage is made with right CRCs."""
+    ramp = np.add.outer(np.arange(37), 3 * np.arange(53)) % 256  # compressible: Huffman-coded
+    image = Image.fromarray(ramp.astype(np.uint8)).convert(mode)
+    whole = tmp_path / "whole.png"
+    image.save(whole, interlace=interlace) if mode != "I;16" else image.save(whole)
+    chunks = _chunks(whole.read_bytes())
+    raw = zlib.decompress(b"".join(body for kind, body in chunks if kind == b"IDAT"))
+    assert load_scene_text("", [f"terrain.textures=[terrain_low.png, {whole}]"], "s.yaml")
+    bad_filter = bytearray(raw)
+    bad_filter[0] = 9  # the first row's filter type
+    stream = zlib.compress(raw)
+    damaged = {
+        "cut": stream[: len(stream) // 2],  # the deflate stream cut short
+        "short": zlib.compress(raw[:-5]),  # a whole stream, five bytes too few
+        "filter": zlib.compress(bytes(bad_filter)),
+        "not-deflate": raw[:40],
+    }
+    for name, data in damaged.items():
+        path = tmp_path / f"{name}.png"
+        path.write_bytes(_png(_with_pixels(chunks, data)))
+        with pytest.raises((OSError, SyntaxError)):  # what the renderer meets: its decode fails
+            Image.open(path).load()
+        message = _load_error("terrain.textures[1]", path)
+        assert message.startswith("override ") and "cannot read" in message, (name, message)
+        assert "image data" in message, (name, message)
+    # Bytes of the stream overwritten: refused at load exactly where Pillow cannot decode it.
+    for at in range(2, len(stream) - 4, max(1, len(stream) // 9)):
+        path = tmp_path / f"garbled{at}.png"
+        garbled = stream[:at] + bytes(b ^ 0x5A for b in stream[at : at + 6]) + stream[at + 6 :]
+        path.write_bytes(_png(_with_pixels(chunks, garbled)))
+        try:
+            Image.open(path).load()
+            decodes = True
+        except Exception:
+            decodes = False
+        item = f"terrain.textures=[terrain_low.png, {path}]"
+        if decodes:
+            assert load_scene_text("", [item], "s.yaml"), at
+        else:
+            assert "cannot read" in _load_error("terrain.textures[1]", path), at
+
+
+def test_a_png_that_decoders_take_is_taken(tmp_path):
+    """No closing IEND after whole image data, data after IEND, the stream split over many IDAT
+    chunks, ancillary chunks: Pillow decodes each, so the scene loads with it."""
+    rng = np.random.default_rng(4)
+    whole = tmp_path / "whole.png"
+    Image.fromarray(rng.integers(0, 255, (40, 30, 3), np.uint8)).save(whole, optimize=False)
+    chunks = _chunks(whole.read_bytes())
+    stream = b"".join(body for kind, body in chunks if kind == b"IDAT")
+    split = [c for c in chunks if c[0] not in (b"IDAT", b"IEND")]
+    split += [(b"IDAT", stream[i : i + 7]) for i in range(0, len(stream), 7)]
+    variants = {
+        "no-iend": _png(chunks[:-1]),
+        "after-iend": _png(chunks) + b"trailing bytes",
+        "split": _png([*split, (b"IEND", b"")]),
+        "text": _png([chunks[0], (b"tEXt", b"Comment\x00hello"), *chunks[1:]]),
+    }
+    for name, data in variants.items():
+        path = tmp_path / f"{name}.png"
+        path.write_bytes(data)
+        assert np.array_equal(np.asarray(Image.open(path)), np.asarray(Image.open(whole))), name
+        scene = load_scene_text("", [f"balloons.basket_texture={path}"], "s.yaml")
+        assert scene.balloons.basket_texture == str(path)

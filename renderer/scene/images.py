@@ -12,8 +12,11 @@ from __future__ import annotations
 
 import os
 import stat
+import struct
 import warnings
+import zlib
 
+import numpy as np
 from PIL import Image
 
 from renderer.errors import SceneError
@@ -65,18 +68,78 @@ def require_square(image: Image.Image, path: str, field: str, least: int = 4) ->
 
 def verify_image(image: Image.Image, path: str, field: str) -> None:
     """The whole file checked, so that a truncated or damaged one is refused with the scene's
-    line when the scene is loaded, not part-way into a render: a PNG's chunks and their CRCs,
-    read through to the end without decoding (about 0.1 ms for each bundled image); any other
-    format, whose verify checks little, decoded. The image cannot be used after this."""
+    line when the scene is loaded, not part-way into a render: a PNG by check_png (its chunks,
+    their CRCs and its inflated image data, a few ms for the bundled images where decoding
+    them takes 95); any other format, whose verify checks little, decoded. The image cannot be
+    used after this."""
     try:
         if image.format == "PNG":
-            image.verify()
+            image.close()
+            with open(path, "rb") as file:
+                check_png(file.read())
         else:
             with warnings.catch_warnings():
                 warnings.simplefilter("error", Image.DecompressionBombWarning)
                 image.load()
     except Exception as exc:  # Pillow raises OSError, SyntaxError, struct.error, …
         raise SceneError(f"{field}: cannot read '{path}': {_reason(exc)}") from None
+
+
+# PNG: samples per pixel by colour type, and the Adam7 passes as (x0, y0, dx, dy).
+_SAMPLES = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
+_ADAM7 = ((0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2))
+_ADAM7 += ((0, 1, 1, 2),)
+
+
+def check_png(data: bytes) -> None:
+    """Raise ValueError unless a PNG's pixels can all be decoded: every chunk whole with its CRC,
+    and the image data a deflate stream that inflates to every row the header implies, each row's
+    filter type a known one. Checked without unfiltering (which is most of a decode). A file
+    that ends after its image data without the closing IEND chunk is taken, as decoders take it."""
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        raise ValueError("not a PNG file")
+    header, idat, at = None, [], 8
+    while at < len(data):
+        if at + 12 > len(data):
+            raise ValueError("the file ends inside a chunk (truncated)")
+        length, kind = struct.unpack(">I4s", data[at : at + 8])
+        end = at + 12 + length
+        if end > len(data):
+            raise ValueError(f"the file ends inside its {kind.decode('latin-1')} chunk (truncated)")
+        body = data[at + 8 : end - 4]
+        if zlib.crc32(kind + body) != struct.unpack(">I", data[end - 4 : end])[0]:
+            raise ValueError(f"its {kind.decode('latin-1')} chunk is damaged (bad CRC)")
+        if kind == b"IHDR":
+            header = struct.unpack(">IIBBBBB", body[:13])
+        elif kind == b"IDAT":
+            idat.append(body)
+        elif kind == b"IEND":
+            break
+        at = end
+    if header is None or not idat:
+        raise ValueError("it has no image header or no image data")
+    width, height, depth, colour, _, _, interlaced = header
+    bits = depth * _SAMPLES.get(colour, 1)
+    passes = _ADAM7 if interlaced else ((0, 0, 1, 1),)
+    rows = []  # (count, bytes with the filter byte) of each pass that has pixels
+    for x0, y0, dx, dy in passes:
+        w, h = -(-(width - x0) // dx), -(-(height - y0) // dy)
+        if w > 0 and h > 0:
+            rows.append((h, 1 + (w * bits + 7) // 8))
+    expected = sum(h * size for h, size in rows)
+    inflate = zlib.decompressobj()
+    try:
+        pixels = inflate.decompress(b"".join(idat), expected)  # what follows is never read
+    except zlib.error as exc:
+        raise ValueError(f"its image data is damaged ({exc})") from None
+    if len(pixels) < expected:
+        raise ValueError(f"its image data ends early ({len(pixels)} of {expected} bytes)")
+    start = 0
+    for h, size in rows:
+        filters = np.frombuffer(pixels, np.uint8, h * size, start)[::size]
+        if int(filters.max()) > 4:
+            raise ValueError(f"its image data is damaged (a row's filter type is {filters.max()})")
+        start += h * size
 
 
 def load_image(path: str, field: str) -> Image.Image:

@@ -523,11 +523,13 @@ def resolve_assets(
     scene: Scene, where: dict[KeyPath, str], base_dir: Path | None, command_dir: Path | None = None
 ) -> Scene:
     """Replace asset names by absolute paths, or fail naming the key that points nowhere or at
-    an image that cannot be one (its header read, its size checked, and the whole file checked:
-    images.verify_image). A relative path is from `base_dir` (the scene file's folder), or from
-    `command_dir` (default: the current folder) where an override on the command line gave it."""
+    an image that cannot be one (its header read and its size checked, then, with every size
+    within its limits, the whole file: images.verify_image). A relative path is from `base_dir`
+    (the scene file's folder), or from `command_dir` (default: the current folder) where an
+    override on the command line gave it."""
 
     sizes: dict[KeyPath, tuple[int, int]] = {}
+    to_check: list[tuple[str, str, str]] = []  # (origin, field, path): whole files, checked last
 
     def find(name: str, path: KeyPath) -> str:
         at, field = _origin(path, where), _dotted(path)
@@ -543,9 +545,9 @@ def resolve_assets(
                 if path == ("terrain", "heightmap"):
                     require_square(image, str(found), field)
                 sizes[path] = image.size
-                verify_image(image, str(found), field)
         except SceneError as exc:
             raise SceneError(f"{at}: {exc}") from None
+        to_check.append((at, field, str(found)))
         return str(found)
 
     resolved = map_assets(scene, find)
@@ -559,4 +561,11 @@ def resolve_assets(
             f"{_origin(first, where)}: balloons.envelope_textures: {count}"
             f" layers of {width}x{height} are more than {MAX_ARRAY_PIXELS >> 20} Mpixels in all"
         )
+    # Only within every size limit is each file read whole (images.verify_image).
+    for at, field, found in to_check:
+        try:
+            with open_image(found, field) as image:
+                verify_image(image, found, field)
+        except SceneError as exc:
+            raise SceneError(f"{at}: {exc}") from None
     return resolved
