@@ -16,6 +16,7 @@ import re
 import stat
 import types
 import typing
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -561,11 +562,17 @@ def resolve_assets(
             f"{_origin(first, where)}: balloons.envelope_textures: {count}"
             f" layers of {width}x{height} are more than {MAX_ARRAY_PIXELS >> 20} Mpixels in all"
         )
-    # Only within every size limit is each file read whole (images.verify_image).
-    for at, field, found in to_check:
+
+    # Only within every size limit is each file read whole (images.verify_image), on threads:
+    # inflating is most of it and zlib lets go of the GIL. The first failure in order is said.
+    def check(at: str, field: str, found: str) -> None:
         try:
             with open_image(found, field) as image:
                 verify_image(image, found, field)
         except SceneError as exc:
             raise SceneError(f"{at}: {exc}") from None
+
+    with ThreadPoolExecutor(min(4, len(to_check) or 1)) as pool:
+        for done in [pool.submit(check, *item) for item in to_check]:
+            done.result()
     return resolved
