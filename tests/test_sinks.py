@@ -408,7 +408,7 @@ def test_a_malformed_manifest_is_no_manifest(tmp_path, text):
     started = time.perf_counter()
     assert manifest.frames_done(tmp_path / "f_##.png", expected, lambda k: tmp_path / "x") == set()
     assert time.perf_counter() - started < 5  # never walks a range the manifest claims
-    assert not manifest.is_complete_output(manifest.read(path), expected, tmp_path / "v.mp4")
+    assert not manifest.is_complete_output(path, expected, tmp_path / "v.mp4")
 
 
 # --- formats and where outputs go ----------------------------------------------------------------

@@ -224,7 +224,7 @@ def _render_claimed(
     expected = manifest.work(scene, frames, job.pass_name)
     todo: Sequence[int] = frames
     if job.resume and not kind.sequence:
-        if manifest.is_complete_output(manifest.read(manifest_file), expected, output):
+        if manifest.is_complete_output(manifest_file, expected, output):
             todo = range(0)
     if job.resume and kind.sequence:
         done = manifest.frames_done(output, expected, lambda k: files_of(output, [k])[0])

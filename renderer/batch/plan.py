@@ -142,7 +142,7 @@ def run_chunks(
         if (
             plan.job.resume
             and plan.kind.joinable
-            and manifest.is_complete_output(manifest.read(record_file), plan.work, output)
+            and manifest.is_complete_output(record_file, plan.work, output)
         ):
             return [], []
         client = dask_client(scheduler) if executor == "dask" else None

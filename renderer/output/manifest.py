@@ -210,8 +210,10 @@ def same_work(manifest: Record | None, expected: Record) -> TypeGuard[Record]:
     return all(manifest.get(k) == expected[k] for k in ("cappa", "scene_hash", "pass"))
 
 
-def is_complete_output(manifest: Record | None, expected: Record, output: Path) -> bool:
-    """A finished video/GIF of exactly the expected work and frames, intact on disk."""
+def is_complete_output(manifest_file: Path, expected: Record, output: Path) -> bool:
+    """Whether `manifest_file` records a finished video/GIF of exactly the expected work and
+    frames, and `output` is that file, intact on disk."""
+    manifest = read(manifest_file)
     if not same_work(manifest, expected) or not manifest.get("complete"):
         return False
     if manifest.get("frames") != expected["frames"] or manifest.get("sha256") is None:
