@@ -44,16 +44,17 @@ def quad_patches(
     per_row = -(-cols // patch[1])
     patch_of_quad = (r // patch[0]) * per_row + c // patch[1]
     order = np.argsort(patch_of_quad, kind="stable")
-    quads = indices.reshape(-1, 6)[order]
+    # (np.take: row gathers here are several times faster than fancy indexing)
+    quads = np.take(indices.reshape(-1, 6), order, axis=0)
     counts = np.bincount(patch_of_quad, minlength=int(patch_of_quad.max()) + 1)
     starts = np.concatenate([[0], np.cumsum(counts)])
     first_quads = starts[:-1]
     # Each quad's box from its six corners taken a column at a time (a reduction across the
     # middle axis of (quads, 6, 3) is several times slower), then each patch's from its quads'.
-    quad_lo, quad_hi = vertex_lo[quads[:, 0]], vertex_hi[quads[:, 0]]
+    quad_lo, quad_hi = np.take(vertex_lo, quads[:, 0], 0), np.take(vertex_hi, quads[:, 0], 0)
     for k in range(1, 6):
-        np.minimum(quad_lo, vertex_lo[quads[:, k]], out=quad_lo)
-        np.maximum(quad_hi, vertex_hi[quads[:, k]], out=quad_hi)
+        np.minimum(quad_lo, np.take(vertex_lo, quads[:, k], 0), out=quad_lo)
+        np.maximum(quad_hi, np.take(vertex_hi, quads[:, k], 0), out=quad_hi)
     lo = np.minimum.reduceat(quad_lo, first_quads)
     hi = np.maximum.reduceat(quad_hi, first_quads)
     return Patches(quads.ravel().astype(np.uint32), 6 * starts, lo, hi)
