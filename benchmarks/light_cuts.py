@@ -14,6 +14,20 @@ is steepest (`dark`, a budget that holds whatever the pixel shows). A method tha
 error conservatively (for every point of a cluster, every normal, the specular lobe) needs larger
 cuts than these.
 Prints, per balloon count and budget, the cut's median, mean and 90th percentile over the pixels.
+
+`--cells`: a practical light tree instead of the oracle (session 9). The lit pixels of a frame's
+G-buffer are grouped by world cells (cubes of 4 and 8 units); each cell sums a cut of the tree
+chosen for the whole cell, a node standing for its lights (per-channel representatives, three
+evaluations) where it holds more than three and its radius R is at most theta times its gap to
+the cell, every other light summed exactly; the full Phong terms of each kind of surface. Prints
+the evaluations per pixel and the error in 8-bit steps against the exact sum (to first order:
+the error times the display curve's slope at the pixel's shown value, haze ignored, so an upper
+estimate), per kind of surface.
+
+The budget this is held to is relative, the loosest that holds for any pixel: the display curve
+has x * d(display)/dx <= 0.286 everywhere (ACES then sRGB, any exposure), so an error of a
+fraction e of the lights' own sum, which is at most the pixel's radiance, moves the pixel by at
+most 255 * 0.286 * e = 73 e steps: half a step is e = 0.7%.
 """
 
 from __future__ import annotations
@@ -155,15 +169,119 @@ def cut_sizes(ctx, count: int, size, pixels: int, t: float = 4.0) -> dict[str, n
     return {name: np.array(v) for name, v in result.items()}
 
 
+def gbuffer_surface(ctx, scene, t: float):
+    """The lit pixels of the frame's own G-buffer (deferred path): world position, normal,
+    linear albedo, kind of surface, displayed beauty value; and the state."""
+    w, h = scene.output.width, scene.output.height
+    state = frame_state(scene, t, 0)
+    renderer = Renderer(ctx, scene)
+    shown = renderer.render(state)[..., :3].reshape(-1, 3) / 255.0  # rows from the top
+    g = [np.frombuffer(x.read(), "f4").reshape(h, w, 4)[::-1].reshape(-1, 4)
+         for x in renderer.canvas.gbuffer.textures]  # fmt: skip
+    kind = g[0][:, 3].round().astype(int)
+    lit = kind > 0
+    P, N, A = (x[lit, :3].astype(np.float64) for x in g)
+    return P, N, A, kind[lit], shown[lit], state
+
+
+# Each kind's Material in glsl/surfaces.glsl: (k_s, shininess), by SURFACE_* (gbuffer.glsl)
+MATERIALS = {1: (0.04, 12), 2: (0.04, 12), 3: (0.22, 28), 4: (0.05, 8)}
+
+
+def shaded(P, N, V, A, ks, shininess, lights) -> np.ndarray:
+    """Σ over lights of Phong's diffuse and specular at each point (glsl/lighting.glsl)."""
+    position, color, inv_r2, inv_f2 = lights
+    ray = position[None] - P[:, None]
+    d2 = np.maximum((ray**2).sum(-1), 1e-8)
+    a = np.clip(1 - (d2 * inv_r2[None]) ** 2, 0, 1) ** 2 / (1 + d2 * inv_f2)
+    L = ray / np.sqrt(d2)[..., None]
+    n_dot_l = (L * N[:, None]).sum(-1)
+    r_dot_v = 2 * n_dot_l * (N * V).sum(-1)[:, None] - (L * V[:, None]).sum(-1)
+    facing = (n_dot_l > 0) * a
+    spec = np.maximum(r_dot_v, 0) ** shininess[:, None]
+    return ((facing * n_dot_l) @ color) * A + ks[:, None] * ((facing * spec) @ color)
+
+
+def cell_cuts(ctx, count: int, size, thetas=(0.05, 0.1, 0.2, 0.3), cells=(4.0, 8.0), t=4.0):
+    scene = scene_at(size, f"balloons.count={count}")
+    P, N, A, kind, shown, state = gbuffer_surface(ctx, scene, t)
+    V = state.camera.position - P
+    V /= np.linalg.norm(V, axis=1, keepdims=True)
+    ks = np.array([MATERIALS[k][0] for k in kind])
+    shininess = np.array([MATERIALS[k][1] for k in kind])
+    pos = state.light_position.astype(np.float64)
+    color = srgb_to_linear(state.light_color) * state.light_intensity[:, None]
+    inv_r2, inv_f2 = 1 / state.light_range**2, 1 / scene.balloons.light.falloff**2
+    slope = display_slope(shown, scene.sky.exposure)
+
+    def sums(px, lights):
+        return shaded(P[px], N[px], V[px], A[px], ks[px], shininess[px], (*lights, inv_f2))
+
+    exact = np.concatenate(
+        [sums(slice(s, s + 2000), (pos, color, inv_r2)) for s in range(0, len(P), 2000)]
+    )
+    order, nodes = build_tree(pos)
+    prefix = lambda v: np.concatenate([np.zeros((1, *v.shape[1:])), np.cumsum(v, 0)])  # noqa: E731
+    lo, hi = np.array([n[0] for n in nodes]), np.array([n[1] for n in nodes])
+    c, moment, windows = (prefix(v[order]) for v in (color, color[:, :, None] * pos[:, None],
+                                                     color * inv_r2[:, None]))  # fmt: skip
+    C = c[hi] - c[lo]  # (node, channel)
+    mu = (moment[hi] - moment[lo]) / C[:, :, None]  # per channel centroid
+    inv_r2_node = (windows[hi] - windows[lo]) / C
+    centre = (mu * C[:, :, None]).sum(1) / C.sum(1)[:, None]
+    radius = np.array([
+        np.linalg.norm(pos[order[a:b]] - centre[k], axis=1).max()
+        + np.linalg.norm(mu[k] - centre[k], axis=1).max()
+        for k, (a, b) in enumerate(zip(lo, hi, strict=True))
+    ])  # fmt: skip
+    rows = []
+    for cell in cells:
+        keys, which = np.unique(np.floor(P / cell).astype(int), axis=0, return_inverse=True)
+        for theta in thetas:
+            approx, evals = np.zeros_like(P), np.zeros(len(P))
+            for k, key in enumerate(keys):
+                px = np.flatnonzero(which.ravel() == k)
+                box_lo, box_hi = key * cell, key * cell + cell
+                stack, leaves, reps = [0], [], []
+                while stack:
+                    node = stack.pop()
+                    gap = np.maximum(np.maximum(box_lo - centre[node], centre[node] - box_hi), 0)
+                    d = np.linalg.norm(gap) - radius[node]
+                    if hi[node] - lo[node] == 1:
+                        leaves.append(order[lo[node]])
+                    elif hi[node] - lo[node] > 3 and d > 0 and radius[node] <= theta * d:
+                        reps.append(node)
+                    else:
+                        stack += list(nodes[node][2])
+                one = np.eye(3)
+                lights = (
+                    np.concatenate([pos[leaves], *(mu[n] for n in reps)]),
+                    np.concatenate([color[leaves], *(one * C[n][:, None] for n in reps)]),
+                    np.concatenate([inv_r2[leaves], *(inv_r2_node[n] for n in reps)]),
+                )
+                approx[px], evals[px] = sums(px, lights), len(lights[0])
+            steps = 255 * np.abs(approx - exact).max(axis=1) * slope.max(axis=1)
+            worst = {k: float(steps[kind == k].max()) for k in MATERIALS if (kind == k).any()}
+            rows.append((cell, theta, evals.mean(), float(steps.max()), worst))
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--counts", default="100,1000")
     parser.add_argument("--pixels", type=int, default=300)
     parser.add_argument("--size", default="320x180")
+    parser.add_argument("--cells", action="store_true", help="a practical tree, by world cells")
     args = parser.parse_args()
     size = tuple(map(int, args.size.split("x")))
     ctx = create_context()
     for count in map(int, args.counts.split(",")):
+        if args.cells:
+            for cell, theta, evals, steps, worst in cell_cuts(ctx, count, size):
+                kinds = ", ".join(f"{k} {v:.2f}" for k, v in worst.items())
+                head = f"{count} balloons, cells {cell:g}, theta {theta}"
+                print(f"{head}: {evals:.0f} evaluations a pixel, max {steps:.2f} steps ({kinds})")
+            continue
         for name, cuts in cut_sizes(ctx, count, size, args.pixels).items():
             stats = f"median {np.median(cuts):.0f}, mean {cuts.mean():.1f}"
             print(f"{count} balloons, {name} budget: {stats}, p90 {np.percentile(cuts, 90):.0f}")
