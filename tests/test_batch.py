@@ -262,10 +262,52 @@ def test_variant_outputs_cannot_escape_their_folder_or_collide_by_case(tmp_path)
     assert escape.returncode == 2 and "outside" in escape.stderr, escape.stderr
     case = cappa(*common, "--matrix", "name=Foo,foo", "-o", tmp_path / "{name}.mp4")
     assert case.returncode == 2 and "differ only in case" in case.stderr, case.stderr
-    sheet = cappa(*common, "--matrix", "seed=1,2", "-o", tmp_path / "s{seed}.png",
-                  "--contact-sheet", tmp_path / "S1.png")  # fmt: skip
+    sheet = cappa(*common, "--matrix", "seed=1,2", "-o", tmp_path / "s{seed}" / "f_#.png",
+                  "--contact-sheet", tmp_path / "S1" / "f_#.png")  # fmt: skip
     assert sheet.returncode == 2 and "--contact-sheet" in sheet.stderr
     assert not list(tmp_path.iterdir())
+
+
+def test_no_variant_output_nor_the_sheet_replaces_what_a_variant_reads_or_writes(tmp_path):
+    """The contact sheet was checked only against the variants' output names: it could replace a
+    scene asset, or a frame of a variant's PNG sequence (its manifest still saying complete);
+    and two variants reaching one file through a linked folder both rendered into it."""
+    for asset in ("heightmap.png", "terrain_low.png"):
+        shutil.copy(Path(DEFAULT_SCENE).parent.parent / "assets" / asset, tmp_path / asset)
+    (tmp_path / "h2").mkdir()
+    shutil.copy(tmp_path / "heightmap.png", tmp_path / "h2" / "f_0.png")
+    scene = tmp_path / "s.yaml"
+    scene.write_text("terrain: {heightmap: heightmap.png, textures: [terrain_low.png, "
+                     "terrain_low.png]}\n")  # fmt: skip
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*.png")}
+    common = ["variants", scene, *SMALL, "--frames", 2]
+    cases = {
+        "an asset": (["--matrix", "seed=1,2", "-o", tmp_path / "v{seed}.mp4",
+                      "--contact-sheet", tmp_path / "heightmap.png"], "would overwrite the input"),
+        "a frame": (["--matrix", "seed=1,2", "-o", tmp_path / "v{seed}" / "f_#.png",
+                     "--contact-sheet", tmp_path / "v1" / "f_1.png"], "would overwrite variant 1"),
+        "a manifest": (["--matrix", "seed=1,2", "-o", tmp_path / "w{seed}.mp4",
+                        "--contact-sheet", tmp_path / "w2.mp4.png"], None),
+        "another variant's asset": (["--matrix", "terrain.heightmap=h2/f_0.png,heightmap.png",
+                                     "-o", tmp_path / "h{index}" / "f_#.png"],
+                                    "would overwrite the input"),
+        "no frame number": (["--matrix", "seed=1,2", "-o", tmp_path / "n{seed}.png"],
+                            "variant 1 (seed=1): -o"),
+    }  # fmt: skip
+    for name, (args, message) in cases.items():
+        result = cappa(*common, *args)
+        if message is None:  # not one of the variants' files: fine
+            assert result.returncode == 0, (name, result.stderr)
+            continue
+        assert result.returncode == 2 and message in result.stderr, (name, result.stderr)
+        assert "Traceback" not in result.stderr
+    for path, data in before.items():
+        assert path.read_bytes() == data, path
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    linked = cappa(*common, "--matrix", "name=real,link", "-o", tmp_path / "{name}" / "x.mp4")
+    assert linked.returncode == 2 and "would both write" in linked.stderr, linked.stderr
+    assert "a link" in linked.stderr and not list((tmp_path / "real").iterdir())
 
 
 # --- variants ------------------------------------------------------------------------------------

@@ -16,7 +16,16 @@ from typing import Any
 
 from renderer.batch.jobs import SceneSource
 from renderer.errors import CappaError, SceneError
-from renderer.output.formats import check_distinct, inside, resolve_output, template_folder
+from renderer.output.formats import (
+    check_distinct,
+    check_not_inputs,
+    check_output,
+    inside,
+    manifest_path,
+    resolve_output,
+    template_folder,
+)
+from renderer.output.manifest import input_files
 from renderer.scene.load import load_yaml
 from renderer.scene.model import Scene
 
@@ -39,6 +48,7 @@ class Variant:
     values: dict[str, str]
     source: SceneSource
     output: str
+    inputs: tuple[str, ...] = ()  # its scene file and assets: no output may replace one
 
     @property
     def label(self) -> str:
@@ -109,7 +119,12 @@ def plan(source: SceneSource, axes: list[Axis], template: str) -> list[Variant]:
         except CappaError as exc:
             raise SceneError(f"variant {index} ({_label(values)}): {exc}") from None
         output = format_template(template, values, scene, index)
-        variants.append(Variant(index, values, variant_source, output))
+        try:
+            check_output(output, scene.output.width, scene.output.height)
+        except SceneError as exc:
+            raise SceneError(f"variant {index} ({_label(values)}): {exc}") from None
+        inputs = (variant_source.source, *input_files(scene))
+        variants.append(Variant(index, values, variant_source, output, inputs))
     seen: dict[str, Variant] = {}
     for v in variants:
         if v.output in seen:
@@ -209,12 +224,24 @@ def total_frames(scene: Scene, planned: list[Variant], axes: tuple[str, ...]) ->
 
 
 def check_outputs(planned: list[Variant], template: str, contact_sheet: str | None) -> None:
-    """Every variant's output stays in the template's folder, and no two outputs (or a variant
-    and the contact sheet) are one file, even where case does not count."""
+    """Every variant's output stays in the template's folder; no two outputs (or a variant
+    and the contact sheet) are one file, even where case does not count or through a link; and
+    neither an output nor the sheet replaces what any variant reads (its scene file, assets),
+    nor the sheet one of a variant's files (a PNG sequence's frames, a manifest)."""
     base = template_folder(template)
     for v in planned:
         inside(v.output, base, f"variant {v.index} ({v.label})")
     outputs = [(f"variant {v.index} ({v.label})", resolve_output(v.output)) for v in planned]
+    inputs = sorted({item for v in planned for item in v.inputs})
+    for _, output in outputs:
+        check_not_inputs(output, manifest_path(output), inputs)
     if contact_sheet:
-        outputs.append(("--contact-sheet", Path(contact_sheet)))
+        sheet = Path(contact_sheet)
+        check_not_inputs(sheet, sheet, inputs, "--contact-sheet")
+        for label, output in outputs:
+            try:
+                check_not_inputs(output, manifest_path(output), [sheet])
+            except SceneError:
+                raise SceneError(f"--contact-sheet {sheet}: would overwrite {label}") from None
+        outputs.append(("--contact-sheet", sheet))
     check_distinct(outputs)

@@ -25,6 +25,7 @@ from renderer.output.sinks import (
     Mp4Sink,
     PngSequence,
     frame_name,
+    require_frame_number,
 )
 
 
@@ -92,8 +93,11 @@ def resolve_output(path: Path | str) -> Path:
 
 def check_output(path: Path | str, width: int, height: int) -> Path:
     """What a render to `path` refuses before it draws anything (`cappa validate` asks too): an
-    unknown output type, a size its encoder cannot take. The resolved output path."""
+    unknown output type, a PNG sequence without a frame number, a size its encoder cannot take.
+    The resolved output path."""
     path = resolve_output(path)
+    if format_of(path).sequence:
+        require_frame_number(path)
     if format_of(path).even_sizes and (width % 2 or height % 2):
         key, value = ("output.width", width) if width % 2 else ("output.height", height)
         raise SceneError(
@@ -157,8 +161,9 @@ def template_folder(template: str) -> str:
 
 
 def _key(path: Path | str) -> str:
-    """One spelling per file on any file system: absolute, normalised, Unicode NFC, case folded."""
-    full = os.path.normpath(os.path.abspath(path))
+    """One spelling per file on any file system: links followed (as far as the path exists),
+    absolute, normalised, Unicode NFC, case folded."""
+    full = os.path.realpath(path)
     return unicodedata.normalize("NFC", full).casefold()
 
 
@@ -169,16 +174,20 @@ def check_distinct(outputs: Iterable[tuple[str, Path | str]]) -> None:
         for file in (Path(path), manifest_path(Path(path))):
             key = _key(file)
             if key in seen and seen[key] != label:
+                linked = os.path.realpath(file) != os.path.abspath(file)
+                why = "a link" if linked else "names that differ only in case"
                 raise SceneError(
-                    f"{seen[key]} and {label} would both write {file} (names that differ only "
-                    "in case are one file on macOS and Windows)"
+                    f"{seen[key]} and {label} would both write {file} ({why}: one file"
+                    f"{'' if linked else ' on macOS and Windows'})"
                 )
             seen[key] = label
 
 
-def check_not_inputs(output: Path, manifest: Path, inputs: Iterable[Path | str]) -> None:
+def check_not_inputs(
+    output: Path, manifest: Path, inputs: Iterable[Path | str], label: str = "-o"
+) -> None:
     """Refuse an output whose files or manifest would replace one of `inputs` (the scene file,
-    its assets, the parts of a join)."""
+    its assets, the parts of a join); `label`: the option that named the output."""
     sequence = format_of(output).sequence
     for item in map(Path, inputs):
         hit = _is(item, manifest) or (
@@ -187,7 +196,7 @@ def check_not_inputs(output: Path, manifest: Path, inputs: Iterable[Path | str])
             else _is(item, output)
         )
         if hit:
-            raise SceneError(f"-o {output}: would overwrite the input {item}")
+            raise SceneError(f"{label} {output}: would overwrite the input {item}")
 
 
 def _in_sequence(name: str, pattern: str) -> bool:

@@ -79,6 +79,15 @@ class FrameSink:
         commit(self.finish())
 
 
+def require_frame_number(pattern: Path) -> None:
+    """A PNG sequence's name holds a run of '#' for the frame number."""
+    if not _PADDING.search(pattern.name):
+        raise SceneError(
+            f"-o {pattern}: a PNG sequence needs '#' for the frame number "
+            "(e.g. frames/frame_####.png)"
+        )
+
+
 class PngSequence(FrameSink):
     """frame_####.png: a run of # is the zero-padded frame number. Parallel: zlib drops the GIL."""
 
@@ -86,11 +95,7 @@ class PngSequence(FrameSink):
     frame_files = True
 
     def __init__(self, pattern: Path, compress_level: int = PNG_COMPRESSION):
-        if not _PADDING.search(pattern.name):
-            raise SceneError(
-                f"-o {pattern}: a PNG sequence needs '#' for the frame number "
-                "(e.g. frames/frame_####.png)"
-            )
+        require_frame_number(pattern)
         self.path = pattern
         self.compress_level = compress_level
         with writing(pattern):
