@@ -38,3 +38,24 @@ def test_the_land_and_balloons_fill_the_frame_below_a_horizon_kept_40_percent_up
         px = state.camera.project(rim, W, H)  # the disc's top, bottom and centre
         assert np.all((px[:, 0] > 0) & (px[:, 0] < W) & (px[:, 1] > 0) & (px[:, 1] < H)), elevation
         assert coverage(ctx, scene, state) > 0.38, elevation
+
+
+def test_a_scene_camera_looking_straight_down_or_up_sees_the_land(ctx):
+    """look_at's up vector was parallel to such a view: the view matrix was NaN and the frame
+    black, with exit 0. A camera whose target is its position looks nowhere: refused."""
+    import pytest
+
+    from renderer.errors import SceneError
+
+    for position, target in (([0, 150, 0], [0, 0, 0]), ([5, 40, -3], [5, 90, -3])):
+        size = f"output.width={W}", f"output.height={H}"
+        scene = tiny(*size, f"camera.position={position}", f"camera.target={target}")
+        state = frame_state(scene, 4.0)
+        assert np.all(np.isfinite(state.camera.view)), position
+        drawn = coverage(ctx, scene, state)
+        pixels = Renderer(ctx, scene).render(state)[..., :3]
+        looking_down = target[1] < position[1]
+        assert (drawn > 0.99) if looking_down else pixels.mean() > 40, (position, drawn)
+        assert pixels.std() > 5  # a picture, not one colour
+    with pytest.raises(SceneError, match="camera: target .* is the position"):
+        tiny("camera.position=[1, 2, 3]", "camera.target=[1, 2, 3]")

@@ -43,10 +43,14 @@ def direction_from_angles(azimuth_deg: float, elevation_deg: float) -> np.ndarra
 
 
 def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 1.0, 0.0)) -> np.ndarray:
+    """The view matrix from eye towards target, `up` above; looking along `up` itself (straight
+    down or up), the frame's top is towards -Z instead."""
     eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
     f = target - eye
     f /= np.linalg.norm(f)
     s = np.cross(f, up)
+    if np.linalg.norm(s) < 1e-9:
+        s = np.cross(f, [0.0, 0.0, -1.0])
     s /= np.linalg.norm(s)
     u = np.cross(s, f)
     m = np.identity(4)

@@ -214,6 +214,10 @@ class Camera:
     fov: Annotated[float, Bounds(gt=5, lt=150)] = 45.0
     """Vertical field of view, degrees."""
 
+    def __post_init__(self) -> None:
+        if max(abs(a - b) for a, b in zip(self.position, self.target, strict=True)) < 1e-6:
+            raise ValueError(f"target {list(self.target)} is the position: it looks nowhere")
+
 
 @scene_type
 class Framing:
