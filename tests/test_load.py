@@ -291,7 +291,7 @@ def _alias_bomb(levels: int, fan: int) -> str:
         ("a: &x {b: {c: *x}}\n", "an alias that contains itself"),
         ("balloons: &x\n  <<: *x\n", "an alias that contains itself"),
         ("seed: " + "9" * 5000 + "\n", "s.yaml:1: seed: a number of 5000 digits is longer than"),
-        ("seed: 0b" + "1" * 20000 + "\n", "(got an integer of 20000 bits)"),
+        ("seed: 0x" + "f" * 5000 + "\n", "(got an integer of 20000 bits)"),
         ("".join(f"k{i}: 1\n" for i in range(60_000)), "more than 100000 nodes"),
         ("? [a, b]\n: 1\n", "keys must be strings"),
         ("seed: 1\nseed: 2\n", "s.yaml:2: duplicate key 'seed'"),
@@ -306,7 +306,7 @@ def _alias_bomb(levels: int, fan: int) -> str:
         "recursive-deep",
         "recursive-merge",
         "huge-int",
-        "huge-binary-int",
+        "huge-hex-int",
         "many-keys",
         "complex-key",
         "duplicate",
@@ -387,7 +387,7 @@ def test_a_value_of_another_type_is_named_not_converted(text, says):
 def test_numbers_are_read_as_yaml_1_2_and_json_write_them():
     """PyYAML reads YAML 1.1, where 1e3 and 2e-3 are text: they are numbers here, as JSON (and
     Python's json.dumps, which writes 0.00001 as 1e-05) and editors following the schema say."""
-    for text in ("2e-3", "2E-3", "+2e-3", ".2e-2", "0.2e-2", "2.0e-3", "2_0e-4"):
+    for text in ("2e-3", "2E-3", "+2e-3", ".2e-2", "0.2e-2", "2.0e-3", "20e-4", "2.e-3"):
         assert load_scene_text(f"sky: {{haze: {text}}}").sky.haze == pytest.approx(0.002), text
     assert load_scene_text('{"sky": {"haze": 1e-05}}').sky.haze == pytest.approx(1e-5)
     assert load_scene_text("", ["sky.haze=5e-3"]).sky.haze == pytest.approx(0.005)
@@ -395,6 +395,13 @@ def test_numbers_are_read_as_yaml_1_2_and_json_write_them():
         "sky: {haze: 1e3}"
     )
     assert load_scene_text("name: 1e3x").name == "1e3x"  # text stays text
+    # YAML 1.1's integers are not 1.2's: 017 was octal, 1:30 sexagesimal, 1_0 ten; 0o17 was text
+    for text, value in (("017", 17), ("0o17", 15), ("0x1F", 31), ("+12", 12), ("007", 7)):
+        assert load_scene_text(f"seed: {text}").seed == value, text
+        assert load_scene_text("", [f"seed={text}"]).seed == value, text
+    for text in ("1:30", "1_0", "0b101", "-0x1F", "1_0.5", "1:30.5"):
+        assert f"(got '{text}')" in error_of(f"seed: {text}"), text
+        assert load_scene_text(f"name: {text}").name == text  # and a name takes it as text
 
 
 def test_a_date_is_text_not_a_datetime():

@@ -175,15 +175,34 @@ class _BoundedLoader(_SafeLoader):
             self.depth -= 1
 
 
-# YAML 1.2's numbers, as JSON and editors following `cappa schema` write them: PyYAML reads YAML
-# 1.1, where 1e3 and 2e-3 (no dot, or no sign in the exponent) are text. And no field is a date:
-# 2024-06-01 stays text, where YAML 1.1 would make it a datetime.
-_EXPONENT = re.compile(r"^[-+]?(\.[0-9]+|[0-9][0-9_]*(\.[0-9_]*)?)[eE][-+]?[0-9]+$")
+# Numbers as YAML 1.2 (its core schema) and JSON write them. PyYAML reads YAML 1.1, where 1e3
+# and 2e-3 are text, 017 is octal (15), 1:30 is sexagesimal (90), 1_0 is 10 and 0o17 is text.
+# And no field is a date: 2024-06-01 stays text, where YAML 1.1 would make it a datetime.
+_INT, _FLOAT = "tag:yaml.org,2002:int", "tag:yaml.org,2002:float"
+_YAML12 = {
+    _INT: re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$"),
+    _FLOAT: re.compile(
+        r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+        r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"
+    ),
+}
 _BoundedLoader.yaml_implicit_resolvers = {
-    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:timestamp"]
+    first: [(t, rx) for t, rx in resolvers if t not in (_INT, _FLOAT, "tag:yaml.org,2002:timestamp")]
     for first, resolvers in _BoundedLoader.yaml_implicit_resolvers.items()
 }
-_BoundedLoader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT, list("-+0123456789."))
+for _tag, _pattern in _YAML12.items():  # the int first: 17 is also a float's spelling
+    _BoundedLoader.add_implicit_resolver(_tag, _pattern, list("-+0123456789."))
+
+
+def _yaml12_int(loader: SafeConstructor, node: yaml.ScalarNode) -> int:
+    text = str(loader.construct_scalar(node))
+    for prefix, base in (("0o", 8), ("0x", 16)):
+        if text.startswith(prefix):
+            return int(text[2:], base)
+    return int(text, 10)  # leading zeros are decimal: 017 is 17
+
+
+_BoundedLoader.add_constructor(_INT, _yaml12_int)
 
 
 class _Mark(typing.Protocol):
