@@ -186,8 +186,9 @@ _YAML12 = {
         r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"
     ),
 }
+_REPLACED = (_INT, _FLOAT, "tag:yaml.org,2002:timestamp")
 _BoundedLoader.yaml_implicit_resolvers = {
-    first: [(t, rx) for t, rx in resolvers if t not in (_INT, _FLOAT, "tag:yaml.org,2002:timestamp")]
+    first: [(tag, rx) for tag, rx in resolvers if tag not in _REPLACED]
     for first, resolvers in _BoundedLoader.yaml_implicit_resolvers.items()
 }
 for _tag, _pattern in _YAML12.items():  # the int first: 17 is also a float's spelling
