@@ -230,6 +230,20 @@ def test_a_png_whose_image_data_is_damaged_under_good_crcs_is_refused_at_load(
         message = _load_error("terrain.textures[1]", path)
         assert message.startswith("override ") and "cannot read" in message, (name, message)
         assert "image data" in message, (name, message)
+    # The image data split by another chunk, or before the header: Pillow stops, or cannot load.
+    text = (b"tEXt", b"Comment\x00x")
+    header, idat = chunks[0], [c for c in chunks if c[0] == b"IDAT"]
+    body = b"".join(c[1] for c in idat)
+    misplaced = {
+        "split": [header, (b"IDAT", body[:9]), text, (b"IDAT", body[9:]), (b"IEND", b"")],
+        "before-header": [(b"IDAT", body), header, (b"IEND", b"")],
+    }
+    for name, layout in misplaced.items():
+        path = tmp_path / f"{name}.png"
+        path.write_bytes(_png(layout))
+        with pytest.raises((OSError, SyntaxError)):
+            Image.open(path).load()
+        assert "image data" in _load_error("terrain.textures[1]", path), name
     # Bytes of the stream overwritten: refused at load exactly where Pillow cannot decode it.
     for at in range(2, len(stream) - 4, max(1, len(stream) // 9)):
         path = tmp_path / f"garbled{at}.png"
@@ -248,8 +262,9 @@ def test_a_png_whose_image_data_is_damaged_under_good_crcs_is_refused_at_load(
 
 
 def test_a_png_that_decoders_take_is_taken(tmp_path):
-    """No closing IEND after whole image data, data after IEND, the stream split over many IDAT
-    chunks, ancillary chunks: Pillow decodes each, so the scene loads with it."""
+    """No closing IEND after whole image data (or one cut short), data after IEND, the stream
+    split over many IDAT chunks, ancillary chunks (first, or with a bad CRC after the image
+    data): Pillow decodes each, so the scene loads with it."""
     rng = np.random.default_rng(4)
     whole = tmp_path / "whole.png"
     Image.fromarray(rng.integers(0, 255, (40, 30, 3), np.uint8)).save(whole, optimize=False)
@@ -257,8 +272,15 @@ def test_a_png_that_decoders_take_is_taken(tmp_path):
     stream = b"".join(body for kind, body in chunks if kind == b"IDAT")
     split = [c for c in chunks if c[0] not in (b"IDAT", b"IEND")]
     split += [(b"IDAT", stream[i : i + 7]) for i in range(0, len(stream), 7)]
+    text = (b"tEXt", b"Comment\x00hello")
+    after = _png([*chunks[:-1], text, chunks[-1]])
+    crc = after.index(b"tEXt") + 4 + len(text[1])  # the text chunk's CRC, after the image data
     variants = {
         "no-iend": _png(chunks[:-1]),
+        "cut-in-iend": _png(chunks)[:-2],
+        "cut-iend-header": _png(chunks)[:-9],
+        "text-first": _png([text, *chunks]),
+        "bad-crc-after-the-image": after[:crc] + bytes(4) + after[crc + 4 :],
         "after-iend": _png(chunks) + b"trailing bytes",
         "split": _png([*split, (b"IEND", b"")]),
         "text": _png([chunks[0], (b"tEXt", b"Comment\x00hello"), *chunks[1:]]),

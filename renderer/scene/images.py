@@ -92,26 +92,37 @@ _ADAM7 += ((0, 1, 1, 2),)
 
 
 def check_png(data: bytes) -> None:
-    """Raise ValueError unless a PNG's pixels can all be decoded: every chunk whole with its CRC,
-    and the image data a deflate stream that inflates to every row the header implies, each row's
-    filter type a known one. Checked without unfiltering (which is most of a decode). A file
-    that ends after its image data without the closing IEND chunk is taken, as decoders take it."""
+    """Raise ValueError unless a PNG's pixels can all be decoded, as Pillow (the renderer's
+    reader) decodes them: every chunk up to the end of the image data whole with its CRC, the
+    header (IHDR) before the image data, the image data one run of IDAT chunks and a deflate
+    stream that inflates to every row the header implies, each row's filter type a known one.
+    Checked without unfiltering (which is most of a decode). Past the image data Pillow reads
+    only what follows: a chunk cut inside its data is refused; a missing IEND, a cut header or
+    CRC, a bad CRC there are taken."""
     if data[:8] != b"\x89PNG\r\n\x1a\n":
         raise ValueError("not a PNG file")
-    header, idat, at = None, [], 8
+    header, idat, at, ended = None, [], 8, False  # ended: a chunk has followed the image data
     while at < len(data):
-        if at + 12 > len(data):
+        if at + 8 > len(data):
+            if idat:
+                break
             raise ValueError("the file ends inside a chunk (truncated)")
         length, kind = struct.unpack(">I4s", data[at : at + 8])
+        name = kind.decode("latin-1")
+        ended = ended or (bool(idat) and kind != b"IDAT")
         end = at + 12 + length
-        if end > len(data):
-            raise ValueError(f"the file ends inside its {kind.decode('latin-1')} chunk (truncated)")
+        if end - 4 > len(data):
+            raise ValueError(f"the file ends inside its {name} chunk (truncated)")
         body = data[at + 8 : end - 4]
-        if zlib.crc32(kind + body) != struct.unpack(">I", data[end - 4 : end])[0]:
-            raise ValueError(f"its {kind.decode('latin-1')} chunk is damaged (bad CRC)")
-        if kind == b"IHDR":
+        if not ended and zlib.crc32(kind + body) != int.from_bytes(data[end - 4 : end], "big"):
+            raise ValueError(f"its {name} chunk is damaged (bad CRC)")
+        if kind == b"IHDR" and header is None:
             header = struct.unpack(">IIBBBBB", body[:13])
         elif kind == b"IDAT":
+            if header is None:
+                raise ValueError("its image data comes before its header (IHDR)")
+            if ended:
+                raise ValueError("its image data is split by another chunk")
             idat.append(body)
         elif kind == b"IEND":
             break
