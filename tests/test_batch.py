@@ -563,6 +563,29 @@ def test_chunks_of_an_mp4_join_into_the_one_process_bytes_and_drop_the_parts(ctx
     assert count_frames(tmp_path / "v.mp4") == 9
 
 
+def test_a_chunk_ending_on_a_short_segment_joins(ctx, tmp_path):
+    """20 frames in segments of 6: the last chunk holds 6 + 2 frames, whose average rate ffmpeg
+    reads as a little above 30 fps. The join compared that average and refused its own parts
+    ("fps 30.02 differs"); it compares the nominal rate and time base now."""
+    plan = chunk_plan(tmp_path / "v.mp4", "output.frames=20", "output.segment=6")
+    units, results = run_chunks(plan, workers=1, chunks=3)
+    assert [u.frame_range for u in units][-1] == (12, 19) and all(r.status == "ok" for r in results)
+    whole = chunk_plan(tmp_path / "w.mp4", "output.frames=20", "output.segment=6")
+    run_chunks(whole, workers=1, chunks=1)
+    assert sha256(tmp_path / "v.mp4") == sha256(tmp_path / "w.mp4")
+    other = tmp_path / "f24.mp4"  # another frame rate is still refused
+    run_chunks(chunk_plan(other, "output.frames=6", "output.fps=24"), workers=1, chunks=1)
+    joined = cappa("concat", tmp_path / "w.mp4", other, "-o", tmp_path / "j.mp4")
+    assert joined.returncode == 2 and "frame rate 24 tbr" in joined.stderr, joined.stderr
+
+
+def test_an_output_path_with_a_line_break_is_refused_before_rendering(tmp_path):
+    out = tmp_path / "a\nb.mp4"
+    result = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 2, "-o", out)
+    assert result.returncode == 2 and "cannot contain a line break" in result.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_resume_of_a_whole_chunked_mp4_renders_nothing_and_keeps_it(ctx, tmp_path):
     out = tmp_path / "v.mp4"
     units, _ = run_chunks(chunk_plan(out, "output.frames=9", "output.segment=3"), 1, chunks=3)

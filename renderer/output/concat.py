@@ -18,7 +18,7 @@ from renderer.output import ffmpeg, manifest
 from renderer.output.commit import claim, commit, discard, temporary_beside
 from renderer.output.formats import check_not_inputs, format_of, manifest_path
 
-_STREAM_KEYS = ("codec", "size", "fps", "pix_fmt")
+_STREAM_KEYS = ("codec", "size", "frame rate", "pix_fmt")
 
 
 def stream_info(path: Path) -> dict[str, Any]:
@@ -33,7 +33,11 @@ def stream_info(path: Path) -> dict[str, Any]:
         raise SceneError(f"{path}: not a readable video: {ffmpeg.reason(str(exc), 0)}") from None
     finally:
         reader.close()
-    return {k: meta.get(k) for k in _STREAM_KEYS}
+    info = {k: meta.get(k) for k in _STREAM_KEYS if k != "frame rate"}
+    try:
+        return {**info, "frame rate": ffmpeg.frame_rate(path)}
+    except EncoderError as exc:
+        raise SceneError(str(exc)) from None
 
 
 count_frames = ffmpeg.count_frames

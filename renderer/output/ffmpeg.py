@@ -164,16 +164,35 @@ def join(parts: list[Path], output: Path, listing: Path) -> None:
     is a scratch file for its list). Joining joins is bit-exact: the same packets make the same
     file however they were grouped into parts (nothing of the first part's own header is carried
     over: no metadata, no bitrate box, which ffmpeg would take from it)."""
-    with open(listing, "w") as f:
-        for part in parts:
-            quoted = str(Path(part).resolve()).replace("'", "'\\''")
-            f.write(f"file '{quoted}'\n")
+    lines = []
+    for part in parts:
+        path = str(Path(part).resolve())
+        if any(c in path for c in "\n\r"):  # the concat demuxer's list is one path a line
+            raise EncoderError(f"cannot join {path!r}: a line break in a path")
+        lines.append("file '" + path.replace("'", "'\\''") + "'\n")
+    try:
+        with open(listing, "w") as f:
+            f.writelines(lines)
+    except OSError as exc:
+        why = f"writing {listing}: {exc.strerror}"
+        raise EncoderError(f"cannot join into {output}: {why}") from None
     run(
         ["-loglevel", "error", "-y", "-f", "concat", "-safe", "0", "-i", str(listing),
          "-map", "0:v", "-map_metadata", "-1", "-c", "copy", *BITEXACT, "-write_btrt", "0",
          "-movflags", "+faststart", "-f", "mp4", str(output)],
         f"cannot join into {output}",
     )  # fmt: skip
+
+
+def frame_rate(path: Path) -> str:
+    """A video's nominal frame rate and time base as ffmpeg reads them ('30 tbr, 15360 tbn'):
+    what two parts must share to join. Not the average rate, which a part ending on a short
+    segment has a little off its nominal one (30.02 for 20 + 10 frames at 30)."""
+    status, stderr = _run(["-i", str(path)], f"{path}: cannot read its stream")
+    found = re.search(r"Video: .*?([\d.]+k? tbr), ([\d.]+k? tbn)", stderr)
+    if not found:
+        raise EncoderError(f"{path}: not a readable video: {reason(stderr, status)}")
+    return f"{found.group(1)}, {found.group(2)}"
 
 
 def count_frames(path: Path) -> int:

@@ -83,6 +83,8 @@ def resolve_output(path: Path | str) -> Path:
     path = Path(path)
     if "\0" in str(path):
         raise SceneError(f"-o {str(path)!r}: a path cannot contain a NUL byte")
+    if "\n" in str(path) or "\r" in str(path):  # ffmpeg's join lists are a path a line
+        raise SceneError(f"-o {str(path)!r}: an output path cannot contain a line break")
     if path.suffix.lower() in FORMATS:
         return path
     if path.is_dir() or not path.suffix:
