@@ -291,3 +291,29 @@ def test_a_png_that_decoders_take_is_taken(tmp_path):
         assert np.array_equal(np.asarray(Image.open(path)), np.asarray(Image.open(whole))), name
         scene = load_scene_text("", [f"balloons.basket_texture={path}"], "s.yaml")
         assert scene.balloons.basket_texture == str(path)
+
+
+def test_a_float_or_32_bit_height_map_is_read_as_its_heights_or_refused(tmp_path):
+    """A float TIFF (mode F, 0 to 1) was read through an 8-bit conversion: all zeros, flat land,
+    and validate said ok; a 32-bit one beyond 16 bits was clipped to a plateau."""
+    y, x = np.mgrid[0:64, 0:64]
+    heights = (np.sin(x / 9) * np.cos(y / 7) * 0.5 + 0.5).astype(np.float32)
+    made = {
+        "float": Image.fromarray(heights, mode="F"),
+        "int": Image.fromarray((heights * 65535).astype(np.int32), mode="I"),
+    }
+    for name, image in made.items():
+        path = tmp_path / f"{name}.tif"
+        image.save(path)
+        assert load_scene_text("", [f"terrain.heightmap={path}"], "s.yaml")
+        assert np.abs(read_heightmap(str(path)) - heights).max() < 2e-5, name
+    beyond = {
+        "metres": Image.fromarray(heights * 812, mode="F"),
+        "negative": Image.fromarray(heights - 0.5, mode="F"),
+        "32-bit": Image.fromarray((heights * 300000).astype(np.int32), mode="I"),
+    }
+    for name, image in beyond.items():
+        path = tmp_path / f"{name}.tif"
+        image.save(path)
+        message = _load_error("terrain.heightmap", path)
+        assert message.startswith("override ") and "height map's must be from 0" in message, name

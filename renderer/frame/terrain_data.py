@@ -9,17 +9,21 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from renderer.frame.noise import fbm
-from renderer.scene.images import load_image, require_square
+from renderer.scene.images import check_heights, load_image, require_square
 from renderer.scene.model import Noise, Terrain
 
 NOISE_STREAM = 101
 
 
 def read_heightmap(path: str) -> np.ndarray:
-    """A square grayscale PNG (8 or 16 bit) as float32 in [0, 1]; colour images use red."""
+    """A square grayscale image (8 or 16 bit, or floats from 0 to 1) as float32 in [0, 1];
+    colour images use red."""
     image = load_image(path, "terrain.heightmap")
     require_square(image, path, "terrain.heightmap")
-    if image.mode in ("I;16", "I;16B", "I;16L", "I"):
+    check_heights(image, path, "terrain.heightmap")
+    if image.mode == "F":
+        heights = np.asarray(image, dtype=np.float64)
+    elif image.mode in ("I;16", "I;16B", "I;16L", "I"):
         array = np.asarray(image, dtype=np.float64)
         scale = 65535.0 if array.max() > 255 or image.mode.startswith("I;16") else 255.0
         heights = array / scale

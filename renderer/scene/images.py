@@ -66,6 +66,22 @@ def require_square(image: Image.Image, path: str, field: str, least: int = 4) ->
         )
 
 
+def check_heights(image: Image.Image, path: str, field: str) -> None:
+    """A height map of 32-bit integers (0 to 65535, as 16-bit data) or floats (0 to 1) holds
+    heights in that range: beyond it they would be clipped to a plateau (or, as floats taken
+    for 8-bit data, to flat land)."""
+    if image.mode not in ("F", "I"):
+        return
+    top = 1.0 if image.mode == "F" else 65535.0
+    low, high = image.getextrema()
+    if low < 0 or high > top or high != high:  # (NaN: not in order with anything)
+        kind = "a float" if image.mode == "F" else "an integer"
+        raise SceneError(
+            f"{field}: '{path}' holds heights from {low:g} to {high:g}; {kind} height map's must"
+            f" be from 0 to {top:g}"
+        )
+
+
 def verify_image(image: Image.Image, path: str, field: str) -> None:
     """The whole file checked, so that a truncated or damaged one is refused with the scene's
     line when the scene is loaded, not part-way into a render: a PNG by check_png (its chunks,

@@ -29,7 +29,7 @@ from yaml.resolver import Resolver
 from renderer.errors import SceneError
 from renderer.resources import find_asset
 from renderer.scene.assets import KeyPath, map_assets
-from renderer.scene.images import open_image, require_square, verify_image
+from renderer.scene.images import check_heights, open_image, require_square, verify_image
 from renderer.scene.model import Scene
 from renderer.scene.validator import scene_validator
 
@@ -588,7 +588,12 @@ def resolve_assets(
     def check(at: str, field: str, found: str) -> None:
         try:
             with open_image(found, field) as image:
+                heights = field == "terrain.heightmap" and image.mode in ("F", "I")
                 verify_image(image, found, field)
+            if heights:  # its values' range, decoded (a PNG's 16 bits cannot leave it)
+                with open_image(found, field) as image:
+                    image.load()
+                    check_heights(image, found, field)
         except SceneError as exc:
             raise SceneError(f"{at}: {exc}") from None
 
