@@ -292,14 +292,15 @@ def test_no_variant_output_nor_the_sheet_replaces_what_a_variant_reads_or_writes
                                      "-o", tmp_path / "h{index}" / "f_#.png"],
                                     "would overwrite the input"),
         "no frame number": (["--matrix", "seed=1,2", "-o", tmp_path / "n{seed}.png"],
-                            "variant 1 (seed=1): -o"),
+                            "needs '#' for the frame number"),
     }  # fmt: skip
     for name, (args, message) in cases.items():
         result = cappa(*common, *args)
         if message is None:  # not one of the variants' files: fine
             assert result.returncode == 0, (name, result.stderr)
             continue
-        assert result.returncode == 2 and message in result.stderr, (name, result.stderr)
+        said = result.stderr + result.stdout  # (a variant's own failure is in the table)
+        assert result.returncode == 2 and message in said, (name, said)
         assert "Traceback" not in result.stderr
     for path, data in before.items():
         assert path.read_bytes() == data, path
@@ -561,6 +562,39 @@ def test_chunks_of_an_mp4_join_into_the_one_process_bytes_and_drop_the_parts(ctx
     run_chunks(whole, workers=1, chunks=1)
     assert sha256(tmp_path / "v.mp4") == sha256(tmp_path / "w.mp4")
     assert count_frames(tmp_path / "v.mp4") == 9
+
+
+def test_resume_draws_again_a_frame_that_other_work_or_damage_replaced(tmp_path):
+    """--resume took a PNG as done when it was written after its work began, whoever wrote it:
+    another pattern in the folder (f_##.png also makes f_10.png), or a --frame-range run of
+    another scene over the same pattern, replaced frames that resume then kept; so was a frame
+    cut short since. Each frame is now kept only where a run of its own work wrote it last."""
+
+    def render(pattern, seed, *more):
+        result = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 12, "--seed", seed,
+                       "-o", tmp_path / pattern, "--json", *more)  # fmt: skip
+        assert result.returncode == 0, result.stderr
+        return json.loads(result.stdout)["frames"]
+
+    def frames(pattern):
+        return {p.name: p.read_bytes() for p in tmp_path.glob(pattern)}
+
+    assert render("a/f_#.png", 1) == 12
+    truth = frames("a/f_*.png")
+    assert render("a/f_##.png", 9) == 12  # writes f_10.png and f_11.png over seed 1's
+    assert render("a/f_#.png", 1, "--resume") == 2
+    assert render("a/f_#.png", 1, "--resume") == 0
+    assert {k: v for k, v in frames("a/f_*.png").items() if len(k) == len("f_0.png") or
+            k in ("f_10.png", "f_11.png")} == truth  # fmt: skip
+    assert render("b/f_##.png", 1) == 12
+    truth = frames("b/f_*.png")
+    assert render("b/f_##.png", 2, "--frame-range", "0-2") == 3
+    assert render("b/f_##.png", 1, "--resume") == 3
+    cut = tmp_path / "b" / "f_05.png"
+    cut.write_bytes(cut.read_bytes()[:300])
+    assert render("b/f_##.png", 1, "--resume") == 1
+    assert render("b/f_##.png", 1, "--resume") == 0
+    assert frames("b/f_*.png") == truth
 
 
 def test_a_chunk_ending_on_a_short_segment_joins(ctx, tmp_path):

@@ -19,7 +19,6 @@ from renderer.errors import CappaError, SceneError
 from renderer.output.formats import (
     check_distinct,
     check_not_inputs,
-    check_output,
     inside,
     manifest_path,
     resolve_output,
@@ -119,10 +118,6 @@ def plan(source: SceneSource, axes: list[Axis], template: str) -> list[Variant]:
         except CappaError as exc:
             raise SceneError(f"variant {index} ({_label(values)}): {exc}") from None
         output = format_template(template, values, scene, index)
-        try:
-            check_output(output, scene.output.width, scene.output.height)
-        except SceneError as exc:
-            raise SceneError(f"variant {index} ({_label(values)}): {exc}") from None
         inputs = (variant_source.source, *input_files(scene))
         variants.append(Variant(index, values, variant_source, output, inputs))
     seen: dict[str, Variant] = {}

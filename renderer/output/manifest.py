@@ -24,6 +24,7 @@ from typing import Any, TypeGuard
 from renderer import __version__
 from renderer.errors import SceneError
 from renderer.output.commit import commit, temporary_beside, writing
+from renderer.output.sinks import frame_number
 from renderer.scene.assets import asset_values, map_assets
 from renderer.scene.model import Scene
 
@@ -112,6 +113,7 @@ def new_manifest(
         # The clock when the work began: a PNG sequence's frames of this work are files written
         # after it (frames_done), not those of an earlier render to the same pattern.
         "started_ns": time.time_ns(),
+        "runs_ns": [time.time_ns()],  # when each run of the work began (resumed: several)
         "scene": scene_dict(scene),
     }
 
@@ -227,18 +229,73 @@ def is_complete_output(manifest_file: Path, expected: Record, output: Path) -> b
 
 
 def frames_done(output: Path, expected: Record, frame_path: Callable[[int], Path]) -> set[int]:
-    """Frames of a PNG sequence already on disk from the same work: any manifest of this pattern
-    (complete or not; each PNG is renamed into place only when whole) that covers them, written
-    since that work began (a render stopped part-way over an earlier sequence leaves the earlier
-    frames after the ones it finished). Only the expected frames are looked at, whatever a
-    manifest claims. A file system that keeps coarse times can only make a frame look older:
-    then it is drawn again."""
+    """Frames of a PNG sequence already on disk from the same work: the expected frames whose
+    file, whole (ending with its IEND), was last written by a run of this work. The writer is
+    told by the clock: of the runs whose manifests in the folder name that file for a frame in
+    their span (any pattern: f_#.png and f_##.png both make f_10.png), the one that began last
+    before the file was written. A run stopped part-way is taken to have written all its span,
+    so a frame it may have reached is drawn again; so is one a file system's coarse times make
+    look older than its run."""
+    runs = [
+        (began, same_work(m, expected), Path(str(m.get("output"))).name, m["frames"])
+        for m in _records(output.parent)
+        if isinstance(m.get("frames"), dict)
+        for began in runs_began(m)
+    ]
+    wanted = expected["frames"]
     done: set[int] = set()
-    for manifest in _same_work(output, expected):
-        span, wanted, since = manifest["frames"], expected["frames"], manifest["started_ns"]
-        first, last = max(span["first"], wanted["first"]), min(span["last"], wanted["last"])
-        done.update(k for k in range(first, last + 1) if _written_since(frame_path(k), since))
+    for k in range(wanted["first"], wanted["last"] + 1):
+        path = frame_path(k)
+        try:
+            written = path.stat().st_mtime_ns
+        except OSError:
+            continue
+        writers = [
+            (began, ours)
+            for began, ours, pattern, span in runs
+            if began <= written
+            and span["first"] <= k <= span["last"]
+            and frame_number(pattern, path.name) == k
+        ]
+        if writers and max(writers)[1] and _ends_whole(path):
+            done.add(k)
     return done
+
+
+def runs_began(manifest: Record) -> list[int]:
+    """When each run that wrote into a manifest's work began (a resumed work has several; a
+    manifest of before they were kept, its work's start)."""
+    runs = manifest.get("runs_ns")
+    if isinstance(runs, list) and all(isinstance(r, int) for r in runs):
+        return runs
+    began = manifest.get("started_ns")
+    return [began] if isinstance(began, int) else []
+
+
+def work_runs(output: Path, expected: Record) -> list[int]:
+    """Every run's start of the same work at this sequence's pattern: a render that resumes it
+    keeps them, so the frames they wrote stay this work's."""
+    return sorted({r for m in _same_work(output, expected) for r in runs_began(m)})
+
+
+def _ends_whole(path: Path) -> bool:
+    """A PNG that ends with its IEND chunk (a frame cut short since it was written does not)."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(-12, os.SEEK_END)
+            return f.read(12) == b"\x00\x00\x00\x00IEND\xaeB`\x82"
+    except OSError:
+        return False
+
+
+def _records(folder: Path) -> Iterator[Record]:
+    """Every manifest in a folder that can be read."""
+    if folder.is_dir():
+        for entry in folder.iterdir():
+            if entry.name.endswith(".json"):
+                manifest = read(entry)
+                if manifest is not None:
+                    yield manifest
 
 
 def work_started(output: Path, expected: Record) -> int | None:
@@ -257,13 +314,6 @@ def _same_work(output: Path, expected: Record) -> Iterator[Record]:
             manifest = read(entry)
             if same_work(manifest, expected) and isinstance(manifest.get("started_ns"), int):
                 yield manifest
-
-
-def _written_since(path: Path, since_ns: int) -> bool:
-    try:
-        return path.is_file() and path.stat().st_mtime_ns >= since_ns
-    except OSError:
-        return False
 
 
 def _now() -> str:

@@ -33,6 +33,7 @@ class _Manifest(pydantic.BaseModel):
     size_bytes: int | None = pydantic.Field(None, ge=0)
     sha256: str | None = pydantic.Field(None, pattern="^[0-9a-f]{64}$")
     started_ns: int | None = pydantic.Field(None, ge=0)  # a sequence's frames are newer
+    runs_ns: list[pydantic.NonNegativeInt] | None = None
 
 
 def problem(data: object) -> str | None:

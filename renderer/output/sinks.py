@@ -112,6 +112,18 @@ def frame_name(pattern: str, index: int) -> str:
     return _PADDING.sub(lambda m: f"{index:0{len(m.group(0))}d}", pattern, count=1)
 
 
+def frame_number(pattern: str, name: str) -> int | None:
+    """The frame whose file `pattern` names `name`, if it names it (frame_name's inverse)."""
+    run = _PADDING.search(pattern)
+    if run is None:
+        return None
+    head, tail = pattern[: run.start()], pattern[run.end() :]
+    found = re.fullmatch(re.escape(head) + r"(\d+)" + re.escape(tail), name)
+    if found is None or frame_name(pattern, int(found.group(1))) != name:
+        return None  # (a number padded otherwise is not this pattern's)
+    return int(found.group(1))
+
+
 class _Encoder:
     """One ffmpeg process turning raw RGBA frames on its stdin into `output`.
 
