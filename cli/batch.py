@@ -169,6 +169,9 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
                 click.echo(f"{v.index:>3}  {v.output}  {' '.join(v.overrides)}")
         return
     sheet_at = sheet_frame if sheet_frame is not None else scene.output.frames // 2
+    if not 0 <= sheet_at < scene.output.frames:
+        last = scene.output.frames - 1
+        raise SceneError(f"--sheet-frame {sheet_at}: the clip's frames are 0 to {last}")
     thumbnail = (sheet_at, SHEET_WIDTH) if contact_sheet else None
     work = [
         Job(v.source, worker_path(v.output, executor), None, None, pass_name, device, resume,

@@ -265,6 +265,9 @@ def test_variant_outputs_cannot_escape_their_folder_or_collide_by_case(tmp_path)
     sheet = cappa(*common, "--matrix", "seed=1,2", "-o", tmp_path / "s{seed}" / "f_#.png",
                   "--contact-sheet", tmp_path / "S1" / "f_#.png")  # fmt: skip
     assert sheet.returncode == 2 and "--contact-sheet" in sheet.stderr
+    late = cappa(*common[:-1], "--matrix", "seed=1,2", "-o", tmp_path / "t{seed}.mp4",
+                 "--contact-sheet", tmp_path / "T.png", "--sheet-frame", 99)  # fmt: skip
+    assert late.returncode == 2 and "--sheet-frame 99: the clip's frames are 0 to 0" in late.stderr
     assert not list(tmp_path.iterdir())
 
 

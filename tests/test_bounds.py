@@ -80,6 +80,15 @@ def override(path: str, value) -> str:
     return f"{path}={flow(value)}"
 
 
+# Where the simplest value is not valid with the others' defaults: a camera at its target
+# (0, 0, 0) looks nowhere.
+EXAMPLES = {"camera.position": [0.0, 60.0, 140.0]}
+
+
+def example_at(path: str, prop: dict):
+    return copy.deepcopy(EXAMPLES[path]) if path in EXAMPLES else example(prop)
+
+
 def scene_fields(definition: dict, prefix: str = "", context: tuple[str, ...] = ()):
     """(dotted path, property, overrides its group needs) for every field, nested ones too: a
     group that is absent by default (camera) needs its required fields to be given."""
@@ -87,7 +96,7 @@ def scene_fields(definition: dict, prefix: str = "", context: tuple[str, ...] = 
         path, target = f"{prefix}{name}", _resolve(prop)
         if target is not prop and "properties" in target:
             needs = tuple(
-                override(f"{path}.{key}", example(target["properties"][key]))
+                override(f"{path}.{key}", example_at(f"{path}.{key}", target["properties"][key]))
                 for key in target.get("required", [])
             )
             yield from scene_fields(target, f"{path}.", context + needs)
@@ -107,9 +116,9 @@ def _set(value, index, leaf):
 
 
 NUMBER_CASES = [
-    (path, index, prop, example(prop), context)
+    (path, index, prop, example_at(path, prop), context)
     for path, prop, context in scene_fields(SCHEMA)
-    for index, _ in number_leaves(prop, example(prop))
+    for index, _ in number_leaves(prop, example_at(path, prop))
 ]
 
 
