@@ -254,7 +254,7 @@ def frames_done(output: Path, expected: Record, frame_path: Callable[[int], Path
             (began, ours)
             for began, ours, pattern, span in runs
             if began <= written
-            and span["first"] <= k <= span["last"]
+            and span.get("first", 0) <= k <= span.get("last", -1)
             and frame_number(pattern, path.name) == k
         ]
         if writers and max(writers)[1] and _ends_whole(path):
