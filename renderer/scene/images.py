@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import stat
 import struct
+import typing
 import warnings
 import zlib
 
@@ -73,7 +74,7 @@ def check_heights(image: Image.Image, path: str, field: str) -> None:
     if image.mode not in ("F", "I"):
         return
     top = 1.0 if image.mode == "F" else 65535.0
-    low, high = image.getextrema()
+    low, high = typing.cast(tuple[float, float], image.getextrema())  # one band: (min, max)
     if low < 0 or high > top or high != high:  # (NaN: not in order with anything)
         kind = "a float" if image.mode == "F" else "an integer"
         raise SceneError(
@@ -103,8 +104,9 @@ def verify_image(image: Image.Image, path: str, field: str) -> None:
 
 # PNG: samples per pixel by colour type, and the Adam7 passes as (x0, y0, dx, dy).
 _SAMPLES = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
-_ADAM7 = ((0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2))
-_ADAM7 += ((0, 1, 1, 2),)
+_ADAM7 = (
+    (0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2), (0, 1, 1, 2)
+)  # fmt: skip
 
 
 def check_png(data: bytes) -> None:
@@ -117,7 +119,8 @@ def check_png(data: bytes) -> None:
     CRC, a bad CRC there are taken."""
     if data[:8] != b"\x89PNG\r\n\x1a\n":
         raise ValueError("not a PNG file")
-    header, idat, at, ended = None, [], 8, False  # ended: a chunk has followed the image data
+    idat: list[bytes] = []
+    header, at, ended = None, 8, False  # ended: a chunk has followed the image data
     while at < len(data):
         if at + 8 > len(data):
             if idat:

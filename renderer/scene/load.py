@@ -203,7 +203,8 @@ def _yaml12_int(loader: SafeConstructor, node: yaml.ScalarNode) -> int:
     return int(text, 10)  # leading zeros are decimal: 017 is 17
 
 
-_BoundedLoader.add_constructor(_INT, _yaml12_int)
+# (the stubs bound a constructor's loader to PyYAML's own loader classes, not one composed here)
+_BoundedLoader.add_constructor(_INT, _yaml12_int)  # type: ignore[type-var]
 
 
 class _Mark(typing.Protocol):
