@@ -166,6 +166,17 @@ class OutputPath(click.Path):
     def convert(self, value, param, ctx):
         if isinstance(value, str) and not value.strip():
             self.fail("an empty path; name a file or a folder", param, ctx)
+        from renderer.output.formats import FORMATS
+
+        if isinstance(value, str) and value.endswith("/") and Path(value).suffix.lower() in FORMATS:
+            # a.mp4/ would write the file a.mp4: the '/' says a folder was meant
+            name = Path(value).name
+            self.fail(
+                f"{value}: a '/' at the end names a folder, but {name} is a file's name; drop"
+                " the '/', or name the folder without a suffix",
+                param,
+                ctx,
+            )
         return super().convert(value, param, ctx)
 
 

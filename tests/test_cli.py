@@ -322,6 +322,8 @@ def test_imageio_ffmpeg_exe_picks_the_ffmpeg_that_encodes(tmp_path):
         (["render", DEFAULT_SCENE, "-o", ""], "'-o' / '--output': an empty path"),
         (["still", DEFAULT_SCENE, "-o", " "], "'-o' / '--output': an empty path"),
         (["variants", DEFAULT_SCENE, "--matrix", "seed=1,2", "-o", ""], "an empty path"),
+        (["render", DEFAULT_SCENE, "-o", "out/a.mp4/"], "a '/' at the end names a folder"),  # a.mp4
+        (["still", DEFAULT_SCENE, "-o", "s.PNG/"], "a '/' at the end names a folder"),
         (["render", DEFAULT_SCENE, "--jobs", "0"], "Invalid value for '--jobs'"),
         (["render", DEFAULT_SCENE, "--pass", "bogus"], "Invalid value for '--pass'"),
         (["render"], "Missing argument 'SCENE'"),
