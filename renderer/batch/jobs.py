@@ -243,12 +243,10 @@ def _render_claimed(
                 scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
             )
             resumed = job.resume and kind.sequence
-            began = manifest.work_started(output, expected) if resumed else None
-            if began is not None:  # resumed: the frames already done stay this work's
-                record["started_ns"] = min(record["started_ns"], began)
-                record["runs_ns"] = sorted(
-                    {*manifest.work_runs(output, expected), *record["runs_ns"]}
-                )
+            earlier = manifest.work_runs(output, expected) if resumed else []
+            if earlier:  # resumed: the frames already done stay this work's
+                record["started_ns"] = min(record["started_ns"], earlier[0])
+                record["runs_ns"] = sorted({*earlier, *record["runs_ns"]})
             record["used"] = renderer.used  # where the GL could not do what the scene asks
             if kind.joinable:  # parts join bit-exactly only on these bounds
                 record["segment_frames"] = o.segment

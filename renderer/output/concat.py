@@ -18,7 +18,8 @@ from renderer.output import ffmpeg, manifest
 from renderer.output.commit import claim, commit, discard, temporary_beside
 from renderer.output.formats import check_not_inputs, format_of, manifest_path
 
-_STREAM_KEYS = ("codec", "size", "frame rate", "pix_fmt")
+_HEADER_KEYS = ("codec", "size", "pix_fmt")  # as imageio reads them
+_STREAM_KEYS = (*_HEADER_KEYS, "frame rate")
 
 
 def stream_info(path: Path) -> dict[str, Any]:
@@ -33,7 +34,7 @@ def stream_info(path: Path) -> dict[str, Any]:
         raise SceneError(f"{path}: not a readable video: {ffmpeg.reason(str(exc), 0)}") from None
     finally:
         reader.close()
-    info = {k: meta.get(k) for k in _STREAM_KEYS if k != "frame rate"}
+    info = {k: meta.get(k) for k in _HEADER_KEYS}
     try:
         return {**info, "frame rate": ffmpeg.frame_rate(path)}
     except EncoderError as exc:

@@ -99,6 +99,7 @@ def new_manifest(
     gl: Record,
 ) -> Record:
     """An incomplete manifest for the work `key` (from `work`)."""
+    now = time.time_ns()
     return {
         **key,
         "complete": False,
@@ -112,8 +113,8 @@ def new_manifest(
         "started": _now(),
         # The clock when the work began: a PNG sequence's frames of this work are files written
         # after it (frames_done), not those of an earlier render to the same pattern.
-        "started_ns": time.time_ns(),
-        "runs_ns": [time.time_ns()],  # when each run of the work began (resumed: several)
+        "started_ns": now,
+        "runs_ns": [now],  # when each run of the work began (resumed: several)
         "scene": scene_dict(scene),
     }
 
@@ -151,6 +152,7 @@ def merge(parts: list[Record], output: Path, content: Path | None = None) -> Rec
     record["finished"] = tail.get("finished")
     starts = [p["started_ns"] for p in parts if isinstance(p.get("started_ns"), int)]
     record["started_ns"] = min(starts) if len(starts) == len(parts) else None
+    record["runs_ns"] = sorted({r for p in parts for r in runs_began(p)})  # each part's own
     wall = sum((p.get("timings") or {}).get("wall_s") or 0 for p in parts)
     record["timings"] = {"wall_s": round(wall, 3), "parts": [p.get("timings") for p in parts]}
     record.pop("size_bytes", None)
@@ -273,8 +275,9 @@ def runs_began(manifest: Record) -> list[int]:
 
 
 def work_runs(output: Path, expected: Record) -> list[int]:
-    """Every run's start of the same work at this sequence's pattern: a render that resumes it
-    keeps them, so the frames they wrote stay this work's."""
+    """Every run's start of the same work at this sequence's pattern, earliest (the work's own
+    start) first: a render that resumes it keeps them, so the frames they wrote stay this
+    work's."""
     return sorted({r for m in _same_work(output, expected) for r in runs_began(m)})
 
 
@@ -288,32 +291,21 @@ def _ends_whole(path: Path) -> bool:
         return False
 
 
-def _records(folder: Path) -> Iterator[Record]:
-    """Every manifest in a folder that can be read."""
+def _records(folder: Path, prefix: str = "") -> Iterator[Record]:
+    """Every manifest in a folder that can be read (whose file name starts with `prefix`)."""
     if folder.is_dir():
         for entry in folder.iterdir():
-            if entry.name.endswith(".json"):
+            if entry.name.startswith(prefix) and entry.name.endswith(".json"):
                 manifest = read(entry)
                 if manifest is not None:
                     yield manifest
 
 
-def work_started(output: Path, expected: Record) -> int | None:
-    """When the same work began at this sequence's pattern, if any manifest there says: a render
-    that resumes it keeps that start, so the frames already done stay its own."""
-    return min((m["started_ns"] for m in _same_work(output, expected)), default=None)
-
-
 def _same_work(output: Path, expected: Record) -> Iterator[Record]:
     """The manifests of a sequence's pattern that describe `expected`'s work and its start."""
-    folder, prefix = output.parent, output.name + "."
-    if not folder.is_dir():
-        return
-    for entry in folder.iterdir():
-        if entry.name.startswith(prefix) and entry.name.endswith(".json"):
-            manifest = read(entry)
-            if same_work(manifest, expected) and isinstance(manifest.get("started_ns"), int):
-                yield manifest
+    for manifest in _records(output.parent, output.name + "."):
+        if same_work(manifest, expected) and isinstance(manifest.get("started_ns"), int):
+            yield manifest
 
 
 def _now() -> str:

@@ -87,8 +87,8 @@ def verify_image(image: Image.Image, path: str, field: str) -> None:
     """The whole file checked, so that a truncated or damaged one is refused with the scene's
     line when the scene is loaded, not part-way into a render: a PNG by check_png (its chunks,
     their CRCs and its inflated image data, a few ms for the bundled images where decoding
-    them takes 95); any other format, whose verify checks little, decoded. The image cannot be
-    used after this."""
+    them takes 95); any other format, whose verify checks little, decoded. A PNG cannot be used
+    after this; any other image is then decoded."""
     try:
         if image.format == "PNG":
             image.close()

@@ -589,11 +589,10 @@ def resolve_assets(
     def check(at: str, field: str, found: str) -> None:
         try:
             with open_image(found, field) as image:
-                heights = field == "terrain.heightmap" and image.mode in ("F", "I")
                 verify_image(image, found, field)
-            if heights:  # its values' range, decoded (a PNG's 16 bits cannot leave it)
-                with open_image(found, field) as image:
-                    image.load()
+                # The values' range of a float or 32-bit map: decoded just now (verify_image
+                # decodes every format but PNG, whose 16 bits cannot leave the range).
+                if field == "terrain.heightmap" and image.format != "PNG":
                     check_heights(image, found, field)
         except SceneError as exc:
             raise SceneError(f"{at}: {exc}") from None
