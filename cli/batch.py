@@ -224,10 +224,19 @@ def _print_table(results: list[Result], wall: float, as_json: bool) -> None:
 @click.command()
 @click.argument("parts", nargs=-1, required=True, type=click.Path())
 @click.option("-o", "--output", required=True, type=OUTPUT_PATH, help="OUT.mp4")
-def concat(parts, output):
-    """Join MP4 parts (e.g. shards) losslessly, after checking they fit together."""
+@click.option(
+    "--excerpt", is_flag=True, help="Join parts that are not the whole clip (its manifest says so)."
+)
+def concat(parts, output, excerpt):
+    """Join MP4 parts (e.g. shards) losslessly into the whole clip, after checking they fit."""
     from renderer.output.concat import concat as join
 
-    record = join([Path(p) for p in parts], Path(output))
-    frames = record["frames"]["count"]
-    click.echo(f"joined {len(parts)} parts, {frames} frames → {output}")
+    record = join([Path(p) for p in parts], Path(output), excerpt)
+    held = record["frames"]
+    what = "" if record.get("complete") else f", frames {held['first']}-{held['last']}: an excerpt"
+    click.echo(f"joined {plural(len(parts), 'part')}, {plural(held['count'], 'frame')}{what}"
+               f" → {output}")  # fmt: skip
+
+
+def plural(count: int, noun: str) -> str:
+    return f"{count} {noun}{'' if count == 1 else 's'}"

@@ -135,13 +135,24 @@ def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
     assert "warning" not in joined.stderr
     again = cappa("concat", *parts, "-o", tmp_path / "joined.mp4")  # the same frames: no word
     assert again.returncode == 0 and "warning" not in again.stderr, again.stderr
-    some = cappa("concat", parts[0], "-o", tmp_path / "joined.mp4")  # a shard left out
+    whole = (sha256(tmp_path / "joined.mp4"), (tmp_path / "joined.mp4.json").read_bytes())
+    some = cappa("concat", parts[0], "-o", tmp_path / "joined.mp4")  # a shard left out: refused
+    assert some.returncode == 2 and len(some.stderr.splitlines()) == 1, some.stderr
+    assert "frames 3-6 of the clip's frames 0-6 are missing" in some.stderr
+    assert whole == (sha256(tmp_path / "joined.mp4"), (tmp_path / "joined.mp4.json").read_bytes())
+    some = cappa("concat", parts[0], "--excerpt", "-o", tmp_path / "joined.mp4")  # as asked
     assert some.returncode == 0, some.stderr
     assert "joined.mp4: replacing its frames 0-6 with the join's frames 0-2" in some.stderr
+    assert "frames 0-2: an excerpt" in some.stdout
+    record = json.loads((tmp_path / "joined.mp4.json").read_text())
+    assert record["excerpt"] and record["done"] and not record["complete"]
     (tmp_path / "joined.mp4").unlink()
-    assert cappa("concat", parts[0], "-o", tmp_path / "joined.mp4").returncode == 0
-    later = cappa("concat", parts[1], "-o", tmp_path / "joined.mp4")  # as many frames, not these
-    assert "replacing its frames 0-2 with the join's frames 3-6" in later.stderr, later.stderr
+    assert cappa("concat", parts[0], "--excerpt", "-o", tmp_path / "joined.mp4").returncode == 0
+    later = cappa("concat", parts[1], "--excerpt", "-o", tmp_path / "joined.mp4")
+    assert "replacing its frames 0-2 with the join's frames 3-6" not in later.stderr  # no whole
+    for part in parts:  # a shard's manifest is done, never complete: it is not the clip
+        shard = json.loads(manifest.manifest_path(part).read_text())
+        assert shard["done"] and shard["excerpt"] and not shard["complete"], shard
 
     wrong_order = cappa("concat", parts[1], parts[0], "-o", tmp_path / "x.mp4")
     assert wrong_order.returncode == 2 and "frame order" in wrong_order.stderr
@@ -153,6 +164,45 @@ def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
     mismatch = cappa("concat", parts[0], other, "-o", tmp_path / "y.mp4")
     assert mismatch.returncode == 2 and "size" in mismatch.stderr
     assert not (tmp_path / "x.mp4").exists() and not (tmp_path / "y.mp4").exists()
+
+
+def test_a_join_is_the_whole_clip_or_refused_naming_the_missing_frames(tmp_path):
+    """One missed artifact download must not become a short video with exit 0."""
+    common = [DEFAULT_SCENE, *SEGMENTS, "--frames", 9]
+    for i in (1, 2, 3):
+        result = cappa("render", *common, "--shard", f"{i}/3", "-o", tmp_path / "v.mp4")
+        assert result.returncode == 0, result.stderr
+    p1, p2, p3 = (tmp_path / f"v.part{i}of3.mp4" for i in (1, 2, 3))
+    out = tmp_path / "joined.mp4"
+    assert cappa("concat", p1, p2, p3, "-o", out).returncode == 0
+    before = (sha256(out), manifest.manifest_path(out).read_bytes())
+
+    def refused(*parts, says):
+        result = cappa("concat", *parts, "-o", out)
+        assert result.returncode == 2, result.stderr
+        assert says in result.stderr and len(result.stderr.splitlines()) == 1, result.stderr
+        assert "Traceback" not in result.stderr
+        assert (sha256(out), manifest.manifest_path(out).read_bytes()) == before  # untouched
+
+    refused(p2, p3, says="frames 0-2 of the clip's frames 0-8 are missing")
+    refused(p1, p2, says="frames 6-8 of the clip's frames 0-8 are missing")
+    refused(p1, p3, says="frames 3-5 of the clip are missing: no part between")
+    refused(p2, says="frames 0-2 and frames 6-8 of the clip's frames 0-8 are missing")
+    other = tmp_path / "o.mp4"  # the same settings, another clip: 12 frames
+    assert cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", 12, "--shard", "2/4", "-o",
+                 other).returncode == 0  # fmt: skip
+    refused(p1, tmp_path / "o.part2of4.mp4", says="scene (output.frames 12 vs 9)")
+    seed = cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", 9, "--seed", 3, "--shard", "2/3",
+                 "-o", tmp_path / "s.mp4")  # fmt: skip
+    assert seed.returncode == 0, seed.stderr
+    refused(p1, tmp_path / "s.part2of3.mp4", p3, says="scene (seed 3 vs 7)")
+    bare = tmp_path / "bare.mp4"
+    shutil.copy(p3, bare)  # a part without its manifest: which frames it holds is unknown
+    refused(p1, p2, bare, says="bare.mp4: no manifest")
+    excerpt = cappa("concat", p1, p2, bare, "--excerpt", "-o", tmp_path / "e.mp4")
+    assert excerpt.returncode == 0, excerpt.stderr
+    record = json.loads((tmp_path / "e.mp4.json").read_text())
+    assert record["excerpt"] and not record["complete"]
 
 
 def test_chunked_render_in_two_processes_equals_the_single_process_run(tmp_path):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import time
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -71,9 +72,10 @@ class ChunkPlan:
             return str(self.output)
         return str(self.parts_dir / f"part-{span[0]:07d}-{span[-1]:07d}{self.kind.suffix}")
 
-    def finish(self, units: list[Job], results: list[Result]) -> None:
+    def finish(self, units: list[Job], results: list[Result], wall_s: float | None = None) -> None:
         """After every unit ran: the first failure is the render's; else join the MP4 parts in
-        frame order (then drop the parts folder), or leave one manifest for a whole sequence."""
+        frame order (then drop the parts folder), or leave one manifest for a whole sequence.
+        `wall_s`: how long the units took, side by side (the manifest's time)."""
         failed = [r for r in results if r.status == "failed"]
         if failed:
             worst = failed[0]
@@ -83,12 +85,12 @@ class ChunkPlan:
         if self.kind.joinable:
             from renderer.output.concat import join_parts
 
-            join_parts([Path(u.output) for u in units], self.output)
+            join_parts([Path(u.output) for u in units], self.output, False, self.frames, wall_s)
             shutil.rmtree(self.parts_dir, ignore_errors=True)
         else:
-            self._merge_manifests(units)
+            self._merge_manifests(units, wall_s)
 
-    def _merge_manifests(self, units: list[Job]) -> None:
+    def _merge_manifests(self, units: list[Job], wall_s: float | None) -> None:
         """Chunks of a sequence each wrote PATTERN.A-B.json; leave one manifest for the whole."""
         spans = [typing.cast(tuple[int, int], u.frame_range) for u in units]  # chunks: all set
         files = [manifest_path(self.output, range(a, b + 1), self.total) for a, b in spans]
@@ -96,7 +98,7 @@ class ChunkPlan:
         if len(records) < len(files):
             return
         target = self.record_file
-        manifest.write(target, manifest.merge(records, self.output))
+        manifest.write(target, manifest.merge(records, self.output, wall_s=wall_s))
         for f in files:
             if f != target:
                 f.unlink(missing_ok=True)
@@ -132,6 +134,7 @@ def run_chunks(
     processes or a Dask cluster's threads) and finish it. Returns the units and their results."""
     from renderer.batch.executors import dask_client, run_dask, run_local
 
+    started = time.perf_counter()
     output, record_file = plan.output, plan.record_file
     with claim(
         record_file if plan.kind.sequence else output, stale=[output.name, record_file.name]
@@ -161,7 +164,7 @@ def run_chunks(
                 plan.parts_dir.rmdir()  # only if no finished part is left for --resume
             except OSError:
                 pass
-        plan.finish(units, results)
+        plan.finish(units, results, time.perf_counter() - started)
     return units, results
 
 

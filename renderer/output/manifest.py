@@ -1,6 +1,6 @@
 """The manifest beside every output (OUT.json): what was rendered, from what, and is it done.
 
-`--resume` trusts an output only when its manifest says it is complete, for the same resolved scene
+`--resume` trusts an output only when its manifest says it is done, for the same resolved scene
 (hashed with the assets' contents, not their paths, so two checkouts agree), the same frames, the
 same pass and the same cappa version, and the file on disk has the sha256 the manifest recorded.
 A manifest is read through a schema: one that does not fit it (hand-edited, truncated, another
@@ -98,11 +98,13 @@ def new_manifest(
     key: Record,
     gl: Record,
 ) -> Record:
-    """An incomplete manifest for the work `key` (from `work`)."""
+    """An unfinished manifest for the work `key` (from `work`)."""
     now = time.time_ns()
     return {
         **key,
-        "complete": False,
+        "done": False,  # every frame of `frames` is there
+        "complete": False,  # done, and `frames` is the whole clip
+        "excerpt": not _whole_clip(key["frames"], scene.output.frames),
         "output": str(output),
         "scene_source": source,
         "overrides": list(overrides),
@@ -119,16 +121,33 @@ def new_manifest(
     }
 
 
+def _whole_clip(frames: Record, total: object) -> bool:
+    return bool(frames["first"] == 0 and frames["count"] == total)
+
+
+def is_done(manifest: Record) -> bool:
+    """Every frame the manifest names is there (a shard's or an excerpt's too)."""
+    return manifest.get("done") is True
+
+
 def finish(
-    manifest: Record, output: Path, wall_s: float, first_frame_s: float, content: Path | None = None
+    manifest: Record,
+    output: Path,
+    wall_s: float,
+    first_frame_s: float,
+    content: Path | None = None,
+    drawn: int | None = None,
 ) -> Record:
-    """The complete manifest; `content`: the finished file of a single-file output (still under
-    its temporary name), whose size and sha256 it records."""
+    """The finished manifest: done, and complete only if it holds the whole clip; `content`: the
+    finished file of a single-file output (still under its temporary name), whose size and sha256
+    it records; `drawn`: the frames this run drew (fewer than `frames` where it resumed)."""
     frames = manifest["frames"]["count"]
-    manifest = dict(manifest, complete=True, finished=_now())
+    whole = _whole_clip(manifest["frames"], manifest.get("total_frames"))
+    manifest = dict(manifest, done=True, complete=whole, excerpt=not whole, finished=_now())
+    manifest["drawn"] = frames if drawn is None else drawn
     manifest["timings"] = {
         "wall_s": round(wall_s, 3),
-        "fps": round(frames / wall_s, 3) if wall_s > 0 else None,
+        "fps": round(manifest["drawn"] / wall_s, 3) if wall_s > 0 else None,
         "first_frame_s": round(first_frame_s, 3),
     }
     if content is not None:
@@ -140,21 +159,36 @@ def describe_content(content: Path) -> Record:
     return {"size_bytes": content.stat().st_size, "sha256": content_digest(content)}
 
 
-def merge(parts: list[Record], output: Path, content: Path | None = None) -> Record:
-    """One manifest for consecutive parts of the same work (a join, or a chunked render)."""
+def merge(
+    parts: list[Record], output: Path, content: Path | None = None, wall_s: float | None = None
+) -> Record:
+    """One manifest for consecutive parts of the same work (a join, or a chunked render);
+    `wall_s`: the time the whole took, where one run made it (the parts may have run side by
+    side, so their sum is not it)."""
     head, tail = parts[0], parts[-1]
-    record = dict(head, output=str(output), complete=all(p.get("complete") for p in parts))
-    record["frames"] = {
+    frames = {
         "first": head["frames"]["first"],
         "last": tail["frames"]["last"],
         "count": sum(p["frames"]["count"] for p in parts),
     }
+    done = all(map(is_done, parts))
+    whole = done and _whole_clip(frames, head.get("total_frames"))
+    record: Record = dict(head, output=str(output), done=done, complete=whole, excerpt=not whole)
+    record["frames"] = frames
     record["finished"] = tail.get("finished")
+    drawn = [p.get("drawn") for p in parts]
+    record["drawn"] = sum(d for d in drawn if isinstance(d, int))
     starts = [p["started_ns"] for p in parts if isinstance(p.get("started_ns"), int)]
     record["started_ns"] = min(starts) if len(starts) == len(parts) else None
     record["runs_ns"] = sorted({r for p in parts for r in runs_began(p)})  # each part's own
-    wall = sum((p.get("timings") or {}).get("wall_s") or 0 for p in parts)
-    record["timings"] = {"wall_s": round(wall, 3), "parts": [p.get("timings") for p in parts]}
+    timings: Record = {
+        "parts_wall_s": round(sum((p.get("timings") or {}).get("wall_s") or 0 for p in parts), 3),
+        "parts": [p.get("timings") for p in parts],
+    }
+    if wall_s is not None:
+        fps = round(record["drawn"] / wall_s, 3) if wall_s > 0 else None
+        timings.update(wall_s=round(wall_s, 3), fps=fps)
+    record["timings"] = timings
     record.pop("size_bytes", None)
     record.pop("sha256", None)
     if content is not None:
@@ -218,7 +252,7 @@ def is_complete_output(manifest_file: Path, expected: Record, output: Path) -> b
     """Whether `manifest_file` records a finished video/GIF of exactly the expected work and
     frames, and `output` is that file, intact on disk."""
     manifest = read(manifest_file)
-    if not same_work(manifest, expected) or not manifest.get("complete"):
+    if not same_work(manifest, expected) or not is_done(manifest):
         return False
     if manifest.get("frames") != expected["frames"] or manifest.get("sha256") is None:
         return False

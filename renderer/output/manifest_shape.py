@@ -26,7 +26,9 @@ class _Manifest(pydantic.BaseModel):
 
     model_config = pydantic.ConfigDict(strict=True, extra="allow")
     complete: bool
+    done: bool | None = None  # (complete: done, and the whole clip)
     frames: _Frames
+    total_frames: int | None = pydantic.Field(None, ge=1, le=MAX_FRAMES)
     cappa: str | None = None
     scene_hash: str | None = None
     pass_: str | None = pydantic.Field(None, alias="pass")
