@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -25,6 +26,7 @@ from cli.progress import Progress
 from renderer.batch.jobs import Job, Result
 from renderer.batch.plan import plan_render, run_chunks
 from renderer.errors import SceneError
+from renderer.output.formats import resolve_output
 from renderer.scene.model import MAX_FRAMES
 
 SHEET_WIDTH = 320
@@ -158,12 +160,7 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
     check_outputs(planned, template, contact_sheet)
     if list_only:
         if as_json:
-            listing = [
-                {"index": v.index, "label": v.label, "values": v.values,
-                 "overrides": list(v.overrides), "output": v.output}
-                for v in planned
-            ]  # fmt: skip
-            click.echo(json.dumps(listing))
+            click.echo(json.dumps([listed(v, scene_path, pass_name, device) for v in planned]))
         else:
             for v in planned:
                 click.echo(f"{v.index:>3}  {v.output}  {' '.join(v.overrides)}")
@@ -203,6 +200,29 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
     failed = [r for r in results if r.status in ("failed", "cancelled")]
     if failed:
         sys.exit(max((r.exit_code for r in failed), default=1) or 1)
+
+
+def listed(variant, scene_path: str, pass_name: str, device: int | None) -> dict:
+    """A variant as a whole job for a CI matrix: every override that makes it (the shared ones
+    and the shorthands' before its matrix values, which win, as in `variants`), its output, and
+    the `cappa render` command that renders exactly what `variants` would (run from the same
+    folder: relative paths are from there)."""
+    argv = ["cappa", "render", scene_path, *variant.source.overrides, "-o", variant.output]
+    if pass_name != "beauty":
+        argv += ["--pass", pass_name]
+    if device is not None:
+        argv += ["--device", str(device)]
+    return {
+        "index": variant.index,
+        "label": variant.label,
+        "values": variant.values,
+        "matrix": list(variant.overrides),
+        "overrides": list(variant.source.overrides),
+        "output": variant.output,
+        "resolved_output": str(resolve_output(variant.output)),
+        "argv": argv,
+        "command": shlex.join(argv),
+    }
 
 
 def _print_table(results: list[Result], wall: float, as_json: bool) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shlex
 import shutil
 import signal
 import time
@@ -409,6 +410,33 @@ def test_list_json_renders_nothing_and_feeds_a_ci_matrix(tmp_path):
     listing = json.loads(result.stdout)
     assert [v["overrides"] for v in listing] == [["seed=1"], ["seed=2"], ["seed=3"]]
     assert listing[2]["output"] == str(tmp_path / "s3.mp4") and not list(tmp_path.iterdir())
+
+
+def test_a_listed_variant_is_the_whole_job_and_renders_the_same_bytes(tmp_path):
+    """The shared overrides and shorthands were left out of each entry, so a CI job rendering the
+    listed variant rendered the default clip: each entry carries them, and a command line."""
+    shared = [DEFAULT_SCENE, "--frames", 3, *SMALL, "look.chimneys=false", "--pass", "albedo"]
+    template = f"{tmp_path}/v{{seed}}/"  # a folder: a PNG sequence
+    listing = cappa("variants", *shared, "--matrix", "seed=1,2", "-o", template, "--list", "--json")
+    assert listing.returncode == 0, listing.stderr
+    entries = json.loads(listing.stdout)
+    entry = entries[1]
+    assert entry["matrix"] == ["seed=2"] and entry["values"] == {"seed": "2"}
+    assert entry["overrides"] == [
+        "output.samples=1", "look.chimneys=false", "output.width=96", "output.height=54",
+        "output.frames=3", "seed=2",
+    ]  # fmt: skip
+    assert entry["resolved_output"] == str(tmp_path / "v2" / "frame_####.png")
+    assert entry["argv"][:2] == ["cappa", "render"] and entry["argv"][-2:] == ["--pass", "albedo"]
+    assert shlex.split(entry["command"]) == entry["argv"]
+    listed = cappa(*entry["argv"][1:])  # what a CI job runs
+    assert listed.returncode == 0, listed.stderr
+    frames = {p.name: p.read_bytes() for p in (tmp_path / "v2").glob("*.png")}
+    assert len(frames) == 3
+    shutil.rmtree(tmp_path / "v2")
+    swept = cappa("variants", *shared, "--matrix", "seed=1,2", "-o", template)
+    assert swept.returncode == 0, swept.stderr
+    assert {p.name: p.read_bytes() for p in (tmp_path / "v2").glob("*.png")} == frames
 
 
 def test_a_failing_variant_is_reported_and_keep_going_finishes_the_rest(tmp_path):
