@@ -73,7 +73,8 @@ def parse_shard(shard: str | None, index_env: str | None, count: int | None):
 def summary(result: Result) -> dict:
     return {
         "status": result.status,
-        "frames": result.frames,
+        "frames": result.frames,  # drawn by this run
+        "kept": result.kept,  # of the output, drawn by an earlier run (a resume)
         "wall_s": round(result.wall_s, 3),
         "fps": round(result.fps, 3),
         "first_frame_s": round(result.first_frame_s, 3),
@@ -98,9 +99,11 @@ def render_chunked(
     )
     done = sum(r.frames for r in results)
     wall = time.perf_counter() - started
+    joined = bool(results)  # nothing ran: the output was whole already
     return {
-        "status": "ok" if done else "skipped",
+        "status": "ok" if joined else "skipped",
         "frames": done,
+        "kept": len(plan.frames) - done if joined else 0,
         "wall_s": round(wall, 3),
         "fps": round(done / wall, 3) if wall > 0 else 0.0,
         "first_frame_s": round(min((r.first_frame_s for r in results if r.frames), default=0), 3),
@@ -109,12 +112,25 @@ def render_chunked(
     }
 
 
+def said(summary: dict) -> str:
+    """The summary line of a render: what it drew, what an earlier run had, how long it took."""
+    if summary["status"] == "skipped":
+        return f"up to date in {summary['wall_s']:.1f}s → {summary['output']}"
+    did = f"rendered {plural(summary['frames'], 'frame')}"
+    if summary.get("kept"):
+        did += f" ({summary['kept']} kept from an earlier run)"
+    rate = f" ({summary['fps']:.2f} fps)" if summary["frames"] else ""
+    return f"{did} in {summary['wall_s']:.1f}s{rate} → {summary['output']}"
+
+
 def _detail(result: Result) -> str:
     if result.status == "failed":
         return f"— {result.error}"
     if result.status == "ok":
         where = f" on {result.host}" if result.host else ""
-        return f"({result.frames} frames, {result.wall_s:.1f}s{where}) → {result.output}"
+        kept = f", {result.kept} kept" if result.kept else ""
+        drawn = plural(result.frames, "frame")
+        return f"({drawn}{kept}, {result.wall_s:.1f}s{where}) → {result.output}"
     return f"→ {result.output}"
 
 

@@ -146,7 +146,8 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
     span = parse_frame_range(frame_range, scene.output.frames)
     part = batch.parse_shard(shard, shard_index_env, shard_count)
     path = Path(output) if output else default_output(scene.name, OUT_DIR)
-    if format_of(check_output(path, scene.output.width, scene.output.height)) is not MP4:
+    kind = format_of(check_output(path, scene.output.width, scene.output.height))
+    if kind is not MP4:
         for flag, value in (("--crf", crf), ("--preset", preset)):
             if value is not None:
                 warn(f"{flag} {value}: ignored, only an MP4 output is H.264 (-o {path})")
@@ -166,7 +167,8 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
         from cli.progress import Progress
         from renderer.batch.jobs import execute, select_frames
 
-        progress = Progress(len(select_frames(scene.output.frames, span, part)), quiet or as_json)
+        frames = select_frames(scene.output.frames, span, part, kind.segment(scene.output.segment))
+        progress = Progress(len(frames), quiet or as_json)
         try:
             summary = batch.summary(execute(job, progress, started, scene))
         finally:
@@ -175,10 +177,7 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
     if as_json:
         click.echo(json.dumps(summary))
     elif not quiet:
-        skipped = summary["status"] == "skipped"
-        did = "up to date" if skipped else f"rendered {summary['frames']} frames"
-        took = f"{summary['wall_s']:.1f}s ({summary['fps']:.2f} fps)"
-        click.echo(f"{did} in {took} → {summary['output']}")
+        click.echo(batch.said(summary))
 
 
 @main.command()

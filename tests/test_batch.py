@@ -250,6 +250,52 @@ def test_manifest_says_what_was_rendered_and_resume_trusts_only_a_matching_whole
     assert json.loads((tmp_path / "v.mp4.json").read_text())["sha256"] == sha256(out)
 
 
+@pytest.mark.parametrize("resumed_jobs", [1, 2])
+def test_an_interrupted_mp4_resumes_keeping_every_finished_segment(tmp_path, resumed_jobs):
+    """Stopped part-way, a render's finished segments stay (hidden, beside the output): the
+    resume draws only the rest, in any number of processes, and the file is one run's bytes."""
+    out = tmp_path / "v.mp4"
+    parts = tmp_path / ".v.mp4.parts"
+    args = [DEFAULT_SCENE, *SMALL, "output.segment=10", "--frames", 400, "-o", out]
+    drawing = tmp_path.glob  # the sink's segments: the fourth begun, three have all their frames
+    process = long_cappa(
+        "render", *args, "--jobs", 1, started=lambda: len(list(drawing(".v.mp4.*.d/seg*"))) >= 4
+    )
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert not out.exists() and not manifest.manifest_path(out).exists()
+    kept = len(list(parts.glob("segment-*.mp4.json")))
+    assert kept >= 3 and len(list(parts.glob("segment-*.mp4"))) == kept
+    result = cappa("render", *args, "--jobs", resumed_jobs, "--resume", "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["kept"] >= 10 * kept and summary["kept"] % 10 == 0
+    assert summary["frames"] + summary["kept"] == 400
+    record = json.loads(manifest.manifest_path(out).read_text())
+    assert record["drawn"] == summary["frames"] and record["frames"]["count"] == 400
+    assert record["complete"] and not parts.exists()
+    one = tmp_path / "one.mp4"
+    assert cappa("render", *args[:-1], one, "--jobs", 1).returncode == 0
+    assert sha256(out) == sha256(one)
+
+
+def test_the_summary_line_says_what_was_drawn_and_what_was_kept():
+    from cli.batch import said
+
+    line = {"status": "ok", "frames": 1, "kept": 0, "wall_s": 2.0, "fps": 0.5, "output": "v.mp4"}
+    assert said(line) == "rendered 1 frame in 2.0s (0.50 fps) → v.mp4"
+    line.update(frames=240, kept=360, fps=120.0)
+    assert (
+        said(line)
+        == "rendered 240 frames (360 kept from an earlier run) in 2.0s (120.00 fps) → v.mp4"
+    )
+    line.update(frames=0, kept=600)  # every segment was there: only the join
+    assert said(line) == "rendered 0 frames (600 kept from an earlier run) in 2.0s → v.mp4"
+    line.update(status="skipped", frames=0, kept=0)
+    assert said(line) == "up to date in 2.0s → v.mp4"
+
+
 def test_resume_of_a_png_sequence_renders_only_the_missing_frames(tmp_path):
     pattern = tmp_path / "f" / "f_##.png"
     args = ["render", DEFAULT_SCENE, *SMALL, "--frames", 6, "-o", pattern, "--json"]
@@ -469,7 +515,11 @@ def test_interrupting_parallel_variants_leaves_no_partial_file(tmp_path, how):
         process.send_signal(signal.SIGTERM)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
-    assert "Traceback" not in stderr and list(sweep.iterdir()) == []
+    assert "Traceback" not in stderr
+    left = [p for p in sweep.iterdir() if not p.name.endswith(".mp4.parts")]
+    assert left == []  # only finished segments, hidden, kept for --resume
+    kept = [q.name for p in sweep.iterdir() for q in p.iterdir()]
+    assert all(name.startswith("segment-") and ".partial" not in name for name in kept)
 
 
 # --- Dask ----------------------------------------------------------------------------------------

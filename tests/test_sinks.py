@@ -204,7 +204,7 @@ def test_a_stopped_ffmpeg_is_killed_in_a_join_and_a_count_too(tmp_path, monkeypa
     with pytest.raises(EncoderError, match=r"v\.mp4: cannot count its frames: ffmpeg took no"):
         count_frames(tmp_path / "v.mp4")
     with pytest.raises(EncoderError, match=r"cannot join into .*j\.mp4: ffmpeg took no input"):
-        ffmpeg.join([tmp_path / "v.mp4"], tmp_path / "j.mp4", tmp_path / "list.txt")
+        ffmpeg.join([tmp_path / "v.mp4"], tmp_path / "j.mp4", tmp_path / "list.txt", 30.0)
 
 
 def test_an_encoder_writes_past_descriptor_1023(tmp_path):

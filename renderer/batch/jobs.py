@@ -8,6 +8,7 @@ function of (scene, k), so any split of the frames gives the same pixels as a fu
 
 from __future__ import annotations
 
+import itertools
 import os
 import platform
 import signal
@@ -33,6 +34,7 @@ from renderer.output.formats import (
     format_of,
     manifest_path,
 )
+from renderer.output.segments import SegmentStore, store_of
 from renderer.output.sinks import MIN_SEGMENT
 from renderer.scene.load import load_scene_text, read_scene_file
 from renderer.scene.model import Scene
@@ -141,6 +143,7 @@ class Job:
     resume: bool = False
     label: str = ""
     thumbnail: tuple[int, int] | None = None  # (frame, width): a small still for a contact sheet
+    segments: str | None = None  # where an MP4's finished segments wait (default: store_of)
 
 
 @dataclass
@@ -148,7 +151,8 @@ class Result:
     label: str
     output: str
     status: str  # "ok", "skipped" (resumed: already complete) or "failed"
-    frames: int = 0
+    frames: int = 0  # drawn by this run
+    kept: int = 0  # frames of the output that an earlier run drew (a resume)
     wall_s: float = 0.0
     first_frame_s: float = 0.0
     error: str | None = None
@@ -222,23 +226,29 @@ def _render_claimed(
 
     o, kind = scene.output, format_of(output)
     expected = manifest.work(scene, frames, job.pass_name)
+    spans = segment_spans(frames, kind.segment(o.segment))
+    store = SegmentStore(Path(job.segments) if job.segments else store_of(output), expected)
+    kept: dict[int, Path] = {}  # an MP4's segments that an earlier run of this work finished
     todo: Sequence[int] = frames
     if job.resume and not kind.sequence:
         if manifest.is_complete_output(manifest_file, expected, output):
             todo = range(0)
+        elif kind.joinable:
+            kept = {n: p for n, span in enumerate(spans) if (p := store.kept(span)) is not None}
+            todo = [k for n, span in enumerate(spans) if n not in kept for k in span]
     if job.resume and kind.sequence:
         done = manifest.frames_done(output, expected, lambda k: files_of(output, [k])[0])
         todo = [k for k in frames if k not in done]
 
     result = Result(job.label, str(output), "skipped", host=f"{platform.node()}:{os.getpid()}")
-    if not todo and job.thumbnail is None:
+    if not todo and not kept and job.thumbnail is None:
         result.wall_s = time.perf_counter() - started
         return result
     ctx = context_for(job.device)
     renderer = None
     try:
         renderer = Renderer(ctx, scene, job.pass_name)
-        if todo:
+        if todo or kept:
             record = manifest.new_manifest(
                 scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
             )
@@ -250,20 +260,29 @@ def _render_claimed(
             record["used"] = renderer.used  # where the GL could not do what the scene asks
             if kind.joinable:  # parts join bit-exactly only on these bounds
                 record["segment_frames"] = o.segment
-            starts = unit_bounds(frames, kind.segment(o.segment))[:-1]
-            sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts)
+            starts = [span[0] for span in spans]
+            if kind.joinable:
+                sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts, kept,
+                                 lambda n, finished: store.keep(spans[n], finished))  # fmt: skip
+            else:
+                sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts)
             if kind.sequence:  # PNGs land one by one: say what they belong to from the start
                 manifest.write(manifest_file, record)
             stats = render_to_sink(scene, renderer, todo, sink, on_frame, started)
             content = stats.files[0][0] if stats.files else None
             try:
-                final = manifest.finish(record, output, stats.wall_s, stats.first_frame_s, content)
+                final = manifest.finish(
+                    record, output, stats.wall_s, stats.first_frame_s, content, stats.frames
+                )
                 manifest_temp = manifest.write_temporary(manifest_file, final)
             except BaseException:
                 discard(*(temp for temp, _ in stats.files))
                 raise
             commit([*stats.files, (manifest_temp, manifest_file)])
+            if kind.joinable:
+                store.drop(spans)  # in the output now
             result.status, result.frames = "ok", stats.frames
+            result.kept = len(frames) - stats.frames
             result.first_frame_s = stats.first_frame_s
         if job.thumbnail is not None:
             result.thumbnail = _thumbnail(scene, renderer, *job.thumbnail)
@@ -272,6 +291,12 @@ def _render_claimed(
     finally:
         del renderer
         ctx.gc()
+
+
+def segment_spans(frames: range, align: int) -> list[range]:
+    """The frames of each independently encoded unit of `frames` (an MP4's segments)."""
+    bounds = unit_bounds(frames, align)
+    return [range(a, b) for a, b in itertools.pairwise(bounds)]
 
 
 def _thumbnail(scene: Scene, renderer: Renderer, frame: int, width: int) -> np.ndarray:

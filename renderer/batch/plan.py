@@ -30,6 +30,7 @@ from renderer.output.formats import (
     manifest_path,
     resolve_output,
 )
+from renderer.output.segments import store_of
 from renderer.scene.model import Scene
 
 if typing.TYPE_CHECKING:  # executors and the join: imported where a chunked render runs
@@ -55,7 +56,7 @@ class ChunkPlan:
 
     @property
     def parts_dir(self) -> Path:
-        return self.output.with_name(f".{self.output.name}.parts")
+        return store_of(self.output)
 
     def units(self, count: int) -> list[Job]:
         """`count` contiguous chunks of whole units (fewer if there are fewer units), in frame
@@ -63,7 +64,8 @@ class ChunkPlan:
         spans = split(self.frames, count, self.align)
         return [
             Job(self.job.scene, self._part(span), (span[0], span[-1]), None, self.job.pass_name,
-                self.job.device, self.job.resume, f"chunk {n}/{len(spans)}")
+                self.job.device, self.job.resume, f"chunk {n}/{len(spans)}",
+                segments=str(self.parts_dir))
             for n, span in enumerate(spans, start=1)
         ]  # fmt: skip
 
@@ -85,12 +87,13 @@ class ChunkPlan:
         if self.kind.joinable:
             from renderer.output.concat import join_parts
 
-            join_parts([Path(u.output) for u in units], self.output, False, self.frames, wall_s)
+            run = None if wall_s is None else (wall_s, sum(r.frames for r in results))
+            join_parts([Path(u.output) for u in units], self.output, False, self.frames, run)
             shutil.rmtree(self.parts_dir, ignore_errors=True)
         else:
-            self._merge_manifests(units, wall_s)
+            self._merge_manifests(units, wall_s, sum(r.frames for r in results))
 
-    def _merge_manifests(self, units: list[Job], wall_s: float | None) -> None:
+    def _merge_manifests(self, units: list[Job], wall_s: float | None, drawn: int) -> None:
         """Chunks of a sequence each wrote PATTERN.A-B.json; leave one manifest for the whole."""
         spans = [typing.cast(tuple[int, int], u.frame_range) for u in units]  # chunks: all set
         files = [manifest_path(self.output, range(a, b + 1), self.total) for a, b in spans]
@@ -98,7 +101,7 @@ class ChunkPlan:
         if len(records) < len(files):
             return
         target = self.record_file
-        manifest.write(target, manifest.merge(records, self.output, wall_s=wall_s))
+        manifest.write(target, manifest.merge(records, self.output, None, wall_s, drawn))
         for f in files:
             if f != target:
                 f.unlink(missing_ok=True)

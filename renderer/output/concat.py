@@ -165,11 +165,11 @@ def join_parts(
     output: Path,
     excerpt: bool = False,
     span: range | None = None,
-    wall_s: float | None = None,
+    run: tuple[float, int] | None = None,
 ) -> dict[str, Any]:
     """`concat` for a caller that has claimed `output` already; `span`: the frames the join must
-    hold (default: the clip's), `wall_s`: the time the parts took together, where one run made
-    them."""
+    hold (default: the clip's); `run`: the time the parts took together and the frames they drew,
+    where one run made them."""
     record_file = manifest_path(output)
     manifests = check_parts(parts)
     if not excerpt:
@@ -186,14 +186,14 @@ def join_parts(
     temp = temporary_beside(output)
     listing = temporary_beside(output, suffix=".txt")
     try:
-        ffmpeg.join(parts, temp, listing)
+        ffmpeg.join(parts, temp, listing, _fps(parts[0], manifests[0]))
         joined = count_frames(temp)
         if joined != sum(counts):
             raise EncoderError(
                 f"{output}: the join has {joined} frames, the parts {sum(counts)} "
                 f"({', '.join(f'{p}: {c}' for p, c in zip(parts, counts, strict=True))})"
             )
-        record = _joined_manifest(parts, manifests, output, counts, temp, wall_s)
+        record = _joined_manifest(parts, manifests, output, counts, temp, run)
         record_temp = manifest.write_temporary(record_file, record)
     except BaseException:
         discard(temp)
@@ -202,6 +202,15 @@ def join_parts(
         discard(listing)
     commit([(temp, output), (record_temp, record_file)])
     return record
+
+
+def _fps(part: Path, record: dict[str, Any] | None) -> float:
+    """The parts' frame rate: as their scene says, else as the first part's stream says."""
+    try:
+        return float(record["scene"]["output"]["fps"])  # type: ignore[index]
+    except (TypeError, KeyError, ValueError):
+        rate = ffmpeg.frame_rate(part).split(" ", 1)[0]
+        return float(rate[:-1]) * 1000 if rate.endswith("k") else float(rate)
 
 
 def _say_what_is_replaced(
@@ -232,11 +241,11 @@ def _joined_manifest(
     output: Path,
     counts: list[int],
     content: Path,
-    wall_s: float | None,
+    run: tuple[float, int] | None,
 ) -> dict[str, Any]:
     known = [m for m in manifests if m is not None]
     if len(known) == len(manifests):
-        record = manifest.merge(known, output, content, wall_s)
+        record = manifest.merge(known, output, content, *(run or (None, None)))
     else:  # an excerpt of parts from elsewhere: what is known is what the file holds
         total = sum(counts)
         record = {"output": str(output), "done": True, "complete": False, "excerpt": True}

@@ -37,7 +37,8 @@ class Format:
     joinable: bool  # parts join losslessly into one file (stream copy, fixed segments)
     splittable: bool  # may be rendered in parts: shards, chunks in several processes
     encoder: str
-    open: Callable[..., FrameSink]  # (path, width, height, fps, crf, preset, segment starts)
+    # (path, width, height, fps, crf, preset, segment starts; an MP4's kept= and keep=: sinks.py)
+    open: Callable[..., FrameSink]
     even_sizes: bool = False  # its encoder takes even widths and heights only
 
     def segment(self, segment_frames: int) -> int:
@@ -48,7 +49,9 @@ class Format:
 MP4 = Format(
     "mp4", ".mp4", sequence=False, joinable=True, splittable=True, encoder="libx264",
     even_sizes=True,  # H.264 in yuv420p: chroma is sampled in 2x2 blocks
-    open=lambda path, w, h, fps, crf, preset, starts: Mp4Sink(path, w, h, fps, crf, preset, starts),
+    open=lambda path, w, h, fps, crf, preset, starts, kept=None, keep=None: Mp4Sink(
+        path, w, h, fps, crf, preset, starts, kept, keep
+    ),
 )  # fmt: skip
 GIF_PALETTE = "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer"
 GIF = Format(

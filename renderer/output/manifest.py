@@ -160,11 +160,15 @@ def describe_content(content: Path) -> Record:
 
 
 def merge(
-    parts: list[Record], output: Path, content: Path | None = None, wall_s: float | None = None
+    parts: list[Record],
+    output: Path,
+    content: Path | None = None,
+    wall_s: float | None = None,
+    drawn: int | None = None,
 ) -> Record:
     """One manifest for consecutive parts of the same work (a join, or a chunked render);
-    `wall_s`: the time the whole took, where one run made it (the parts may have run side by
-    side, so their sum is not it)."""
+    `wall_s` and `drawn`: the time the whole took and the frames it drew, where one run made it
+    (its parts may have run side by side, or been finished by an earlier run)."""
     head, tail = parts[0], parts[-1]
     frames = {
         "first": head["frames"]["first"],
@@ -176,8 +180,9 @@ def merge(
     record: Record = dict(head, output=str(output), done=done, complete=whole, excerpt=not whole)
     record["frames"] = frames
     record["finished"] = tail.get("finished")
-    drawn = [p.get("drawn") for p in parts]
-    record["drawn"] = sum(d for d in drawn if isinstance(d, int))
+    if drawn is None:
+        drawn = sum(d for p in parts if isinstance(d := p.get("drawn"), int))
+    record["drawn"] = drawn
     starts = [p["started_ns"] for p in parts if isinstance(p.get("started_ns"), int)]
     record["started_ns"] = min(starts) if len(starts) == len(parts) else None
     record["runs_ns"] = sorted({r for p in parts for r in runs_began(p)})  # each part's own

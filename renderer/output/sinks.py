@@ -241,16 +241,27 @@ def h264_args(crf: int, preset: str) -> list[str]:
     ]  # fmt: skip
 
 
+KeepSegment = typing.Callable[[int, Path], object]  # (segment number, its finished file)
+
+
 class Mp4Sink(FrameSink):
     """H.264 in segments, the n-th starting at frame `starts[n]`, joined with the moov atom first
-    (+faststart) so it plays while downloading. Frames must come in index order."""
+    (+faststart) so it plays while downloading. Frames must come in index order.
+
+    `kept`: segments already finished (by number: their frames are not written again). `keep`:
+    where a render stops part-way (`abort`), each segment that had all its frames is finished and
+    handed to it (its number and file) to keep for a resume."""
 
     def __init__(self, path: Path, width: int, height: int, fps: float, crf: int, preset: str,
-                 starts: list[int] | tuple[int, ...] = (0,)):  # fmt: skip
+                 starts: list[int] | tuple[int, ...] = (0,), kept: dict[int, Path] | None = None,
+                 keep: KeepSegment | None = None):  # fmt: skip
         self.path, self.starts = path, list(starts)
         self.settings = (width, height, fps, h264_args(crf, preset))
         self.folder = temporary_beside(path, suffix=".d", folder=True)
         self.encoders: dict[int, _Encoder] = {}  # by segment number, in order
+        self.kept = dict(kept or {})
+        self.keep = keep
+        self.ended: set[int] = set()  # segments whose encoder has all its frames
         self.temp: Path | None = None
 
     def segment_path(self, number: int) -> Path:
@@ -259,8 +270,9 @@ class Mp4Sink(FrameSink):
     def write(self, index: int, frame: np.ndarray) -> None:
         number = max(0, bisect.bisect_right(self.starts, index) - 1)
         if number not in self.encoders:
-            for earlier in self.encoders.values():
-                earlier.end_input()  # it finishes while the next segment encodes
+            for earlier, encoder in self.encoders.items():
+                encoder.end_input()  # it finishes while the next segment encodes
+                self.ended.add(earlier)
             width, height, fps, args = self.settings
             self.encoders[number] = _Encoder(
                 self.segment_path(number), self.path, width, height, fps, args, "mp4"
@@ -271,11 +283,16 @@ class Mp4Sink(FrameSink):
         try:
             for encoder in self.encoders.values():
                 encoder.wait()
-            if not self.encoders:
-                raise EncoderError(f"{self.path}: no frames to encode")
+            segments = {**{n: self.segment_path(n) for n in self.encoders}, **self.kept}
+            missing = [n for n in range(len(self.starts)) if n not in segments]
+            if missing:
+                start = self.starts[missing[0]]
+                raise EncoderError(f"{self.path}: no frames to encode from frame {start}")
             self.temp = temporary_beside(self.path)
-            segments = [self.segment_path(n) for n in self.encoders]
-            ffmpeg.join(segments, self.temp, self.folder / "segments.txt")
+            listing = self.folder / "segments.txt"
+            ffmpeg.join(
+                [segments[n] for n in sorted(segments)], self.temp, listing, self.settings[2]
+            )
         except BaseException:
             self.abort()
             raise
@@ -283,8 +300,20 @@ class Mp4Sink(FrameSink):
         return [(self.temp, self.path)]
 
     def abort(self) -> None:
-        for encoder in self.encoders.values():
-            encoder.kill()
+        for number, encoder in self.encoders.items():
+            if number not in self.ended or not self.keep:
+                encoder.kill()  # the segment being drawn is lost
+        if self.keep is not None:
+            self._keep_ended(self.keep)
         shutil.rmtree(self.folder, ignore_errors=True)
         if self.temp is not None:
             self.temp.unlink(missing_ok=True)
+
+    def _keep_ended(self, keep: KeepSegment) -> None:
+        """The segments before the one being drawn: finished and kept, where they can be."""
+        for number in sorted(self.ended):
+            try:
+                self.encoders[number].wait()
+                keep(number, self.segment_path(number))
+            except Exception:
+                self.encoders[number].kill()
