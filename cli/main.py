@@ -167,7 +167,9 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
         from cli.progress import Progress
         from renderer.batch.jobs import execute, select_frames
 
-        frames = select_frames(scene.output.frames, span, part, kind.segment(scene.output.segment))
+        frames = select_frames(
+            scene.output.frames, span, part, kind.segment(scene.output.segment_frames)
+        )
         progress = Progress(len(frames), quiet or as_json)
         try:
             summary = batch.summary(execute(job, progress, started, scene))

@@ -47,6 +47,36 @@ def test_shards_are_contiguous_cover_every_frame_once_and_are_balanced(total, n)
     assert max(map(len, chunks)) - min(map(len, chunks)) <= 1
 
 
+@pytest.mark.parametrize(
+    "total,n", [(90, 3), (90, 4), (20, 2), (300, 4), (24, 8), (25, 8), (31, 8), (479, 8), (600, 8)]
+)
+def test_mp4_shards_work_for_any_ci_matrix_up_to_8_and_are_as_even_as_segments_allow(total, n):
+    """The segment follows the clip's length, never the split: 3 shards of 90 frames, 2 of 20
+    and 4 of 90 were refused ("only 2 segments of 60 frames"), 300 in 4 was 60/60/60/120."""
+    from renderer.scene.model import Output
+
+    align = Output(frames=total).segment_frames
+    shards = [select_frames(total, None, (i, n), align) for i in range(1, n + 1)]
+    assert [k for s in shards for k in s] == list(range(total))
+    assert max(map(len, shards)) - min(map(len, shards)) <= align + 2  # (+ a short last one)
+    assert all(s.start % align == 0 for s in shards)  # on the clip's own segment bounds
+    if total == 300:
+        assert [len(s) for s in shards] == [74, 74, 74, 78]
+
+
+def test_a_split_the_segments_cannot_make_names_the_segment_that_would(tmp_path):
+    common = [DEFAULT_SCENE, *SMALL, "-o", tmp_path / "v.mp4"]
+    result = cappa("render", *common, "--frames", 300, "--shard", "10/10")
+    assert result.returncode == 2 and len(result.stderr.splitlines()) == 1, result.stderr
+    assert "300 frames make only 9 MP4 segments of 37 frames" in result.stderr
+    assert "output.segment=30 would allow 10 shards" in result.stderr
+    fits = cappa("render", *common, "--frames", 300, "output.segment=30", "--shard", "10/10")
+    assert fits.returncode == 0, fits.stderr
+    short = cappa("render", *common, "--frames", 10, "--shard", "4/4")
+    assert "no segment of 3 frames or more allows 4 shards" in short.stderr, short.stderr
+    assert not (tmp_path / "v.part4of4.mp4").exists()
+
+
 def test_a_shard_splits_the_frame_range_when_one_is_given():
     assert list(select_frames(10, (2, 8), (2, 2))) == [5, 6, 7, 8]
 

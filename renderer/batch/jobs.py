@@ -100,8 +100,18 @@ def select_frames(
             raise SceneError(f"--shard {i}/{n}: needs 1 <= i <= n")
         units = len(unit_bounds(frames, align)) - 1
         if n > units:
-            what = f"{units} frames" if align == 1 else f"{units} segments of {align} frames"
-            raise SceneError(f"--shard {i}/{n}: only {what} to split into {n} shards")
+            if align == 1:
+                raise SceneError(f"--shard {i}/{n}: only {units} frames to split into {n} shards")
+            fits = segment_for(frames, n)
+            allow = (
+                f"output.segment={fits} would allow {n}"
+                if fits
+                else f"no segment of {MIN_SEGMENT} frames or more allows {n}"
+            )
+            raise SceneError(
+                f"--shard {i}/{n}: {len(frames)} frames make only {units} MP4 segments of {align} "
+                f"frames (output.segment), and shards are whole segments; {allow} shards"
+            )
         frames = split(frames, n, align)[i - 1]
     return frames
 
@@ -119,6 +129,14 @@ def unit_bounds(frames: range, align: int) -> list[int]:
         while inner and stop - inner[-1] < MIN_SEGMENT:
             inner.pop()
     return [start, *inner, stop]
+
+
+def segment_for(frames: range, count: int) -> int | None:
+    """The longest MP4 segment that splits `frames` into `count` shards, if any does."""
+    for align in range(len(frames) // count, MIN_SEGMENT - 1, -1):
+        if len(unit_bounds(frames, align)) - 1 >= count:
+            return align
+    return None
 
 
 def split(frames: range, count: int, align: int = 1) -> list[range]:
@@ -201,7 +219,7 @@ def execute(
     kind = format_of(output)
     if job.shard is not None and not kind.splittable:
         raise SceneError(f"-o {output}: a {kind.name.upper()} cannot be split into shards")
-    frames = select_frames(o.frames, job.frame_range, job.shard, kind.segment(o.segment))
+    frames = select_frames(o.frames, job.frame_range, job.shard, kind.segment(o.segment_frames))
     manifest_file = manifest_path(output, frames, o.frames)
     check_not_inputs(output, manifest_file, [job.scene.source, *manifest.input_files(scene)])
     # A sequence is claimed by its manifest (shards of one pattern run side by side), a file
@@ -226,7 +244,7 @@ def _render_claimed(
 
     o, kind = scene.output, format_of(output)
     expected = manifest.work(scene, frames, job.pass_name)
-    spans = segment_spans(frames, kind.segment(o.segment))
+    spans = segment_spans(frames, kind.segment(o.segment_frames))
     store = SegmentStore(Path(job.segments) if job.segments else store_of(output), expected)
     kept: dict[int, Path] = {}  # an MP4's segments that an earlier run of this work finished
     todo: Sequence[int] = frames
@@ -259,7 +277,7 @@ def _render_claimed(
                 record["runs_ns"] = sorted({*earlier, *record["runs_ns"]})
             record["used"] = renderer.used  # where the GL could not do what the scene asks
             if kind.joinable:  # parts join bit-exactly only on these bounds
-                record["segment_frames"] = o.segment
+                record["segment_frames"] = o.segment_frames
             starts = [span[0] for span in spans]
             if kind.joinable:
                 sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts, kept,

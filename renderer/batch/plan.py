@@ -114,7 +114,7 @@ def plan_render(scene: Scene, job: Job) -> ChunkPlan:
     kind = format_of(output)
     if not kind.splittable:
         raise SceneError(f"-o {output}: a {kind.name.upper()} cannot be split into chunks")
-    total, align = scene.output.frames, kind.segment(scene.output.segment)
+    total, align = scene.output.frames, kind.segment(scene.output.segment_frames)
     frames = select_frames(total, job.frame_range, job.shard, align)
     plan = ChunkPlan(
         job, output, kind, frames, total, align, manifest.work(scene, frames, job.pass_name)
@@ -188,7 +188,7 @@ def auto_jobs(
     """
     cores = cores if cores is not None else os.cpu_count() or 1
     kind = format_of(resolve_output(Path(job.output)))
-    align = kind.segment(scene.output.segment)
+    align = kind.segment(scene.output.segment_frames)
     frames = select_frames(scene.output.frames, job.frame_range, job.shard, align)
     if executor != "local" or cores < 2 or not kind.splittable:
         return 1, None

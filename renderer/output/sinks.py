@@ -31,9 +31,10 @@ from PIL import Image
 from renderer.errors import EncoderError, SceneError
 from renderer.output import ffmpeg
 from renderer.output.commit import commit, temporary_beside, writing
+from renderer.scene.model import MIN_SEGMENT_FRAMES
 
 PNG_COMPRESSION = 1  # ~3× faster than Pillow's default 6 for ~20% larger files (benchmarks/)
-MIN_SEGMENT = 3  # frames: x264's largest B-frame delay (b-pyramid) + 1
+MIN_SEGMENT = MIN_SEGMENT_FRAMES  # frames: x264's largest B-frame delay (b-pyramid) + 1
 X264_THREADS = 4  # fixed, so every machine makes the same bytes (x264 is deterministic per count)
 _PADDING = re.compile(r"#+")
 Pairs = list[tuple[Path, Path]]

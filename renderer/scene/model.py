@@ -76,6 +76,17 @@ def _ordered(value: tuple[float, float]) -> tuple[float, float]:
     return value
 
 
+AUTO_SEGMENTS = 8  # output.segment=0: at least this many segments, where they are 3 frames or more
+AUTO_SEGMENT_MAX = 60  # frames, the most an auto segment has
+MIN_SEGMENT_FRAMES = 3  # x264's largest B-frame delay (b-pyramid) + 1
+
+
+def _segment(frames: int) -> int:
+    if 0 < frames < MIN_SEGMENT_FRAMES:
+        raise ValueError(f"a segment is at least {MIN_SEGMENT_FRAMES} frames (0: automatic)")
+    return frames
+
+
 def _printable(text: str) -> str:
     bad = next((c for c in text if ord(c) < 32 or 127 <= ord(c) < 160), None)
     if bad is not None:
@@ -186,11 +197,22 @@ class Output:
     """H.264 constant rate factor: lower is better and bigger."""
     preset: Preset = "veryfast"
     """x264 speed preset."""
-    # MP4: frames per independently encoded segment (closed GOP; a split falls on their bounds);
+    # MP4: frames per independently encoded segment (closed GOP; a split falls on their bounds),
+    # 3 or more; 0 (automatic): frames // 8, from 3 to 60 (segment_frames).
     # 60 costs +28% in size against one continuous encode of the default clip, 120 +6%
     # (benchmarks/README.md)
-    segment: Annotated[int, Bounds(ge=3, le=MAX_FRAMES)] = 60
-    """MP4: frames per independently encoded segment (closed GOP; splits fall on its bounds)."""
+    segment: Annotated[int, Bounds(ge=0, le=MAX_FRAMES), Check(_segment)] = 0
+    """MP4: frames per independently encoded segment (splits fall on its bounds); 0: by the clip."""
+
+    @property
+    def segment_frames(self) -> int:
+        """Frames per MP4 segment. Automatic (0) follows the clip's length, never how it is
+        split (so any split gives the same bytes): frames // 8, so that a CI matrix of up to 8
+        shards works on any clip of 24 frames or more, as evenly as 8 allows, and none shorter
+        than a long clip needs (60 frames from 480 on: a key frame every 2 s at 30 fps)."""
+        if self.segment:
+            return self.segment
+        return min(AUTO_SEGMENT_MAX, max(MIN_SEGMENT_FRAMES, self.frames // AUTO_SEGMENTS))
 
     def __post_init__(self) -> None:
         if self.width * self.height > MAX_PIXELS:
