@@ -147,7 +147,8 @@ def batch_options(func):
     options = [
         click.option("--jobs", type=Jobs(), default="auto", show_default=True, metavar="N|auto",
                      help="Local worker processes, each with its own EGL context; auto: render "
-                          "picks by the machine (2 on a 2-core CPU), variants runs 1."),
+                          "splits only where a measurement shows it faster (1 on a 2-core CPU), "
+                          "variants runs 1."),
         click.option("--executor", type=click.Choice(["local", "dask"]), default="local",
                      show_default=True, help="Where the work runs."),
         click.option("--scheduler", metavar="ADDRESS",

@@ -606,7 +606,8 @@ def test_auto_jobs_splits_only_long_splittable_renders_on_a_cpu(monkeypatch, ren
 
     def auto(frames: int, output="v.mp4", executor="local", segment=32):
         scene = tiny(f"output.frames={frames}", f"output.segment={segment}")
-        return auto_jobs(scene, Job(SceneSource("", "test"), output), executor)
+        job = Job(SceneSource("", "test"), output)
+        return auto_jobs(scene, job, executor, None, None, FASTER)
 
     processes, threads = auto(300)
     if on_cpu:
@@ -805,6 +806,24 @@ def test_a_failed_chunk_is_the_renders_failure_and_nothing_is_joined(tmp_path):
     assert error.value.exit_code == 1 and not (tmp_path / "v.mp4").exists()
 
 
+FASTER = {cores: (1.2, 1.3) for cores in range(1, 17)}  # as if splits had measured faster
+
+
+@pytest.mark.parametrize("cores", [2, 3, 8, 64])
+def test_auto_jobs_splits_only_where_a_measurement_shows_it_faster(cores):
+    """On 2 cores, two processes measured 0.85-1.0x one at 720p: auto renders in one; and no
+    measurement for a core count is no reason to split either."""
+    source = SceneSource.from_path(DEFAULT_SCENE, ["output.frames=300"])
+    job = Job(source, "v.mp4")
+    assert auto_jobs(source.load(), job, "local", cores, lambda: "llvmpipe (LLVM 19)") == (1, None)
+    slower = {cores: (0.85, 1.0)}
+    assert auto_jobs(source.load(), job, "local", cores, lambda: "llvmpipe", slower) == (1, None)
+    mixed = {cores: (0.95, 1.3)}  # faster in some runs only: not shown faster
+    assert auto_jobs(source.load(), job, "local", cores, lambda: "llvmpipe", mixed) == (1, None)
+    faster = {cores: (1.2, 1.3)}
+    assert auto_jobs(source.load(), job, "local", cores, lambda: "llvmpipe", faster)[0] > 1
+
+
 @pytest.mark.parametrize(
     "renderer,cores,frames,output,expected",
     [
@@ -813,12 +832,13 @@ def test_a_failed_chunk_is_the_renders_failure_and_nothing_is_joined(tmp_path):
         ("llvmpipe (LLVM 15.0.6, 256 bits)", 1, 300, "v.mp4", (1, None)),  # one core
         ("llvmpipe (LLVM 15.0.6, 256 bits)", 2, 59, "v.mp4", (1, None)),  # too short
         ("llvmpipe (LLVM 15.0.6, 256 bits)", 2, 300, "v.gif", (1, None)),  # no lossless join
-        ("llvmpipe (LLVM 15.0.6, 256 bits)", 4, 90, "v.mp4", (2, 2)),  # 2 segments: 2 chunks
+        ("llvmpipe (LLVM 15.0.6, 256 bits)", 4, 90, "v.mp4", (3, 1)),  # 30 frames each at most
         ("llvmpipe (LLVM 15.0.6, 256 bits)", 4, 120, "f_###.png", (4, 1)),  # 30 frames each
         ("NVIDIA H100 80GB HBM3/PCIe/SSE2", 16, 300, "v.mp4", (1, None)),  # a GPU
     ],
 )
 def test_auto_jobs_by_renderer_cores_and_clip(renderer, cores, frames, output, expected):
+    """Where a measurement had shown a split faster (FASTER), what auto would choose."""
     source = SceneSource.from_path(DEFAULT_SCENE, [f"output.frames={frames}"])
     job = Job(source, output)
     asked = []
@@ -827,7 +847,7 @@ def test_auto_jobs_by_renderer_cores_and_clip(renderer, cores, frames, output, e
         asked.append(True)
         return renderer
 
-    assert auto_jobs(source.load(), job, "local", cores, gl_renderer) == expected
-    assert auto_jobs(source.load(), job, "dask", cores, gl_renderer) == (1, None)
+    assert auto_jobs(source.load(), job, "local", cores, gl_renderer, FASTER) == expected
+    assert auto_jobs(source.load(), job, "dask", cores, gl_renderer, FASTER) == (1, None)
     # the GL (a context to make) is asked only when nothing else has decided
     assert bool(asked) == (cores >= 2 and frames >= 60 and output != "v.gif")

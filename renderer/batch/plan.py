@@ -171,26 +171,36 @@ def run_chunks(
     return units, results
 
 
+# What splitting a render into single-threaded processes gave on llvmpipe, measured end to end
+# against one process (benchmarks/README.md), by core count: the least and the most of the runs.
+# `--jobs auto` splits only where even the least was faster; with no measurement, it does not.
+MEASURED_SPLIT_SPEEDUP = {2: (0.85, 1.0)}  # 2 cores, 150 and 300 frames at 1280x720
+MIN_SPEEDUP = 1.05  # below this a split is not worth its start-up, join and memory
+
+
 def auto_jobs(
     scene: Scene,
     job: Job,
     executor: str,
     cores: int | None = None,
     gl_renderer: Callable[[], str] | None = None,
+    measured: dict[int, tuple[float, float]] | None = None,
 ) -> tuple[int, int | None]:
     """(processes, llvmpipe threads each) for `--jobs auto`. `cores`: default os.cpu_count();
-    `gl_renderer`: the GL's renderer string, asked only when it decides (it makes a context).
+    `gl_renderer`: the GL's renderer string, asked only when it decides (it makes a context);
+    `measured`: MEASURED_SPLIT_SPEEDUP.
 
     On a CPU, llvmpipe runs each frame's vertex work on one thread and only its rasterization on
-    all, so one process leaves cores idle: two single-threaded processes on 2 cores render about
-    1.2× as fast (benchmarks/README.md). A GPU, a GIF (no lossless join) or a short clip (each
-    process costs about a second to start) renders in this process.
+    all, so several single-threaded processes can beat one, where a measurement on as many cores
+    says so (on 2 cores it no longer does: 0.85-1.0x). A GPU, a GIF (no lossless join) or a short
+    clip (each process costs about a second to start) renders in this process.
     """
     cores = cores if cores is not None else os.cpu_count() or 1
+    least, _ = (MEASURED_SPLIT_SPEEDUP if measured is None else measured).get(cores, (0.0, 0.0))
     kind = format_of(resolve_output(Path(job.output)))
     align = kind.segment(scene.output.segment_frames)
     frames = select_frames(scene.output.frames, job.frame_range, job.shard, align)
-    if executor != "local" or cores < 2 or not kind.splittable:
+    if executor != "local" or cores < 2 or not kind.splittable or least < MIN_SPEEDUP:
         return 1, None
     if len(frames) < 2 * MIN_FRAMES_PER_PROCESS:
         return 1, None
