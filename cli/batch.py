@@ -14,6 +14,7 @@ import click
 
 from cli.options import (
     OUTPUT_PATH,
+    OUTPUTS_PATH,
     batch_options,
     device_option,
     pass_option,
@@ -149,7 +150,7 @@ def _detail(result: Result) -> str:
     "--output",
     "template",
     required=True,
-    type=OUTPUT_PATH,
+    type=OUTPUTS_PATH,
     help="Output per variant, e.g. 'out/sweep/seed{seed}-n{balloons.count}.mp4'.",
 )
 @click.option("--list", "list_only", is_flag=True, help="Print the variants; render nothing.")

@@ -19,6 +19,7 @@ from cli import batch
 from cli.options import (
     OUT_DIR,
     OUTPUT_PATH,
+    OUTPUTS_PATH,
     batch_options,
     device_option,
     load,
@@ -100,7 +101,7 @@ def main():
 @click.option(
     "-o",
     "--output",
-    type=OUTPUT_PATH,
+    type=OUTPUTS_PATH,
     help=", ".join(
         f"frames/f_####{f.suffix}" if f.sequence else f"out{f.suffix}" for f in FORMATS.values()
     )
@@ -207,7 +208,7 @@ def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output,
 @click.option(
     "-o",
     "--output",
-    type=OUTPUT_PATH,
+    type=OUTPUTS_PATH,
     help="Check it for this output too, as render would; default out/<scene name>.mp4",
 )
 def validate(scene_path, overrides, seed, size, fps, frames, output):

@@ -162,7 +162,12 @@ def batch_options(func):
 
 
 class OutputPath(click.Path):
-    """A path to write: an empty one is refused (it would quietly mean the default)."""
+    """A path to write: an empty one is refused (it would quietly mean the default); with
+    `sequences`, one that ends in '/' is a PNG sequence's folder."""
+
+    def __init__(self, sequences: bool = False):
+        super().__init__()
+        self.sequences = sequences
 
     def convert(self, value, param, ctx):
         if isinstance(value, str) and not value.strip():
@@ -178,7 +183,12 @@ class OutputPath(click.Path):
                 param,
                 ctx,
             )
+        if self.sequences and isinstance(value, str) and value.endswith("/"):
+            # a folder, whatever its name looks like (out/v1.5/): pathlib would drop the '/' and
+            # read '.5' as a file type
+            value = str(Path(value) / "frame_####.png")
         return super().convert(value, param, ctx)
 
 
-OUTPUT_PATH = OutputPath()
+OUTPUT_PATH = OutputPath()  # a file
+OUTPUTS_PATH = OutputPath(sequences=True)  # a file, or a PNG sequence's pattern or folder

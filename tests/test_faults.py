@@ -371,3 +371,69 @@ def test_a_truncated_part_is_named_by_concat(tmp_path):
     assert joined.returncode in (1, 2) and "v.part2of2.mp4" in joined.stderr, joined.stderr
     assert len(joined.stderr.strip().splitlines()) == 1 and "Traceback" not in joined.stderr
     assert not (tmp_path / "j.mp4").exists() and leftovers(tmp_path) == []
+
+
+@pytest.mark.parametrize(
+    "case", ["manifest", "shard manifest", "frame", "parts folder", "concat manifest"]
+)
+def test_a_path_in_the_way_of_what_a_render_writes_is_refused_before_it_renders(tmp_path, case):
+    """A manifest path that was a folder was found after the render, exit 1, naming a temporary
+    file: every file a render will write (its manifest, a sequence's frames) and the folder its
+    parts wait in are looked at first."""
+    render = ["render", DEFAULT_SCENE, *SMALL, "--frames", 4]
+    in_the_way, command = {
+        "manifest": ("v.mp4.json", [*render, "-o", tmp_path / "v.mp4"]),
+        "shard manifest": ("f_#.png.2-3.json", [*render, "--shard", "2/2", "-o",
+                                                tmp_path / "f_#.png"]),
+        "frame": ("f_#.png/", [*render, "-o", tmp_path / "f_#.png"]),
+        "parts folder": (".v.mp4.parts", [*render, "--jobs", 2, "output.segment=3",
+                                          "-o", tmp_path / "v.mp4"]),
+        "concat manifest": ("j.mp4.json", ["concat", tmp_path / "v.mp4", "-o", tmp_path / "j.mp4"]),
+    }[case]  # fmt: skip
+    if case == "frame":
+        in_the_way = "f_2.png"
+        (tmp_path / in_the_way).mkdir()
+    elif case == "parts folder":
+        (tmp_path / in_the_way).write_text("a file")
+    else:
+        (tmp_path / in_the_way).mkdir()
+    if case == "concat manifest":
+        assert cappa(*render, "-o", tmp_path / "v.mp4").returncode == 0
+    before = sorted(p.name for p in tmp_path.iterdir())
+    done = cappa(*command)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and in_the_way in lines[0] and ".partial" not in lines[0], lines
+    assert "frame 1/" not in done.stderr  # refused before a frame was drawn
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_jobs_under_a_file_size_limit_say_what_they_could_not_make(tmp_path):
+    """`--jobs 2` under `ulimit -f` said only "File too large": the processes' shared counter
+    is a file (multiprocessing's, in shared memory), which the limit forbids."""
+    command = _command(["render", DEFAULT_SCENE, *SMALL, "--frames", 90, "--jobs", 2,
+                        "-o", tmp_path / "v.mp4"])  # fmt: skip
+    done = subprocess.run(command, capture_output=True, text=True, env=_env(),
+                          preexec_fn=_limit_file_size(2000), timeout=120)  # fmt: skip
+    errors = [line for line in done.stderr.splitlines() if line.startswith("cappa:")]
+    assert done.returncode == 1 and len(errors) == 1 and "Traceback" not in done.stderr
+    assert errors[0].startswith("cappa: error: --jobs 2: ") and "ulimit -f" in errors[0], errors
+    assert "/dev/shm" in errors[0] and "--jobs 1" in errors[0]
+    assert leftovers(tmp_path) == []
+
+
+def test_a_folder_named_with_a_dot_and_a_slash_is_a_png_sequences_folder(tmp_path):
+    """`-o out/v1.5/` was "an unknown output type '.5'", though the '/' says a folder."""
+    done = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 2, "-o", f"{tmp_path}/v1.5/")
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in (tmp_path / "v1.5").iterdir()) == [
+        "frame_####.png.json", "frame_0000.png", "frame_0001.png",
+    ]  # fmt: skip
+    listed = cappa("variants", DEFAULT_SCENE, "--matrix", "seed=1,2", "-o",
+                   f"{tmp_path}/s{{seed}}.v1/", "--list")  # fmt: skip
+    assert listed.returncode == 0 and "s2.v1/frame_####.png" in listed.stdout, listed.stderr
+    assert cappa("validate", DEFAULT_SCENE, "-o", f"{tmp_path}/x.5/").returncode == 0
+    without = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 2, "-o", f"{tmp_path}/w1.5")
+    assert without.returncode == 2 and "a folder, ending in '/'" in without.stderr
+    still = cappa("still", DEFAULT_SCENE, *SMALL, "-o", f"{tmp_path}/st.5/")  # a still is a file
+    assert still.returncode == 2 and len(still.stderr.splitlines()) == 1, still.stderr

@@ -11,13 +11,15 @@ import concurrent.futures as cf
 import multiprocessing
 import os
 import signal
+import tempfile
 import threading
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 from renderer.batch.dask_address import scheduler_address
 from renderer.batch.jobs import Job, Result, cancelled, failed, run_job, worker_init
-from renderer.errors import SceneError, raise_interrupted
+from renderer.errors import OutputError, SceneError, raise_interrupted
+from renderer.output.commit import cause
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -25,6 +27,7 @@ if TYPE_CHECKING:
 OnResult = Callable[[int, Result], None]
 OnFrames = Callable[[int], None]  # frames rendered so far, all jobs together
 DASK_HINT = "the Dask executor needs the extra: pip install 'cappa[dask]'"
+SHARED_MEMORY = "/dev/shm"  # where multiprocessing puts its shared values first
 STOP_GRACE_S = 10.0  # how long a stopped worker may take to abort its sink before it is killed
 
 
@@ -58,7 +61,14 @@ def run_local(
         return [r or cancelled(j) for r, j in zip(results, jobs, strict=True)]
 
     spawn = multiprocessing.get_context("spawn")
-    frames_done = spawn.Value("q", 0)
+    try:
+        frames_done = spawn.Value("q", 0)  # a file in shared memory, sized by ftruncate
+    except OSError as exc:
+        where = f"{SHARED_MEMORY} or {tempfile.gettempdir()}"
+        raise OutputError(
+            f"--jobs {workers}: cannot make the frame counter the render processes share (a file "
+            f"in {where}): {cause(exc)}; --jobs 1 renders in this process"
+        ) from None
     pool = cf.ProcessPoolExecutor(
         max_workers=min(workers, len(jobs)),
         mp_context=spawn,

@@ -28,6 +28,7 @@ from renderer.errors import CappaError, Interrupted, SceneError, raise_interrupt
 from renderer.output import manifest
 from renderer.output.commit import claim, commit, discard, remove_temporaries
 from renderer.output.formats import (
+    check_in_the_way,
     check_not_inputs,
     check_output,
     files_of,
@@ -225,6 +226,8 @@ def execute(
     # A sequence is claimed by its manifest (shards of one pattern run side by side), a file
     # by itself; either way the lock covers the files and the manifest.
     owned = files_of(output, frames) + [manifest_file]
+    store = [Path(job.segments) if job.segments else store_of(output)] if kind.joinable else []
+    check_in_the_way(output, owned if kind.sequence else [manifest_file], store)
     with claim(manifest_file if kind.sequence else output, stale=[p.name for p in owned]):
         return _render_claimed(job, scene, output, frames, manifest_file, on_frame, started)
 

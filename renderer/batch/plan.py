@@ -25,6 +25,7 @@ from renderer.output import manifest
 from renderer.output.commit import claim
 from renderer.output.formats import (
     Format,
+    check_in_the_way,
     check_not_inputs,
     format_of,
     manifest_path,
@@ -120,6 +121,7 @@ def plan_render(scene: Scene, job: Job) -> ChunkPlan:
         job, output, kind, frames, total, align, manifest.work(scene, frames, job.pass_name)
     )
     check_not_inputs(output, plan.record_file, [job.scene.source, *manifest.input_files(scene)])
+    check_in_the_way(output, [plan.record_file], [plan.parts_dir] if kind.joinable else [])
     return plan
 
 

@@ -20,7 +20,7 @@ from renderer.errors import EncoderError, SceneError
 from renderer.notices import warn
 from renderer.output import ffmpeg, manifest
 from renderer.output.commit import claim, commit, discard, temporary_beside
-from renderer.output.formats import check_not_inputs, format_of, manifest_path
+from renderer.output.formats import check_in_the_way, check_not_inputs, format_of, manifest_path
 
 _HEADER_KEYS = ("codec", "size", "pix_fmt")  # as imageio reads them
 _STREAM_KEYS = (*_HEADER_KEYS, "frame rate")
@@ -156,6 +156,7 @@ def concat(parts: list[Path], output: Path, excerpt: bool = False) -> dict[str, 
         raise SceneError(f"-o {output}: concat writes an .mp4")
     record_file = manifest_path(output)
     check_not_inputs(output, record_file, [*parts, *(manifest_path(p) for p in parts)])
+    check_in_the_way(output, [record_file])
     with claim(output, stale=[output.name, record_file.name]):
         return join_parts(parts, output, excerpt)
 
@@ -186,7 +187,7 @@ def join_parts(
     temp = temporary_beside(output)
     listing = temporary_beside(output, suffix=".txt")
     try:
-        ffmpeg.join(parts, temp, listing, _fps(parts[0], manifests[0]))
+        ffmpeg.join(parts, temp, listing, _fps(parts[0], manifests[0]), output)
         joined = count_frames(temp)
         if joined != sum(counts):
             raise EncoderError(

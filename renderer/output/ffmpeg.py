@@ -159,14 +159,18 @@ def run(args: list[str], what: str) -> str:
     return stderr
 
 
-def join(parts: list[Path], output: Path, listing: Path, fps: float) -> None:
+def join(
+    parts: list[Path], output: Path, listing: Path, fps: float, target: Path | None = None
+) -> None:
     """Stream-copy the video of `parts` (at `fps`) into one MP4 at `output` (the concat demuxer;
-    `listing` is a scratch file for its list). Joining joins is bit-exact: the same packets make
+    `listing` is a scratch file for its list; `target`: the path a failure names, where `output`
+    is its temporary file). Joining joins is bit-exact: the same packets make
     the same file however they were grouped into parts (nothing of the first part's own header
     is carried over: no metadata, no bitrate box, which ffmpeg would take from it), and each
     packet's time is set from its number, frame n at n / fps (the demuxer would offset each part
     by its container's duration, whose rounding differs between a part of parts and its
     segments, and which shortened every segment's last frame)."""
+    named = target or output
     lines = []
     for part in parts:
         path = str(Path(part).resolve())
@@ -178,14 +182,14 @@ def join(parts: list[Path], output: Path, listing: Path, fps: float) -> None:
             f.writelines(lines)
     except OSError as exc:
         why = f"writing {listing}: {exc.strerror}"
-        raise EncoderError(f"cannot join into {output}: {why}") from None
+        raise EncoderError(f"cannot join into {named}: {why}") from None
     dts = f"STARTDTS+round(N/({fps!r}*TB))"  # (PTS-DTS: the frame's reordering delay)
     retime = f"setts=dts={dts}:pts=PTS-DTS+{dts}"
     run(
         ["-loglevel", "error", "-y", "-f", "concat", "-safe", "0", "-i", str(listing),
          "-map", "0:v", "-map_metadata", "-1", "-c", "copy", "-bsf:v", retime, *BITEXACT,
          "-write_btrt", "0", "-movflags", "+faststart", "-f", "mp4", str(output)],
-        f"cannot join into {output}",
+        f"cannot join into {named}",
     )  # fmt: skip
 
 

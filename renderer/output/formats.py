@@ -76,7 +76,7 @@ def format_of(path: Path | str) -> Format:
         kinds = ", ".join(f"*{s}" for s in FORMATS)
         raise SceneError(
             f"-o {path}: unknown output type '{suffix}' (use {kinds}: "
-            "frames/frame_####.png or a folder for a PNG sequence)"
+            "frames/frame_####.png or a folder, ending in '/', for a PNG sequence)"
         )
     return FORMATS[suffix]
 
@@ -127,6 +127,25 @@ def manifest_path(output: Path, frames: range | None = None, total: int | None =
     if partial and frames is not None and format_of(output).sequence:
         return output.with_name(f"{output.name}.{frames[0]}-{frames[-1]}.json")
     return output.with_name(output.name + ".json")
+
+
+def check_in_the_way(output: Path, files: Iterable[Path], folders: Iterable[Path] = ()) -> None:
+    """Refuse, before anything renders, an output whose files (its manifest, a sequence's
+    frames) would land where a folder or a device is, or whose `folders` (where its parts wait)
+    are files: found at the end, the render failed after all its work, naming a temporary file."""
+    for path in files:
+        if path.is_dir() or (path.exists() and not path.is_file()):
+            what = "a folder" if path.is_dir() else "not a regular file"
+            raise SceneError(
+                f"-o {output}: {path} is {what}, where the render would write a file; move it "
+                "away or choose another output"
+            )
+    for folder in folders:
+        if folder.exists() and not folder.is_dir():
+            raise SceneError(
+                f"-o {output}: {folder} is a file, where the render would keep its parts in a "
+                "folder; move it away or choose another output"
+            )
 
 
 def files_of(output: Path, frames: Iterable[int]) -> list[Path]:
