@@ -34,7 +34,8 @@ from cli.options import (
 from renderer import __version__
 from renderer.batch.plan import auto_jobs, shard_output
 from renderer.errors import CappaError
-from renderer.output.formats import FORMATS, MP4, check_output, default_output, format_of
+from renderer.output.formats import FORMATS, GIF, MP4, check_output, default_output, format_of
+from renderer.output.gif_timing import MAX_PLAYED_FPS
 from renderer.scene.model import Output
 
 
@@ -152,6 +153,11 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
         for flag, value in (("--crf", crf), ("--preset", preset)):
             if value is not None:
                 warn(f"{flag} {value}: ignored, only an MP4 output is H.264 (-o {path})")
+    if kind is GIF and scene.output.fps > MAX_PLAYED_FPS:
+        warn(
+            f"output.fps={scene.output.fps:g}: a GIF's delays are in 1/100 s and browsers play "
+            f"those under 2/100 s as 1/10 s: above {MAX_PLAYED_FPS:g} fps it plays slower there"
+        )
     warn_unused_scheduler(executor, scheduler)
     if part is not None:
         path = shard_output(path, *part)

@@ -18,7 +18,9 @@ from renderer.output.ffmpeg import count_frames
 from renderer.output.formats import FORMATS, open_sink
 from renderer.output.sinks import Mp4Sink, PngSequence
 from renderer.pipeline import render_to_sink
+from renderer.resources import DEFAULT_SCENE
 from renderer.scene.load import load_scene_text
+from tests.conftest import SMALL, cappa
 
 
 def frames(n: int, w: int = 64, h: int = 48):
@@ -459,3 +461,47 @@ def test_outputs_that_are_one_file_where_case_does_not_count_are_refused(tmp_pat
         check_not_inputs(
             tmp_path / "t_###.png", tmp_path / "t_###.png.json", [tmp_path / "t_007.png"]
         )
+
+
+def test_a_gif_plays_at_the_clips_rate_on_average_in_hundredths_of_a_second(tmp_path):
+    """A 30 fps GIF played at 33 fps (3/100 s delays): its delays step 3, 4, 3 and so on, the
+    frames shown at round(100 k / fps) hundredths, whichever ffmpeg wrote them."""
+    from PIL import Image
+
+    from renderer.output.gif_timing import delays, set_delays
+
+    assert delays(6, 30) == [3, 4, 3, 3, 4, 3]
+    for fps in (30, 24, 29.97, 7, 12.5, 60):
+        steps = delays(300, fps)
+        for k in range(1, 301):  # after any frame, within half a hundredth of the clip
+            assert abs(sum(steps[:k]) - 100 * k / fps) <= 0.5 + 1e-9, (fps, k)
+    assert delays(4, 240) == [1, 1, 1, 1]  # never 0 ('as fast as you can')
+    gif = tmp_path / "old.gif"  # as an ffmpeg that writes one delay for all frames would
+    frames = [Image.new("RGB", (8, 8), (25 * i, 200 - 20 * i, 9 * i)) for i in range(9)]
+    frames[0].save(gif, save_all=True, append_images=frames[1:], duration=30, loop=0)
+    with Image.open(gif) as image:
+        assert image.n_frames == 9 and image.info["duration"] == 30
+    set_delays(gif, 30)
+    with Image.open(gif) as image:
+        shown = []
+        for k in range(image.n_frames):
+            image.seek(k)
+            shown.append(image.info["duration"])
+    assert shown == [30, 40, 30, 30, 40, 30, 30, 40, 30]
+    assert sum(shown) == 300  # 9 frames at 30 fps: 0.3 s
+
+
+def test_a_rendered_gif_has_the_delays_of_its_frame_rate(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "v.gif"
+    done = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 6, "--fps", 24, "-o", out)
+    assert done.returncode == 0, done.stderr
+    with Image.open(out) as image:
+        shown = []
+        for k in range(image.n_frames):
+            image.seek(k)
+            shown.append(image.info["duration"])
+    assert shown == [40, 40, 50, 40, 40, 40]
+    fast = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 2, "--fps", 60, "-o", out)
+    assert fast.returncode == 0 and "browsers play those under 2/100 s" in fast.stderr

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from renderer.errors import SceneError
+from renderer.output.gif_timing import set_delays
 from renderer.output.sinks import (
     PNG_COMPRESSION,
     EncodedFile,
@@ -57,7 +58,8 @@ GIF_PALETTE = "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dit
 GIF = Format(
     "gif", ".gif", sequence=False, joinable=False, splittable=False, encoder="gif",
     open=lambda path, w, h, fps, crf, preset, starts: EncodedFile(
-        path, w, h, fps, ["-vf", GIF_PALETTE, "-loop", "0"], "gif"  # one palette for the clip
+        path, w, h, fps, ["-vf", GIF_PALETTE, "-loop", "0"], "gif",  # one palette for the clip
+        lambda temp: set_delays(temp, fps),  # the clip's rate on average, in 1/100 s steps
     ),
 )  # fmt: skip
 PNG = Format(

@@ -202,11 +202,12 @@ class _Encoder:
 
 class EncodedFile(FrameSink):
     """One file that one ffmpeg process encodes (`codec_args`, `container`) from every frame in
-    order, into a temporary name beside `path`: a GIF, or any format without segments."""
+    order, into a temporary name beside `path`: a GIF, or any format without segments. `after`:
+    what to do to the finished temporary file before it is committed."""
 
     def __init__(self, path: Path, width: int, height: int, fps: float, codec_args: list[str],
-                 container: str):  # fmt: skip
-        self.path = path
+                 container: str, after: typing.Callable[[Path], None] | None = None):  # fmt: skip
+        self.path, self.after = path, after
         self.temp = temporary_beside(path)
         try:
             self.encoder = _Encoder(self.temp, path, width, height, fps, codec_args, container)
@@ -220,6 +221,9 @@ class EncodedFile(FrameSink):
     def finish(self) -> Pairs:
         try:
             self.encoder.wait()
+            if self.after is not None:
+                with writing(self.path):
+                    self.after(self.temp)
         except BaseException:
             self.abort()
             raise
