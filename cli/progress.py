@@ -61,6 +61,11 @@ class Progress:
         fps = (done - self.first[1]) / (time.perf_counter() - self.first[0])
         return f"{fps:.2f} fps  ETA {(self.total - done) / fps:.0f}s"
 
+    def expect(self, total: int) -> None:
+        """The work turned out to be `total` frames (a resume skips what an earlier run drew)."""
+        self.total = total
+        self.quiet = self.quiet or total <= 0
+
     def close(self) -> None:
         """End the bar's line if the count stopped short (frames a resume skipped)."""
         if self.bar and self.shown and not self.finished:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shlex
 import shutil
 import signal
@@ -242,6 +243,9 @@ def test_chunked_render_in_two_processes_equals_the_single_process_run(tmp_path)
     result = cappa("render", *common, "--jobs", 2, "-o", tmp_path / "two.mp4", "--json")
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["chunks"] == 2
+    timings = json.loads((tmp_path / "two.mp4.json").read_text())["timings"]
+    assert timings["wall_s"] <= json.loads(result.stdout)["wall_s"]  # the run's, not the parts' sum
+    assert len(timings["parts"]) == 2 and timings["parts_wall_s"] > 0
     assert sha256(tmp_path / "two.mp4") == sha256(tmp_path / "one.mp4")
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "one.mp4", "one.mp4.json", "two.mp4", "two.mp4.json",  # the parts are gone
@@ -308,6 +312,24 @@ def test_an_interrupted_mp4_resumes_keeping_every_finished_segment(tmp_path, res
     one = tmp_path / "one.mp4"
     assert cappa("render", *args[:-1], one, "--jobs", 1).returncode == 0
     assert sha256(out) == sha256(one)
+
+
+def test_progress_counts_the_frames_this_run_draws(tmp_path):
+    """Shard 1/4 of 300 frames said "frame 1/75" and rendered 60; a resume counted the whole."""
+    out = tmp_path / "v.mp4"
+    common = [DEFAULT_SCENE, *SMALL, "--frames", 30, "--jobs", 1]  # segments of 3: 6/9/6/9
+    shard = cappa("render", *common, "--shard", "1/4", "-o", out, env={"CI": "1"})
+    assert shard.returncode == 0, shard.stderr
+    counts = re.findall(r"frame (\d+)/(\d+)", shard.stderr)
+    assert counts[-1] == ("6", "6"), shard.stderr
+    assert "rendered 6 frames" in shard.stdout
+    whole = tmp_path / "f" / "f_##.png"
+    assert cappa("render", *common, "-o", whole).returncode == 0
+    for k in (3, 4, 5):
+        (whole.parent / f"f_{k:02d}.png").unlink()
+    resumed = cappa("render", *common, "-o", whole, "--resume", env={"CI": "1"})
+    assert re.findall(r"frame (\d+)/(\d+)", resumed.stderr)[-1] == ("3", "3"), resumed.stderr
+    assert "rendered 3 frames (27 kept from an earlier run)" in resumed.stdout, resumed.stdout
 
 
 def test_the_summary_line_says_what_was_drawn_and_what_was_kept():

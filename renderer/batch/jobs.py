@@ -45,7 +45,7 @@ if TYPE_CHECKING:
 
     from renderer.gl.renderer import Renderer
 
-OnFrame = Callable[[int], None]  # called with each frame rendered
+OnFrame = Callable[[int], None]  # called with each frame rendered (`expect(n)`: n to render)
 
 
 @dataclass(frozen=True)
@@ -261,6 +261,9 @@ def _render_claimed(
         done = manifest.frames_done(output, expected, lambda k: files_of(output, [k])[0])
         todo = [k for k in frames if k not in done]
 
+    expect = getattr(on_frame, "expect", None)  # a progress display: the frames to draw
+    if expect is not None and len(todo) != len(frames):
+        expect(len(todo))
     result = Result(job.label, str(output), "skipped", host=f"{platform.node()}:{os.getpid()}")
     if not todo and not kept and job.thumbnail is None:
         result.wall_s = time.perf_counter() - started
