@@ -3,7 +3,8 @@
     python benchmarks/segments.py [--size WxH] [--frames N] [--json]
 
 Each frame of the default scene is rendered once and fed to every encoder at the same time: one
-continuous x264 stream and the segmented sinks (output.segment 30, 60, 120), so the comparison
+continuous x264 stream and the segmented sinks (output.segment 30, 60, 120 and the clip's
+automatic one), so the comparison
 sees the same pixels. Prints bytes per variant and the segments' size over the continuous file.
 """
 
@@ -36,11 +37,13 @@ def main() -> None:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     w, h = map(int, args.size.split("x"))
-    scene = load_scene(DEFAULT_SCENE, [f"output.width={w}", f"output.height={h}"])
+    size = [f"output.width={w}", f"output.height={h}", f"output.frames={args.frames}"]
+    scene = load_scene(DEFAULT_SCENE, size)
     o, frames = scene.output, range(args.frames)
     with tempfile.TemporaryDirectory() as tmp:
         starts = {"continuous": [0]} | {
-            f"segment {s}": unit_bounds(frames, s)[:-1] for s in SEGMENTS
+            f"segment {s}": unit_bounds(frames, s)[:-1]
+            for s in sorted({*SEGMENTS, o.segment_frames})
         }
         sinks = {
             name: Mp4Sink(Path(tmp) / f"{i}.mp4", w, h, o.fps, o.crf, o.preset, at)

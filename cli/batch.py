@@ -177,7 +177,8 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
     check_outputs(planned, template, contact_sheet)
     if list_only:
         if as_json:
-            click.echo(json.dumps([listed(v, scene_path, pass_name, device) for v in planned]))
+            entries = [listed(v, scene_path, pass_name, device, resume) for v in planned]
+            click.echo(json.dumps(entries))
         else:
             for v in planned:
                 click.echo(f"{v.index:>3}  {v.output}  {' '.join(v.overrides)}")
@@ -219,7 +220,7 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
         sys.exit(max((r.exit_code for r in failed), default=1) or 1)
 
 
-def listed(variant, scene_path: str, pass_name: str, device: int | None) -> dict:
+def listed(variant, scene_path: str, pass_name: str, device: int | None, resume: bool) -> dict:
     """A variant as a whole job for a CI matrix: every override that makes it (the shared ones
     and the shorthands' before its matrix values, which win, as in `variants`), its output, and
     the `cappa render` command that renders exactly what `variants` would (run from the same
@@ -229,6 +230,8 @@ def listed(variant, scene_path: str, pass_name: str, device: int | None) -> dict
         argv += ["--pass", pass_name]
     if device is not None:
         argv += ["--device", str(device)]
+    if resume:
+        argv.append("--resume")
     return {
         "index": variant.index,
         "label": variant.label,
