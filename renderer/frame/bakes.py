@@ -91,7 +91,7 @@ def disc_above(elevation: np.ndarray, radius: float) -> np.ndarray:
     """The visible fraction of a disc of angular `radius` whose centre is `elevation` above a
     straight horizon (radians): 0 set, 1/2 halfway, 1 risen; smooth, the penumbra's profile."""
     t = np.clip(elevation / max(radius, 1e-6), -1.0, 1.0)
-    return 0.5 + (t * np.sqrt(1.0 - t * t) + np.arcsin(t)) / np.pi
+    return np.asarray(0.5 + (t * np.sqrt(1.0 - t * t) + np.arcsin(t)) / np.pi)
 
 
 def _world_heights(field: HeightField) -> tuple[np.ndarray, float]:
@@ -164,7 +164,7 @@ def sky_visibility(field: HeightField) -> np.ndarray:
         slope = grad_x * dx + grad_z * dz  # the tangent plane's own rise that way
         above = np.maximum(np.arctan(rise) - np.arctan(slope), 0.0)
         total += np.cos(above) ** 2
-    return (total / OCCLUSION_DIRECTIONS).astype(np.float32)
+    return np.asarray(total / OCCLUSION_DIRECTIONS, dtype=np.float32)
 
 
 def cached(key: bytes, bake: Callable[[], np.ndarray]) -> np.ndarray:

@@ -25,4 +25,4 @@ def light_reach(scene: Scene, intensity: np.ndarray) -> np.ndarray:
         return np.full(intensity.shape, float(light.range))
     faintest = faintest_visible(scene.sky.exposure)
     ratio = np.maximum(intensity * MAX_RESPONSE / faintest - 1.0, 1e-6)
-    return light.falloff * np.sqrt(ratio)
+    return np.asarray(light.falloff * np.sqrt(ratio))

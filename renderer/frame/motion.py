@@ -238,7 +238,7 @@ class BalloonDraws(NamedTuple):
 
 
 def _lerp(bounds: tuple[float, float], u: float | np.ndarray) -> np.ndarray:
-    return bounds[0] + (bounds[1] - bounds[0]) * np.asarray(u)
+    return np.asarray(bounds[0] + (bounds[1] - bounds[0]) * np.asarray(u))
 
 
 @dataclass(frozen=True)
@@ -257,7 +257,7 @@ class Bob:
         )
 
     def at(self, t: float) -> np.ndarray:
-        return self.amplitude * np.sin(self.omega * t)
+        return np.asarray(self.amplitude * np.sin(self.omega * t))
 
 
 # --- the kinds of motion -------------------------------------------------------------------------

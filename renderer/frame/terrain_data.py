@@ -40,7 +40,7 @@ def _combined(path: str, seed: int, noise: Noise) -> np.ndarray:
         return base
     rng = np.random.default_rng([seed, NOISE_STREAM])
     extra = fbm(base.shape[0], noise.frequency, noise.octaves, rng)
-    combined = np.clip(base + noise.amplitude * extra, 0.0, 1.0).astype(np.float32)
+    combined: np.ndarray = np.clip(base + noise.amplitude * extra, 0.0, 1.0).astype(np.float32)
     combined.setflags(write=False)
     return combined
 
@@ -74,7 +74,7 @@ class HeightField:
         """World y of the terrain surface above world (x, z)."""
         u = np.asarray(x) / self.size + 0.5
         v = np.asarray(z) / self.size + 0.5
-        return self.size * self.y_offset * self.sample_uv(u, v)
+        return np.asarray(self.size * self.y_offset * self.sample_uv(u, v))
 
     @property
     def top(self) -> float:
