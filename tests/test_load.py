@@ -17,9 +17,10 @@ from pydantic_core import SchemaValidator
 from renderer.errors import SceneError
 from renderer.resources import DEFAULT_SCENE, cache_path
 from renderer.scene import validator
-from renderer.scene.load import MAX_SCENE_BYTES, load_scene, load_scene_text
+from renderer.scene.load import load_scene, load_scene_text
 from renderer.scene.model import Balloons, Scene
 from renderer.scene.schema import json_schema
+from renderer.scene.yaml_reader import MAX_SCENE_BYTES
 
 
 def error_of(text: str, overrides=()) -> str:
@@ -339,6 +340,9 @@ def test_merge_keys_give_way_to_explicit_keys_and_earlier_merges_win():
         ("balloons: {count: 3}\n", "balloons={count: -3}", "balloons.count"),
         ("terrain: {limits: {low: 0.1, high: 0.2}}\n", "terrain.limits.low=0.5", "limits"),
         ("seed: 1\n", "output.fps=.nan", "output.fps"),
+        # a group the override makes, missing what the file never had: the override's fault
+        ("seed: 1\n", "camera.fov=60", "camera.position"),
+        ("seed: 1\nsun: {elevation: 9}\n", "camera.target=[0, 1, 0]", "camera.position"),
     ],
 )
 def test_an_error_in_an_override_is_blamed_on_the_override(text, item, blamed):
@@ -447,3 +451,9 @@ def test_a_file_name_that_is_no_name_still_gives_a_scene_name(tmp_path):
     path.write_text("seed: 2\n")
     name = load_scene(path).name
     assert name.startswith("a_b_x") and len(name) == 128
+
+
+def test_a_group_the_file_made_is_blamed_on_the_file_even_under_an_override():
+    """The file's camera lacks a position: an override of its fov does not make that its fault."""
+    message = error_of("seed: 1\ncamera:\n  fov: 50\n", ["camera.fov=60"])
+    assert message.startswith("s.yaml:2: camera.position"), message

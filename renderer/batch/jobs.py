@@ -34,8 +34,9 @@ from renderer.output.formats import (
     manifest_path,
 )
 from renderer.output.sinks import MIN_SEGMENT
-from renderer.scene.load import load_scene_text, read_scene_file
+from renderer.scene.load import load_scene_text
 from renderer.scene.model import Scene
+from renderer.scene.yaml_reader import read_scene_file
 
 if TYPE_CHECKING:
     import moderngl

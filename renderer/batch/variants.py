@@ -25,8 +25,9 @@ from renderer.output.formats import (
     template_folder,
 )
 from renderer.output.manifest import input_files
-from renderer.scene.load import load_yaml
 from renderer.scene.model import Scene
+from renderer.scene.origins import CommandLine
+from renderer.scene.yaml_reader import load_yaml
 
 _PLACEHOLDER = re.compile(r"\{\{|\}\}|\{([^{}:]*)(?::([^{}]*))?\}")
 _UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")
@@ -186,7 +187,7 @@ def _lookup(name: str, values: dict[str, str], scene: Scene, index: int, templat
     if name == "index":
         return index
     if name in values:
-        return load_yaml(values[name], f"--matrix {name}")[0]
+        return load_yaml(values[name], CommandLine(f"--matrix {name}"))[0]
     node: Any = scene
     for part in name.split("."):
         if part.isdigit() and isinstance(node, (tuple, list)) and int(part) < len(node):
