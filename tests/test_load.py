@@ -456,4 +456,4 @@ def test_a_file_name_that_is_no_name_still_gives_a_scene_name(tmp_path):
 def test_a_group_the_file_made_is_blamed_on_the_file_even_under_an_override():
     """The file's camera lacks a position: an override of its fov does not make that its fault."""
     message = error_of("seed: 1\ncamera:\n  fov: 50\n", ["camera.fov=60"])
-    assert message.startswith("s.yaml:2: camera.position"), message
+    assert message.startswith("s.yaml:3: camera.position"), message  # the group's first line
