@@ -44,6 +44,7 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks.run import scene_at  # noqa: E402
 from renderer.frame.state import frame_state  # noqa: E402
+from renderer.frame.surfaces import SURFACE_LIST, surface_index  # noqa: E402
 from renderer.frame.tonemap import STEP, display, srgb_to_linear  # noqa: E402
 from renderer.gl.context import create_context  # noqa: E402
 from renderer.gl.renderer import _FLIP_Y, Renderer  # noqa: E402
@@ -184,8 +185,8 @@ def gbuffer_surface(ctx, scene, t: float):
     return P, N, A, kind[lit], shown[lit], state
 
 
-# Each kind's Material in glsl/surfaces.glsl: (k_s, shininess), by SURFACE_* (gbuffer.glsl)
-MATERIALS = {1: (0.04, 12), 2: (0.04, 12), 3: (0.22, 28), 4: (0.05, 8)}
+# Each kind's material as the shaders have it: (k_s, shininess), by its G-buffer index
+MATERIALS = {surface_index(s): (s.specular, s.shininess) for s in SURFACE_LIST}
 
 
 def shaded(P, N, V, A, ks, shininess, lights) -> np.ndarray:

@@ -3,10 +3,8 @@
 // llvmpipe runs the fragment shader on whole 4×4 blocks of pixels, once for every triangle that
 // touches a block: the terrain's grid and the balloons' meshes have triangles of a few pixels,
 // so shading as they are drawn shades most pixels several times over.
-#define SURFACE_TERRAIN 1   // the terrain and the land beyond it
-#define SURFACE_CHIMNEY 2
-#define SURFACE_ENVELOPE 3
-#define SURFACE_BASKET 4    // baskets and rigging (0: nothing drawn, the sky)
+// Each pixel's kind of surface is one of the generated SURFACE_* (renderer/frame/surfaces.py);
+// 0 is nothing drawn, the sky.
 // The light passes find their pixels by the depth test (llvmpipe skips a block whose pixels all
 // fail it before shading; a discard would not spare them): kinds.frag writes each pixel's kind
 // as this depth, and the light pass of a kind is a full-screen triangle at it, tested for equal.

@@ -11,9 +11,5 @@ void main() {
     vec3 P = texelFetch(u_gbuffer_position, pixel, 0).xyz;
     vec4 normal = texelFetch(u_gbuffer_normal, pixel, 0);
     vec4 albedo = texelFetch(u_gbuffer_albedo, pixel, 0);
-#if LIGHT_PASS == SURFACE_TERRAIN || LIGHT_PASS == SURFACE_CHIMNEY
-    f_color = lit_land(P, normal.xyz, albedo.rgb);
-#else
-    f_color = lit_balloon(P, normal.xyz, albedo.rgb, normal.w, int(albedo.w));
-#endif
+    f_color = lit_surface(LIGHT_PASS, P, normal.xyz, albedo.rgb, normal.w, int(albedo.w));
 }

@@ -9,7 +9,12 @@
 
 // The land (the terrain, the land beyond it, the chimneys): dull, dithered in the picture.
 vec4 lit_land(vec3 P, vec3 N, vec3 albedo) {
-    vec3 color = shade(P, N, Material(albedo, 0.04, 12));
+#ifdef CHIMNEY_SURFACE
+    Material m = Material(albedo, SURFACE_CHIMNEY_SPECULAR, SURFACE_CHIMNEY_SHININESS);
+#else
+    Material m = Material(albedo, SURFACE_TERRAIN_SPECULAR, SURFACE_TERRAIN_SHININESS);
+#endif
+    vec3 color = shade(P, N, m);
     if (u_pass == PASS_BEAUTY) return dithered(display(apply_haze(color, P)));
     return display(color);
 }
@@ -22,9 +27,9 @@ uniform float u_glow;   // how much of its own burner light shines through the e
 // mouth, 0 above its glow), and baskets and rigging. `balloon`: the balloon's light.
 vec4 lit_balloon(vec3 P, vec3 N, vec3 albedo, float mouth, int balloon) {
 #ifdef ENVELOPE
-    Material m = Material(albedo, 0.22, 28);
+    Material m = Material(albedo, SURFACE_ENVELOPE_SPECULAR, SURFACE_ENVELOPE_SHININESS);
 #else
-    Material m = Material(albedo, 0.05, 8);
+    Material m = Material(albedo, SURFACE_BASKET_SPECULAR, SURFACE_BASKET_SHININESS);
 #endif
     vec3 color = shade(P, N, m);
 #ifdef ENVELOPE
@@ -34,4 +39,10 @@ vec4 lit_balloon(vec3 P, vec3 N, vec3 albedo, float mouth, int balloon) {
 #endif
     if (u_pass == PASS_BEAUTY) color = apply_haze(color, P);
     return display(color);
+}
+
+// Any kind of surface (SURFACE_*): the land's shading or the balloons'.
+vec4 lit_surface(int kind, vec3 P, vec3 N, vec3 albedo, float mouth, int balloon) {
+    if (kind == SURFACE_TERRAIN || kind == SURFACE_CHIMNEY) return lit_land(P, N, albedo);
+    return lit_balloon(P, N, albedo, mouth, balloon);
 }

@@ -1,4 +1,4 @@
-#include "surfaces.glsl"
+#include "surface_output.glsl"
 uniform sampler2D u_texture_low;   // below LOW_LIMIT
 uniform sampler2D u_texture_high;  // above HIGH_LIMIT
 uniform float u_low_limit;
@@ -9,9 +9,6 @@ in vec3 v_world;
 in vec3 v_normal;
 in vec2 v_uv;
 in float v_height;
-#ifndef DEFERRED  // else the G-buffer's outputs (gbuffer.glsl)
-out vec4 f_color;
-#endif
 
 // f(height) = (height - LOW_LIMIT) / (HIGH_LIMIT - LOW_LIMIT), clamped to the two textures.
 float blend_factor(float height) {
@@ -21,10 +18,7 @@ float blend_factor(float height) {
 void main() {
     float f = blend_factor(v_height);
     vec3 N = normalize(v_normal);
-#ifndef DEFERRED  // the debug views are drawn forward
-    if (u_pass == PASS_NORMALS) { f_color = vec4(N * 0.5 + 0.5, 1.0); return; }
-    if (u_pass == PASS_HEIGHT) { f_color = vec4(vec3(f), 1.0); return; }
-#endif
+    if (drew_debug_view(N, f)) return;
     vec2 uv = v_uv * u_texture_repeat;
     vec3 low = texture(u_texture_low, uv).rgb;
     vec3 high = texture(u_texture_high, uv).rgb;
@@ -37,10 +31,5 @@ void main() {
     vec3 broad = texture(u_texture_high, v_uv * 1.7).rgb;
     albedo_display *= clamp(dot(broad, vec3(1.0)) / dot(u_rock_mean, vec3(1.0)), 0.75, 1.25);
 #endif
-#ifdef DEFERRED
-    write_surface(SURFACE_TERRAIN, v_world, N, srgb_to_linear(albedo_display), 0.0, 0);
-#else
-    if (u_pass == PASS_ALBEDO) { f_color = vec4(albedo_display, 1.0); return; }
-    f_color = lit_land(v_world, N, srgb_to_linear(albedo_display));
-#endif
+    finish_surface(SURFACE_TERRAIN, v_world, N, albedo_display, 0.0, 0);
 }

@@ -13,6 +13,7 @@ import renderer.gl.shaders as shaders
 from renderer.errors import ShaderError
 from renderer.frame import geometry
 from renderer.frame.passes import PASS_LIST, PASSES
+from renderer.frame.surfaces import SURFACE_LIST, surface_index
 from renderer.gl.layouts import INSTANCE, POINT_LIGHT, fields, pack, vertex_format
 from renderer.gl.renderer import Renderer
 from renderer.gl.shaders import Source, build_program, set_uniforms
@@ -43,7 +44,7 @@ def test_every_chunk_compiles_on_its_own(ctx, glsl, chunk):
     glsl("alone.vert", QUAD_VERT)
     glsl(
         "alone.frag",
-        f'#include "{chunk}"\nout vec4 f_color;\nvoid main() {{ f_color = vec4(1.0); }}\n',
+        f'#include "{chunk}"\nout vec4 f_alone;\nvoid main() {{ f_alone = vec4(1.0); }}\n',
     )
     build_program(ctx, "alone.vert", "alone.frag").release()
 
@@ -72,8 +73,10 @@ def test_a_pass_name_that_python_does_not_define_fails_to_compile_where_it_is_us
 
 
 def test_the_shared_defines_reach_glsl_with_pythons_values(ctx, glsl):
-    """GLSL sees each pass's number and the normals' texel step as Python has them."""
-    names = [p.define for p in PASS_LIST] + ["NORMAL_STEP"]
+    """GLSL sees each pass's number, each surface kind's number and material, and the normals'
+    texel step as Python has them."""
+    kinds = [f"{s.define}{part}" for s in SURFACE_LIST for part in ("", "_SPECULAR", "_SHININESS")]
+    names = [p.define for p in PASS_LIST] + kinds + ["NORMAL_STEP"]
     outputs = "".join(f"out float v_{i};\n" for i in range(len(names)))
     body = "".join(f"    v_{i} = float({name});\n" for i, name in enumerate(names))
     glsl("defines.vert", f"{outputs}void main() {{\n{body}    gl_Position = vec4(0.0);\n}}\n")
@@ -83,9 +86,19 @@ def test_the_shared_defines_reach_glsl_with_pythons_values(ctx, glsl):
     vao = ctx.vertex_array(program, [])
     vao.transform(out, moderngl.POINTS, vertices=1)
     values = np.frombuffer(out.read(), dtype="f4")
-    assert values.tolist() == [*range(len(PASSES)), NORMAL_STEP]
+    materials = [(surface_index(s), s.specular, s.shininess) for s in SURFACE_LIST]
+    expected = [*range(len(PASSES)), *np.array(materials, "f4").ravel(), NORMAL_STEP]
+    assert values.tolist() == expected
     for thing in (vao, out, program):
         thing.release()
+
+
+def test_no_shader_writes_a_shared_constant_by_hand():
+    """The passes and surface kinds are Python's list (frame/passes.py, frame/surfaces.py): a
+    `#define` of one in a GLSL file would be a second copy to keep in step."""
+    shared = re.compile(r"^\s*#define\s+(PASS_|SURFACE_(?!DEPTH))", re.M)
+    copies = [p.name for p in shaders.GLSL_DIR.iterdir() if shared.search(p.read_text())]
+    assert copies == []
 
 
 def test_include_cycles_and_missing_files_are_named(glsl):

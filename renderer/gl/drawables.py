@@ -11,32 +11,27 @@ from typing import Protocol
 import moderngl
 import numpy as np
 
-from renderer.frame import geometry, horizon
+from renderer.frame import geometry, horizon, surfaces
 from renderer.frame.chimneys import chimney_mesh, place_chimneys
 from renderer.frame.lights import ClusterGrid
 from renderer.frame.lod import ENVELOPE_LODS
 from renderer.frame.patches import Patches, horizon_patches, in_view, runs, terrain_patches
 from renderer.frame.state import FrameState
+from renderer.frame.surfaces import SURFACE_LIST, Surface, surface_index
 from renderer.frame.terrain_data import HeightField, grid_quads
 from renderer.gl.canvas import GBuffer
 from renderer.gl.layouts import CHIMNEY, INSTANCE, Layout, pack, row_bytes, vertex_format
 from renderer.gl.shaders import Defines, build_program, set_uniforms
 from renderer.scene.model import Scene
 
-TERRAIN_SURFACE: Defines = {"TERRAIN_SURFACE": None}  # terrain.frag's fragments are the ground
-ENVELOPE: Defines = {"ENVELOPE": None}  # balloon.vert/frag draw envelopes, else baskets and rigging
-CHIMNEY_SURFACE: Defines = {
-    "CHIMNEY_SURFACE": None
-}  # chimney.frag's fragments: the sky of the foot
 DEFERRED: Defines = {"DEFERRED": None}  # lit surfaces write the G-buffer; Lighting shades it
-# Each kind of surface in the G-buffer (SURFACE_* in glsl/gbuffer.glsl) and the defines its forward
-# program is shaded with: its light pass is compiled with the same.
-SURFACE_KINDS: tuple[tuple[int, Defines], ...] = (
-    (1, TERRAIN_SURFACE),
-    (2, CHIMNEY_SURFACE),
-    (3, ENVELOPE),
-    (4, {}),
-)
+
+
+def program_defines(surface: Surface) -> Defines:
+    """What the forward program of a kind of surface is compiled with (its light pass too):
+    TERRAIN_SURFACE, the ground; CHIMNEY_SURFACE, the chimneys (the sky of the foot); ENVELOPE,
+    balloon.vert/frag draw envelopes, else baskets and rigging."""
+    return {surface.program: None} if surface.program else {}
 
 
 def look_defines(scene: Scene, sun_shadows: bool) -> Defines:
@@ -111,9 +106,13 @@ class Balloons:
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, look: Defines):
         self.ctx, n = ctx, scene.balloons.count
-        self.envelope = build_program(ctx, "balloon.vert", "balloon.frag", look | ENVELOPE)
+        self.envelope = build_program(
+            ctx, "balloon.vert", "balloon.frag", look | program_defines(surfaces.ENVELOPE)
+        )
         self.rigging = build_program(ctx, "balloon.vert", "balloon.frag", look)
-        envelope_depth = build_program(ctx, "balloon.vert", "depth.frag", ENVELOPE)
+        envelope_depth = build_program(
+            ctx, "balloon.vert", "depth.frag", program_defines(surfaces.ENVELOPE)
+        )
         rigging_depth = build_program(ctx, "balloon.vert", "depth.frag")
         self.programs = (self.envelope, self.rigging)
         self.depth_programs = (envelope_depth, rigging_depth)
@@ -186,7 +185,9 @@ class Solid:
 
 def terrain(ctx: moderngl.Context, scene: Scene, field: HeightField, look: Defines) -> Solid:
     """The height-mapped grid."""
-    program = build_program(ctx, "terrain.vert", "terrain.frag", look | TERRAIN_SURFACE)
+    program = build_program(
+        ctx, "terrain.vert", "terrain.frag", look | program_defines(surfaces.TERRAIN)
+    )
     quads = grid_quads(scene.terrain, field)
     grid = geometry.grid(quads)
     return Solid(ctx, program, grid, terrain_patches(grid, field, quads))
@@ -194,7 +195,9 @@ def terrain(ctx: moderngl.Context, scene: Scene, field: HeightField, look: Defin
 
 def horizon_land(ctx: moderngl.Context, scene: Scene, field: HeightField, look: Defines) -> Solid:
     """The land beyond the height map out to the horizon, shaded as the terrain (look.horizon)."""
-    program = build_program(ctx, "horizon.vert", "terrain.frag", look | TERRAIN_SURFACE)
+    program = build_program(
+        ctx, "horizon.vert", "terrain.frag", look | program_defines(surfaces.TERRAIN)
+    )
     set_uniforms([program], horizon.horizon_uniforms(field))
     t = scene.terrain
     ring = horizon.horizon_ring(grid_quads(t, field), t.size)
@@ -207,7 +210,9 @@ class Chimneys:
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, field: HeightField, look: Defines):
         self.ctx = ctx
-        self.program = build_program(ctx, "chimney.vert", "chimney.frag", look | CHIMNEY_SURFACE)
+        self.program = build_program(
+            ctx, "chimney.vert", "chimney.frag", look | program_defines(surfaces.CHIMNEY)
+        )
         self.programs = (self.program,)
         c = place_chimneys(field, scene.seed)  # none on a map without lower slopes
         self.placed, self.count = c, len(c.height)
@@ -244,8 +249,13 @@ class Lighting:
     ):
         self.ctx, self.gbuffer, self.units = ctx, gbuffer, units
         self.programs = tuple(
-            build_program(ctx, "light.vert", "light.frag", look | defines | {"LIGHT_PASS": kind})
-            for kind, defines in SURFACE_KINDS
+            build_program(
+                ctx,
+                "light.vert",
+                "light.frag",
+                look | program_defines(kind) | {"LIGHT_PASS": surface_index(kind)},
+            )
+            for kind in SURFACE_LIST
         )
         kinds = build_program(ctx, "sky.vert", "kinds.frag")
         names = ("u_gbuffer_position", "u_gbuffer_normal", "u_gbuffer_albedo")

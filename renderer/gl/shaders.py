@@ -16,12 +16,14 @@ import moderngl
 from renderer.errors import ShaderError
 from renderer.frame.passes import pass_defines
 from renderer.frame.sun_view import MAX_PENUMBRA
+from renderer.frame.surfaces import surface_defines
 from renderer.gl.textures import NORMAL_STEP
 from renderer.resources import GLSL_DIR
 
 VERSION = "#version 430 core"
 SHARED_DEFINES: dict[str, object] = {
     **pass_defines(),  # GLSL reads u_pass against PASS_<NAME> (frame/passes.py)
+    **surface_defines(),  # SURFACE_<NAME> and its material (frame/surfaces.py)
     "NORMAL_STEP": NORMAL_STEP,  # the height texture's neighbour offset (gl/textures.py)
     "MAX_PENUMBRA": f"{MAX_PENUMBRA:.1f}",  # texels: the shadow filter's reach (sun_view.py)
 }
