@@ -9,8 +9,13 @@ import numpy as np
 import pytest
 
 from renderer.frame.motion import (
+    CEILING_GAIN,
     CHECKPOINT_STEPS,
+    EDGE_PULL,
     PHYSICS_DT,
+    PILOT_GAIN,
+    PILOT_MARGIN,
+    VERTICAL_DAMPING,
     PhysicsMotion,
     PhysicsTrack,
     fleet,
@@ -19,11 +24,12 @@ from renderer.scene.load import load_scene_text
 
 
 class ReferenceTrack:
-    """The integrator as it was before seeking was bounded, kept verbatim as the oracle."""
+    """The integrator stepped one numpy step at a time, every state kept: the oracle of the
+    bounded seek (same constants, none of its shortcuts)."""
 
     def __init__(self, track: PhysicsTrack):
         self.t = track
-        self.states = [np.array(track._checkpoints[0])]
+        self.states = [np.array(track.checkpoints[0])]
 
     def wind(self, t: float) -> np.ndarray:
         tr = self.t
@@ -41,16 +47,16 @@ class ReferenceTrack:
         tr, p = self.t, self.t.params
         pos, vel = state[:3], state[3:]
         acc = p.drag * (self.wind(t) - vel)
-        acc[1] = p.buoyancy - p.gravity + self.burner(t) - 0.5 * vel[1]
+        acc[1] = p.buoyancy - p.gravity + self.burner(t) - VERTICAL_DAMPING * vel[1]
         floor = self.floor(pos[0], pos[2])
-        if pos[1] < floor + 3.0:
-            acc[1] += 1.2 * (floor + 3.0 - pos[1])
+        if pos[1] < floor + PILOT_MARGIN:
+            acc[1] += PILOT_GAIN * (floor + PILOT_MARGIN - pos[1])
         if pos[1] > tr.ceiling:
-            acc[1] -= 1.0 * (pos[1] - tr.ceiling)
+            acc[1] -= CEILING_GAIN * (pos[1] - tr.ceiling)
         offset = pos[[0, 2]] - tr.center
         distance = np.hypot(*offset)
         if distance > tr.max_radius:
-            pull = -0.3 * (distance - tr.max_radius) * offset / distance
+            pull = -EDGE_PULL * (distance - tr.max_radius) * offset / distance
             acc[[0, 2]] += pull
         vel = vel + acc * PHYSICS_DT
         pos = pos + vel * PHYSICS_DT
@@ -114,7 +120,7 @@ def test_seeking_costs_steps_from_the_nearest_checkpoint_only():
         before = track.steps_taken
         track.state(t)
         assert track.steps_taken - before <= CHECKPOINT_STEPS + 1, t
-    assert len(track._checkpoints) == int(far / PHYSICS_DT) // CHECKPOINT_STEPS + 1
+    assert len(track.checkpoints) == int(far / PHYSICS_DT) // CHECKPOINT_STEPS + 1
 
 
 def test_memory_stays_flat_however_far_the_time():
@@ -128,3 +134,17 @@ def test_memory_stays_flat_however_far_the_time():
 
     near, far = peak(20.0), peak(200.0)
     assert far < near + 100_000  # 10x the time: a few checkpoints more, not 24,000 states
+
+
+def test_the_scalar_height_lookup_is_world_height_to_the_bit():
+    """HeightField.height_at (plain floats, for the physics step) is world_height's arithmetic:
+    inside, on the edges, past them and between texels."""
+    scene = load_scene_text("terrain: {noise: {amplitude: 0.3}}", ["output.width=160"])
+    field = fleet(scene).group(PhysicsMotion).tracks[0].field
+    half = field.size / 2
+    rng = np.random.default_rng(3)
+    points = np.concatenate(
+        [rng.uniform(-1.2 * half, 1.2 * half, (500, 2)), [[-half, half], [half, -half], [0, 0]]]
+    )
+    height_at = field.height_at()
+    assert [height_at(x, z) for x, z in points] == field.world_height(*points.T).tolist()

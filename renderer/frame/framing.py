@@ -37,7 +37,7 @@ def points_of_interest(scene: Scene) -> np.ndarray:
     # The ground at the centre of the flight area (the terrain runs on out to the horizon).
     cx, cz = b.center
     pts = [np.array([[cx, float(field.world_height(cx, cz)), cz]])]
-    for i, motion in enumerate(f.motion):
+    for i, motion in enumerate(f.of_balloon):
         top = f.size[i] * 1.05
         bottom = f.size[i] * (1.8 - mouth_y(b.stretch))
         ring, lift = motion.extent(i)

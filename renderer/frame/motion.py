@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import colorsys
 import functools
-import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple, Protocol, TypeVar
 
@@ -29,6 +27,15 @@ CIRCLE, WAYPOINTS, PHYSICS = "circle", "waypoints", "physics"
 STREAM_BALLOON, STREAM_WAYPOINTS, STREAM_PHYSICS, STREAM_FLEET, STREAM_LIGHT = 1, 2, 3, 4, 5
 PHYSICS_DT = 1.0 / 120.0
 CHECKPOINT_STEPS = 1200  # one kept state per 10 s: seeking back costs at most this many steps
+# The physics balloon's flying, beyond the scene's gravity, buoyancy, drag, wind and burners:
+VERTICAL_DAMPING = 0.5  # 1/s: the air's drag on rising and sinking
+PILOT_MARGIN = 3.0  # world units above the floor under which the pilot burns
+PILOT_GAIN = 1.2  # 1/s²: the pilot's burn per unit below that margin (a short burn, no landing)
+CEILING_ABOVE = 6.0  # world units over balloons.height's top where the ceiling is
+CEILING_GAIN = 1.0  # 1/s²: the push down per unit above the ceiling
+EDGE_PULL = 0.3  # 1/s²: the pull back per unit outside balloons.radius's outer edge
+FLOOR_MARGIN = 1.0  # world units of air between the basket and the ground at the lowest
+WIND_FREQUENCY = (0.4, 1.6)  # each wind wave's frequency, in units of physics.wind_change
 _GOLDEN = (np.sqrt(5.0) - 1) / 2  # low-discrepancy spreads: every radius and height distinct
 _SILVER = np.sqrt(2.0) - 1
 
@@ -76,11 +83,11 @@ class PhysicsTrack:
         self.params = p
         self.center = np.array([b.center[0], b.center[1]])
         self.max_radius = b.radius[1]
-        self.floor_clearance = size * (1 - mouth_y(b.stretch)) + 1.0
-        self.ceiling = b.height[1] + 6.0
+        self.floor_clearance = size * (1 - mouth_y(b.stretch)) + FLOOR_MARGIN
+        self.ceiling = b.height[1] + CEILING_ABOVE
         self.field = field
         # Wind: a few slow sinusoids per axis with seeded frequencies and phases: smooth, random.
-        self.wind_freq = p.wind_change * rng.uniform(0.4, 1.6, (2, 3))
+        self.wind_freq = p.wind_change * rng.uniform(*WIND_FREQUENCY, (2, 3))
         self.wind_phase = rng.uniform(0, 2 * np.pi, (2, 3))
         self.wind_weight = rng.uniform(0.5, 1.0, (2, 3))
         self.wind_weight /= self.wind_weight.sum(axis=1, keepdims=True)
@@ -97,10 +104,11 @@ class PhysicsTrack:
                 ]
             )
         first = tuple(float(v) for v in np.concatenate([start, np.zeros(3)]))
-        self._checkpoints: list[tuple[float, ...]] = [first]  # state at step j * CHECKPOINT_STEPS
-        self._last = (0, first)  # the last step reached and its state
-        self._heights = np.ascontiguousarray(field.heights, dtype=np.float32).ravel().data
+        # The seek cache, the track's only mutable part (a Fleet is shared per scene: fleet()):
+        self.checkpoints: list[tuple[float, ...]] = [first]  # state at step j * CHECKPOINT_STEPS
+        self.last = (0, first)  # the last step reached and its state
         self.steps_taken = 0  # integration steps done so far (seeking cost, for tests)
+        self._height_at = field.height_at()
 
     def wind(self, t: float | np.ndarray) -> np.ndarray:
         """The wind at t (a scalar) or at each of the times t (an array): (..., 3)."""
@@ -118,33 +126,14 @@ class PhysicsTrack:
         return lift
 
     def floor(self, x: float, z: float) -> float:
-        """The lowest the balloon may fly above (x, z): field.world_height in plain floats."""
-        return self._floor_at()(x, z)
-
-    def _floor_at(self) -> Callable[[float, float], float]:
-        f, h, clearance = self.field, self._heights, float(self.floor_clearance)
-        size, scale, dim, last, inner = f.size, f.size * f.y_offset, f.dim, f.dim - 1, f.dim - 2
-        floor_ = math.floor
-
-        def floor(x: float, z: float) -> float:  # np.clip and np.minimum, in plain floats
-            u = (x / size + 0.5) * dim - 0.5
-            v = (z / size + 0.5) * dim - 0.5
-            u = 0 if u < 0 else (last if u > last else u)
-            v = 0 if v < 0 else (last if v > last else v)
-            i, j = floor_(u), floor_(v)
-            i, j = (inner if i > inner else i), (inner if j > inner else j)
-            fu, fv = u - i, v - j
-            row = j * dim + i
-            top = h[row] * (1 - fu) + h[row + 1] * fu
-            bottom = h[row + dim] * (1 - fu) + h[row + dim + 1] * fu
-            return scale * (top * (1 - fv) + bottom * fv) + clearance
-
-        return floor
+        """The lowest the balloon may fly above (x, z)."""
+        return self._height_at(x, z) + float(self.floor_clearance)
 
     def _advance(self, k0: int, state: tuple[float, ...], k1: int) -> tuple[float, ...]:
         """The state at step k1 from the one at step k0, keeping a checkpoint at each multiple of
         CHECKPOINT_STEPS passed that is not kept yet."""
-        p, dt, ceiling, floor_at = self.params, PHYSICS_DT, self.ceiling, self._floor_at()
+        p, dt, ceiling = self.params, PHYSICS_DT, self.ceiling
+        height_at, clearance = self._height_at, float(self.floor_clearance)
         drag, lift = p.drag, p.buoyancy - p.gravity
         cx, cz, radius = float(self.center[0]), float(self.center[1]), float(self.max_radius)
         near_edge = radius * radius * (1 - 1e-9)  # inside this, hypot cannot exceed the radius
@@ -161,40 +150,40 @@ class PhysicsTrack:
             for wx, wz, burn in zip(wind[:, 0].tolist(), wind[:, 2].tolist(), lifts, strict=True):
                 ax = drag * (wx - vx)
                 az = drag * (wz - vz)
-                ay = lift + burn - 0.5 * vy
-                if py < highest + 3.0:
-                    floor = floor_at(px, pz)
-                    if py < floor + 3.0:  # the pilot's instinct: a short burn, not a landing
-                        ay += 1.2 * (floor + 3.0 - py)
+                ay = lift + burn - VERTICAL_DAMPING * vy
+                if py < highest + PILOT_MARGIN:
+                    floor = height_at(px, pz) + clearance
+                    if py < floor + PILOT_MARGIN:  # the pilot's instinct: a short burn
+                        ay += PILOT_GAIN * (floor + PILOT_MARGIN - py)
                 if py > ceiling:
-                    ay -= 1.0 * (py - ceiling)
+                    ay -= CEILING_GAIN * (py - ceiling)
                 ox, oz = px - cx, pz - cz
                 if ox * ox + oz * oz > near_edge:  # stay over the valley, inside the frame
                     distance = float(np.hypot(ox, oz))
                     if distance > radius:
-                        pull = -0.3 * (distance - radius)
+                        pull = -EDGE_PULL * (distance - radius)
                         ax += pull * ox / distance
                         az += pull * oz / distance
                 vx, vy, vz = vx + ax * dt, vy + ay * dt, vz + az * dt
                 px, py, pz = px + vx * dt, py + vy * dt, pz + vz * dt
                 if py < highest:
-                    floor = floor_at(px, pz)
+                    floor = height_at(px, pz) + clearance
                     if py < floor:
                         py, vy = floor, max(vy, 0.0)
             self.steps_taken += stop - k
             k = stop
-            if k % CHECKPOINT_STEPS == 0 and k // CHECKPOINT_STEPS == len(self._checkpoints):
-                self._checkpoints.append((px, py, pz, vx, vy, vz))
+            if k % CHECKPOINT_STEPS == 0 and k // CHECKPOINT_STEPS == len(self.checkpoints):
+                self.checkpoints.append((px, py, pz, vx, vy, vz))
         return px, py, pz, vx, vy, vz
 
     def _state_at_step(self, k: int) -> tuple[float, ...]:
         """From the checkpoint before k, or from the last state reached if that is nearer."""
-        j = min(k // CHECKPOINT_STEPS, len(self._checkpoints) - 1)
-        start = (j * CHECKPOINT_STEPS, self._checkpoints[j])
-        if start[0] <= self._last[0] <= k:
-            start = self._last
+        j = min(k // CHECKPOINT_STEPS, len(self.checkpoints) - 1)
+        start = (j * CHECKPOINT_STEPS, self.checkpoints[j])
+        if start[0] <= self.last[0] <= k:
+            start = self.last
         state = self._advance(*start, k)
-        self._last = (k, state)
+        self.last = (k, state)
         return state
 
     def state(self, t: float) -> np.ndarray:
@@ -428,8 +417,8 @@ M = TypeVar("M", bound=Motion)
 class Fleet:
     """The static part of the fleet: how each balloon looks and how it moves."""
 
-    motions: tuple[Motion, ...]  # one per kind present, each moving its own balloons
-    motion: tuple[Motion, ...]  # (n,) each balloon's
+    groups: tuple[Motion, ...]  # one per kind present, each moving its own balloons
+    of_balloon: tuple[Motion, ...]  # (n,) the group each balloon moves with
     size: np.ndarray  # (n,) envelope radius
     texture: np.ndarray  # (n,) index into balloons.envelope_textures
     spin: np.ndarray  # (n, 2) yaw phase and rate (radians, radians/s)
@@ -438,18 +427,18 @@ class Fleet:
 
     @property
     def kinds(self) -> tuple[str, ...]:
-        return tuple(m.kind for m in self.motion)
+        return tuple(m.kind for m in self.of_balloon)
 
     def positions(self, t: float) -> np.ndarray:
         """(n, 3) envelope centres at time t."""
-        positions = np.empty((len(self.motion), 3))
-        for motion in self.motions:
+        positions = np.empty((len(self.of_balloon), 3))
+        for motion in self.groups:
             positions[motion.indices] = motion.positions(t)
         return positions
 
     def group(self, kind: type[M]) -> M:
         """The motion of the balloons of one kind (KeyError if there are none)."""
-        found = next((m for m in self.motions if isinstance(m, kind)), None)
+        found = next((m for m in self.groups if isinstance(m, kind)), None)
         if found is None:
             raise KeyError(kind.kind)
         return found
@@ -457,19 +446,22 @@ class Fleet:
 
 @functools.lru_cache(maxsize=16)
 def fleet(scene: Scene) -> Fleet:
+    """The scene's fleet, one per scene in a process and shared on purpose: its physics tracks
+    keep their seek caches (PhysicsTrack.checkpoints, .last) from frame to frame, which changes
+    no state they return (a state is the same however it is reached)."""
     b = scene.balloons
     n = b.count
     draws = BalloonDraws.draw(scene.seed, n)
     size = _lerp(b.size, draws.size)
     chosen = [motion_of(scene, i) for i in range(n)]
-    motions = tuple(
+    groups = tuple(
         cls(scene, np.flatnonzero([c is cls for c in chosen]), draws, size)
         for cls in dict.fromkeys(chosen)
     )
-    by_kind = {type(m): m for m in motions}
+    by_kind = {type(m): m for m in groups}
     return Fleet(
-        motions=motions,
-        motion=tuple(by_kind[c] for c in chosen),
+        groups=groups,
+        of_balloon=tuple(by_kind[c] for c in chosen),
         size=size,
         texture=np.minimum(
             (draws.texture * len(b.envelope_textures)).astype(int), len(b.envelope_textures) - 1

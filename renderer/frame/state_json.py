@@ -33,7 +33,7 @@ def state_to_dict(scene: Scene, state: FrameState) -> dict[str, Any]:
                 "range": round(float(state.light_range[i]), 6),
             },
         }
-        details = f.motion[i].describe(i)
+        details = f.of_balloon[i].describe(i)
         if details is not None:
             entry[kind] = details
         balloons.append(entry)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import functools
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,6 +77,29 @@ class HeightField:
         u = np.asarray(x) / self.size + 0.5
         v = np.asarray(z) / self.size + 0.5
         return np.asarray(self.size * self.y_offset * self.sample_uv(u, v))
+
+    def height_at(self) -> Callable[[float, float], float]:
+        """world_height for one point in plain floats: the same arithmetic in the same order,
+        a hundred times cheaper than numpy on scalars (the physics step asks every 1/120 s)."""
+        h = np.ascontiguousarray(self.heights, dtype=np.float32).ravel().data
+        size, scale, dim = self.size, self.size * self.y_offset, self.dim
+        last, inner = dim - 1, dim - 2
+        floor_ = math.floor
+
+        def height(x: float, z: float) -> float:  # np.clip and np.minimum, in plain floats
+            u = (x / size + 0.5) * dim - 0.5
+            v = (z / size + 0.5) * dim - 0.5
+            u = 0 if u < 0 else (last if u > last else u)
+            v = 0 if v < 0 else (last if v > last else v)
+            i, j = floor_(u), floor_(v)
+            i, j = (inner if i > inner else i), (inner if j > inner else j)
+            fu, fv = u - i, v - j
+            row = j * dim + i
+            top = h[row] * (1 - fu) + h[row + 1] * fu
+            bottom = h[row + dim] * (1 - fu) + h[row + dim + 1] * fu
+            return scale * (top * (1 - fv) + bottom * fv)
+
+        return height
 
     @property
     def top(self) -> float:
