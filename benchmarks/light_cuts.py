@@ -15,7 +15,7 @@ error conservatively (for every point of a cluster, every normal, the specular l
 cuts than these.
 Prints, per balloon count and budget, the cut's median, mean and 90th percentile over the pixels.
 
-`--cells`: a practical light tree instead of the oracle (session 9). The lit pixels of a frame's
+`--cells`: a practical light tree instead of the oracle. The lit pixels of a frame's
 G-buffer are grouped by world cells (cubes of 4 and 8 units); each cell sums a cut of the tree
 chosen for the whole cell, a node standing for its lights (per-channel representatives, three
 evaluations) where it holds more than three and its radius R is at most theta times its gap to

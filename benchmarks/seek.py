@@ -4,8 +4,8 @@
 
 Each run starts both commands as a user would (a fresh process: imports, scene, height map), in
 turn, and takes the wall time, user CPU and peak RSS; the medians and their ratio are printed.
-The target (issue 12): t = 3000 within a few times the cost of t = 1, the memory flat. Also the
-integrator alone, steps per second, against the original one (tests/test_physics.py's oracle).
+The target: t = 3000 within a few times the cost of t = 1, the memory flat. Also the integrator
+alone, steps per second, against the plain one (tests/test_physics.py's oracle).
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ vec3 terrain_position(vec2 uv, float h) {
 }
 
 // N = normalize(cross(B_ws, T_ws)) from the neighbours NORMAL_STEP texels along u and along v.
-// (terrain.normals: flat leaves it at (0, 1, 0), the assignment's picture before the fix.)
+// (terrain.normals: flat leaves it at (0, 1, 0): every point of the land lit alike.)
 vec3 terrain_normal(float h, float h_right, float h_up) {
     if (u_flat_normals) return vec3(0.0, 1.0, 0.0);
     float dx = (h_right - h) * u_y_offset;
