@@ -1,6 +1,8 @@
 # cappa: two commands on a fresh Debian machine.
 #   make render   set up .venv (and Mesa's EGL if missing), render scenes/cappadocia.yaml to out/
-#   make test     the whole test suite (CPU tier and GL tier on EGL)
+#   make test     the whole test suite (every tier; EGL required: a missing one fails, not skips)
+#   make test-fast  the tier to run while working: in-process tests, GL included, no command-line
+#                 runs and none of the slow ones (tests/conftest.py says what the tiers are)
 # `make setup` installs what rendering needs; `make dev` adds the test and lint tools (pytest,
 # ruff, mypy, imageio, dask's distributed), which test, lint and bench install by themselves.
 # `make lint` is ruff and the type check (`make typecheck`: mypy, configured in pyproject.toml).
@@ -11,7 +13,7 @@ STAMP := $(VENV)/.installed
 DEV_STAMP := $(VENV)/.installed-dev
 APT_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
 
-.PHONY: setup dev render test lint typecheck docs bench assets goldens clean
+.PHONY: setup dev render test test-fast lint typecheck docs bench assets goldens clean
 
 setup: $(STAMP)
 
@@ -32,7 +34,10 @@ render: $(STAMP)
 	$(BIN)/cappa render scenes/cappadocia.yaml -o out/cappadocia.mp4
 
 test: $(DEV_STAMP)
-	$(BIN)/python -m pytest -q
+	CAPPA_REQUIRE_GL=1 $(BIN)/python -m pytest -q
+
+test-fast: $(DEV_STAMP)
+	$(BIN)/python -m pytest -q -m "not cli and not slow"
 
 lint: typecheck
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .

@@ -1,4 +1,15 @@
-"""Shared fixtures: one EGL context for the whole session (llvmpipe in CI), tiny scenes."""
+"""Shared fixtures: one EGL context for the whole session (llvmpipe in CI), tiny scenes; and the
+suite's tiers.
+
+Tiers are markers, checked as the tests run so that none is forgotten:
+- `gl`: needs an EGL OpenGL context. Given to every test that uses the `ctx` fixture; any other
+  test that makes a context (an in-process render) must say so, or fails saying it must.
+- `cli`: starts a Python process (the command line, as a user runs it): seconds a test. A test
+  that starts one unmarked fails saying so.
+`make test-fast` runs `-m "not cli"` (in-process tests, GL included): under a minute, the tier to
+run while working. `make test` runs everything. Without EGL the `gl` and `cli` tests are skipped
+with the reason, unless CAPPA_REQUIRE_GL=1 (make test and CI set it): then they fail.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +22,7 @@ import sys
 import time
 from pathlib import Path
 
+import moderngl
 import numpy as np
 import pytest
 
@@ -24,6 +36,59 @@ def pytest_addoption(parser):
         action="store_true",
         help="rewrite tests/golden/ from the current renderer (look at the pictures first)",
     )
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if "ctx" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.gl)
+
+
+_EGL: list[str | None] = []  # why no EGL context can be made here (None: it can), once known
+
+
+def _egl_missing() -> str | None:
+    if not _EGL:
+        from renderer.errors import GpuError
+        from renderer.gl.context import create_context
+
+        try:
+            create_context().release()
+            _EGL.append(None)
+        except GpuError as exc:
+            _EGL.append(str(exc))
+    return _EGL[0]
+
+
+def pytest_runtest_setup(item):
+    if item.get_closest_marker("gl") or item.get_closest_marker("cli"):
+        missing = _egl_missing()
+        if missing and os.environ.get("CAPPA_REQUIRE_GL") != "1":
+            pytest.skip(f"no EGL here: {missing}")
+
+
+@pytest.fixture(autouse=True)
+def _tiers_are_marked(request, monkeypatch):
+    """A test that makes a GL context or starts Python, unmarked, fails: its tier would lie."""
+    node = request.node
+    if not node.get_closest_marker("gl"):
+        made = moderngl.create_context
+
+        def create_context(*args, **kwargs):
+            pytest.fail(f"{node.nodeid} makes a GL context: mark it @pytest.mark.gl")
+            return made(*args, **kwargs)
+
+        monkeypatch.setattr(moderngl, "create_context", create_context)
+    if not node.get_closest_marker("cli"):
+        popen_init = subprocess.Popen.__init__
+
+        def init(self, args, *rest, **kwargs):
+            program = args[0] if isinstance(args, (list, tuple)) else args
+            if str(program) == sys.executable:
+                pytest.fail(f"{node.nodeid} starts Python: mark it @pytest.mark.cli")
+            popen_init(self, args, *rest, **kwargs)
+
+        monkeypatch.setattr(subprocess.Popen, "__init__", init)
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -141,6 +206,13 @@ def long_cappa(*args, started, new_session=True) -> subprocess.Popen:
     while time.time() < deadline and not started():
         time.sleep(0.1)
     return process
+
+
+def encoding(folder: Path, parts: int = 1) -> bool:
+    """Are frames flowing into ffmpeg under `folder`? (In `parts` partial outputs at once: ffmpeg
+    has written the start of a segment in each.)"""
+    written = {p.parent for p in folder.rglob("*.partial.d/segment-*") if p.stat().st_size > 0}
+    return len(written) >= parts
 
 
 def tiny(*overrides: str, text: str | None = None, base_dir=None):

@@ -7,7 +7,6 @@ import json
 import os
 import shutil
 import signal
-import time
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -23,7 +22,7 @@ from renderer.errors import CappaError, EncoderError, SceneError
 from renderer.output import manifest
 from renderer.output.concat import count_frames
 from renderer.resources import DEFAULT_SCENE
-from tests.conftest import SMALL, cappa, long_cappa, tiny
+from tests.conftest import SMALL, cappa, encoding, long_cappa, tiny
 
 SEGMENTS = [*SMALL, "output.segment=3"]  # MP4 segments of 3 frames: tiny clips split in several
 
@@ -93,6 +92,7 @@ def test_scene_hash_follows_what_is_drawn():
 # --- shards and joins ----------------------------------------------------------------------------
 
 
+@pytest.mark.cli
 def test_frame_range_shard_and_full_run_give_byte_identical_pngs(tmp_path):
     common = [DEFAULT_SCENE, *SMALL, "--frames", 8]
     runs = {
@@ -114,6 +114,7 @@ def test_frame_range_shard_and_full_run_give_byte_identical_pngs(tmp_path):
             assert (tmp_path / name / png).read_bytes() == (tmp_path / "full" / png).read_bytes()
 
 
+@pytest.mark.cli
 def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
     common = [DEFAULT_SCENE, *SEGMENTS, "--frames", 7]
     assert cappa("render", *common, "-o", tmp_path / "full.mp4").returncode == 0
@@ -155,6 +156,7 @@ def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
     assert not (tmp_path / "x.mp4").exists() and not (tmp_path / "y.mp4").exists()
 
 
+@pytest.mark.cli
 def test_chunked_render_in_two_processes_equals_the_single_process_run(tmp_path):
     common = [DEFAULT_SCENE, *SEGMENTS, "--frames", 6]
     assert cappa("render", *common, "-o", tmp_path / "one.mp4").returncode == 0
@@ -170,6 +172,7 @@ def test_chunked_render_in_two_processes_equals_the_single_process_run(tmp_path)
 # --- manifests and resume ------------------------------------------------------------------------
 
 
+@pytest.mark.cli
 def test_manifest_says_what_was_rendered_and_resume_trusts_only_a_matching_whole_output(tmp_path):
     out = tmp_path / "v.mp4"
     args = ["render", DEFAULT_SCENE, *SMALL, "--frames", 4, "-o", out, "--json"]
@@ -199,6 +202,7 @@ def test_manifest_says_what_was_rendered_and_resume_trusts_only_a_matching_whole
     assert json.loads((tmp_path / "v.mp4.json").read_text())["sha256"] == sha256(out)
 
 
+@pytest.mark.cli
 def test_resume_of_a_png_sequence_renders_only_the_missing_frames(tmp_path):
     pattern = tmp_path / "f" / "f_##.png"
     args = ["render", DEFAULT_SCENE, *SMALL, "--frames", 6, "-o", pattern, "--json"]
@@ -213,6 +217,7 @@ def test_resume_of_a_png_sequence_renders_only_the_missing_frames(tmp_path):
     assert sorted(n for n in after if after[n] != before[n]) == ["f_02.png", "f_05.png"]
 
 
+@pytest.mark.cli
 def test_a_second_render_to_the_same_output_is_refused_and_the_first_finishes_intact(tmp_path):
     out = tmp_path / "v.mp4"
     first = long_cappa(
@@ -233,6 +238,7 @@ def test_a_second_render_to_the_same_output_is_refused_and_the_first_finishes_in
     assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4", "v.mp4.json"]
 
 
+@pytest.mark.cli
 def test_default_outputs_stay_in_out_and_never_replace_an_input(tmp_path):
     work = tmp_path / "work"
     work.mkdir()
@@ -256,6 +262,7 @@ def test_default_outputs_stay_in_out_and_never_replace_an_input(tmp_path):
     assert asset.read_bytes() == before
 
 
+@pytest.mark.cli
 def test_variant_outputs_cannot_escape_their_folder_or_collide_by_case(tmp_path):
     common = ["variants", DEFAULT_SCENE, *SMALL, "--frames", 1, "--list"]
     escape = cappa(*common, "--matrix", "name=..,a", "-o", tmp_path / "out" / "{name}" / "v.mp4")
@@ -271,6 +278,7 @@ def test_variant_outputs_cannot_escape_their_folder_or_collide_by_case(tmp_path)
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.cli
 def test_no_variant_output_nor_the_sheet_replaces_what_a_variant_reads_or_writes(tmp_path):
     """The contact sheet was checked only against the variants' output names: it could replace a
     scene asset, or a frame of a variant's PNG sequence (its manifest still saying complete);
@@ -317,6 +325,7 @@ def test_no_variant_output_nor_the_sheet_replaces_what_a_variant_reads_or_writes
 # --- variants ------------------------------------------------------------------------------------
 
 
+@pytest.mark.cli
 def test_a_2x2_matrix_gives_4_outputs_4_manifests_and_a_contact_sheet(tmp_path):
     sheet = tmp_path / "sheet.png"
     result = cappa(
@@ -350,6 +359,7 @@ def test_a_2x2_matrix_gives_4_outputs_4_manifests_and_a_contact_sheet(tmp_path):
     assert len({c.tobytes() for c in cells}) == 4
 
 
+@pytest.mark.cli
 def test_list_json_renders_nothing_and_feeds_a_ci_matrix(tmp_path):
     result = cappa(
         "variants", DEFAULT_SCENE, "--matrix", "seed=1,2,3", "-o", tmp_path / "s{seed}.mp4",
@@ -361,6 +371,7 @@ def test_list_json_renders_nothing_and_feeds_a_ci_matrix(tmp_path):
     assert listing[2]["output"] == str(tmp_path / "s3.mp4") and not list(tmp_path.iterdir())
 
 
+@pytest.mark.cli
 def test_a_failing_variant_is_reported_and_keep_going_finishes_the_rest(tmp_path):
     common = [
         "variants", DEFAULT_SCENE, *SMALL, "--frames", 2, "--matrix", "output.width=97,96",
@@ -375,16 +386,16 @@ def test_a_failing_variant_is_reported_and_keep_going_finishes_the_rest(tmp_path
     assert "Traceback" not in going.stderr
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
 def test_interrupting_parallel_variants_leaves_no_partial_file(tmp_path, how):
     sweep = tmp_path / "sweep"
     process = long_cappa(
         "variants", DEFAULT_SCENE, "--size", "320x180", "--frames", 2000,
         "--matrix", "seed=1,2,3", "-o", sweep / "s{seed}.mp4", "--jobs", 2,
-        started=lambda: sweep.is_dir() and len(list(sweep.glob(".*.partial.d"))) == 2,
+        started=lambda: sweep.is_dir() and encoding(sweep, parts=2),
         new_session=True,
     )  # fmt: skip
-    time.sleep(1.0)
     if how == "ctrl-c":  # the terminal signals the whole process group, workers included
         os.killpg(process.pid, signal.SIGINT)
     else:
@@ -397,6 +408,7 @@ def test_interrupting_parallel_variants_leaves_no_partial_file(tmp_path, how):
 # --- Dask ----------------------------------------------------------------------------------------
 
 
+@pytest.mark.cli
 def test_dask_cluster_renders_the_same_frames_as_the_local_path(tmp_path):
     distributed = pytest.importorskip("distributed")
     common = [DEFAULT_SCENE, *SEGMENTS, "--frames", 6]
@@ -419,6 +431,7 @@ def test_dask_cluster_renders_the_same_frames_as_the_local_path(tmp_path):
     assert not np.array_equal(decoded(tmp_path / "v8.mp4"), decoded(tmp_path / "local.mp4"))
 
 
+@pytest.mark.cli
 def test_a_long_render_on_a_cpu_splits_itself_across_the_cores(ctx, tmp_path, monkeypatch):
     out = tmp_path / "v.mp4"
     args = [DEFAULT_SCENE, *SMALL, "output.segment=32", "--frames", 64, "-o", out, "--json"]
@@ -463,6 +476,7 @@ def test_auto_jobs_splits_only_long_splittable_renders_on_a_cpu(monkeypatch, ren
     assert auto(300, segment=300) == (1, None)
 
 
+@pytest.mark.cli
 def test_a_png_sequence_rendered_in_chunks_keeps_one_manifest_for_the_whole(tmp_path):
     pattern = tmp_path / "f" / "f_###.png"
     result = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 64, "--chunks", 2, "-o", pattern)
@@ -534,6 +548,7 @@ def test_chunks_of_a_sequence_leave_one_merged_manifest_and_every_frame(ctx, tmp
     assert record["complete"] and record["frames"]["count"] == 6
 
 
+@pytest.mark.cli
 def test_resume_never_takes_an_earlier_sequences_frames_for_its_own(tmp_path):
     """A render stopped part-way over an earlier sequence leaves the earlier frames after the ones
     it finished, under the new work's manifest: --resume draws those again."""
@@ -567,6 +582,7 @@ def test_chunks_of_an_mp4_join_into_the_one_process_bytes_and_drop_the_parts(ctx
     assert count_frames(tmp_path / "v.mp4") == 9
 
 
+@pytest.mark.cli
 def test_resume_draws_again_a_frame_that_other_work_or_damage_replaced(tmp_path):
     """--resume took a PNG as done when it was written after its work began, whoever wrote it:
     another pattern in the folder (f_##.png also makes f_10.png), or a --frame-range run of
@@ -600,6 +616,7 @@ def test_resume_draws_again_a_frame_that_other_work_or_damage_replaced(tmp_path)
     assert frames("b/f_*.png") == truth
 
 
+@pytest.mark.cli
 def test_a_chunk_ending_on_a_short_segment_joins(ctx, tmp_path):
     """20 frames in segments of 6: the last chunk holds 6 + 2 frames, whose average rate ffmpeg
     reads as a little above 30 fps. The join compared that average and refused its own parts
@@ -616,6 +633,7 @@ def test_a_chunk_ending_on_a_short_segment_joins(ctx, tmp_path):
     assert joined.returncode == 2 and "frame rate 24 tbr" in joined.stderr, joined.stderr
 
 
+@pytest.mark.cli
 def test_an_output_path_with_a_line_break_is_refused_before_rendering(tmp_path):
     out = tmp_path / "a\nb.mp4"
     result = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 2, "-o", out)
@@ -623,6 +641,7 @@ def test_an_output_path_with_a_line_break_is_refused_before_rendering(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_resume_of_a_whole_chunked_mp4_renders_nothing_and_keeps_it(ctx, tmp_path):
     out = tmp_path / "v.mp4"
     units, _ = run_chunks(chunk_plan(out, "output.frames=9", "output.segment=3"), 1, chunks=3)

@@ -192,6 +192,7 @@ def test_a_time_outside_the_scene_is_refused(t):
     assert check_time(MAX_TIME, "--time") == MAX_TIME
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize(
     "args",
     [

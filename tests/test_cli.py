@@ -7,7 +7,6 @@ import json
 import re
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -15,9 +14,10 @@ import pytest
 
 from cli.progress import Progress
 from renderer.resources import DEFAULT_SCENE
-from tests.conftest import SMALL, cappa, long_cappa
+from tests.conftest import SMALL, cappa, encoding, long_cappa
 
 
+@pytest.mark.cli
 def test_render_mp4_decodes_with_the_right_frames(tmp_path):
     out = tmp_path / "v.mp4"
     result = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 6, "--fps", 12, "-o", out, "--json")
@@ -29,6 +29,7 @@ def test_render_mp4_decodes_with_the_right_frames(tmp_path):
     assert abs(iio.immeta(out)["fps"] - 12) < 0.01
 
 
+@pytest.mark.cli
 def test_render_png_sequence_and_frame_range_match_the_full_run(tmp_path):
     full = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 5, "-o", tmp_path / "a" / "f_###.png")
     assert full.returncode == 0, full.stderr
@@ -57,11 +58,13 @@ def test_render_png_sequence_and_frame_range_match_the_full_run(tmp_path):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
 
 
+@pytest.mark.cli
 def test_flags_win_over_overrides_of_the_same_key():
     result = cappa("validate", DEFAULT_SCENE, "seed=3", "--seed", "9", "balloons.count=12")
     assert result.returncode == 0 and "seed 9" in result.stdout and "12 balloons" in result.stdout
 
 
+@pytest.mark.cli
 def test_bad_scene_exits_2_with_the_line_and_no_output(tmp_path):
     scene = tmp_path / "bad.yaml"
     scene.write_text("seed: 1\nballoons:\n  count: many\n")
@@ -73,6 +76,7 @@ def test_bad_scene_exits_2_with_the_line_and_no_output(tmp_path):
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]
 
 
+@pytest.mark.cli
 def test_missing_scene_and_bad_flags_exit_2(tmp_path):
     # Bounded and in a scratch folder: were a refusal to regress, a few tiny frames land there.
     few = [*SMALL, "--frames", 3]
@@ -91,11 +95,11 @@ def long_render(out: Path, started) -> subprocess.Popen:
     return long_cappa(*args, started=started)
 
 
+@pytest.mark.cli
 def test_interrupt_leaves_no_partial_file_and_keeps_the_old_one(tmp_path):
     out = tmp_path / "v.mp4"
     out.write_bytes(b"earlier good video")
-    process = long_render(out, lambda: any("partial" in p.name for p in tmp_path.rglob("*")))
-    time.sleep(1.5)  # frames are flowing into ffmpeg now
+    process = long_render(out, lambda: encoding(tmp_path))
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
@@ -104,6 +108,7 @@ def test_interrupt_leaves_no_partial_file_and_keeps_the_old_one(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
 
 
+@pytest.mark.cli
 def test_sigterm_is_an_interrupt_too(tmp_path):
     out = tmp_path / "f" / "frame_####.png"
     process = long_render(out, lambda: out.parent.exists() and any(out.parent.glob("f*.png")))
@@ -114,6 +119,7 @@ def test_sigterm_is_an_interrupt_too(tmp_path):
     assert names and not [n for n in names if "partial" in n]  # whole frames only
 
 
+@pytest.mark.cli
 def test_still_state_info_and_schema(tmp_path):
     png = tmp_path / "s.png"
     result = cappa("still", DEFAULT_SCENE, *SMALL, "--frame", 3, "-o", png)
@@ -135,6 +141,7 @@ def test_still_state_info_and_schema(tmp_path):
     assert "balloons" in schema["properties"]
 
 
+@pytest.mark.cli
 def test_help_is_h_too_and_shows_the_defaults():
     assert cappa("-h").returncode == 0
     result = cappa("render", "-h")
@@ -150,6 +157,7 @@ def test_help_is_h_too_and_shows_the_defaults():
     assert passes in text  # the pass list's own words
 
 
+@pytest.mark.cli
 def test_jobs_takes_a_count_or_auto(tmp_path):
     auto = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 1, "--jobs", "auto", "-o", tmp_path)
     assert auto.returncode == 0, auto.stderr
@@ -173,6 +181,7 @@ def test_frame_range_takes_one_frame_an_open_end_or_both_ends():
             parse_frame_range(bad, 10)
 
 
+@pytest.mark.cli
 def test_state_and_still_default_to_frame_0_at_the_scenes_start(tmp_path):
     state = json.loads(cappa("state", DEFAULT_SCENE, "output.start=2.5").stdout)
     assert state["frame"] == 0 and state["time"] == 2.5
@@ -182,6 +191,7 @@ def test_state_and_still_default_to_frame_0_at_the_scenes_start(tmp_path):
     assert result.returncode == 0 and "t=0s" in result.stdout
 
 
+@pytest.mark.cli
 def test_info_fails_in_one_line_for_a_device_that_is_not_there():
     result = cappa("info", "--device", 99)
     assert result.returncode == 1 and result.stdout == ""
@@ -190,6 +200,7 @@ def test_info_fails_in_one_line_for_a_device_that_is_not_there():
     assert as_json.returncode == 1 and "error" in json.loads(as_json.stdout)["gl"]
 
 
+@pytest.mark.cli
 def test_info_lists_encoders_by_name_without_the_legend():
     from cli.main import video_encoders
 
@@ -203,6 +214,7 @@ def test_info_lists_encoders_by_name_without_the_legend():
     assert "libx264" in encoders and all(re.fullmatch(r"[\w-]+", e) for e in encoders)
 
 
+@pytest.mark.cli
 def test_bundled_scenes_are_found_by_name_from_any_folder(tmp_path):
     listed = cappa("scenes", cwd=tmp_path)
     assert listed.returncode == 0 and listed.stdout.split()[0] == "cappadocia"
@@ -214,6 +226,7 @@ def test_bundled_scenes_are_found_by_name_from_any_folder(tmp_path):
     assert missing.returncode == 2 and "bundled: cappadocia" in missing.stderr
 
 
+@pytest.mark.cli
 def test_config_prints_a_scene_file_that_loads_to_the_same_scene(tmp_path):
     from renderer.batch.jobs import SceneSource
     from renderer.output.manifest import scene_hash
@@ -228,6 +241,7 @@ def test_config_prints_a_scene_file_that_loads_to_the_same_scene(tmp_path):
     assert scene_hash(again) == scene_hash(expected)
 
 
+@pytest.mark.cli
 def test_settings_that_would_be_ignored_are_warned_about(tmp_path):
     result = cappa(
         "render", DEFAULT_SCENE, *SMALL, "--frames", 2, "--crf", 30, "--preset", "slow",
@@ -281,6 +295,7 @@ def test_a_note_keeps_the_bar_on_its_own_line(monkeypatch):
     assert screen.getvalue().endswith("2/2 " + progress.shown.split("2/2 ")[1] + "\n")
 
 
+@pytest.mark.cli
 def test_msaa_beyond_the_gl_is_warned_about_and_the_manifest_records_what_was_used(ctx, tmp_path):
     result = cappa("render", DEFAULT_SCENE, "--size", "96x54", "--frames", 1, "output.samples=8",
                    "-o", tmp_path, "--quiet")  # fmt: skip
@@ -291,6 +306,7 @@ def test_msaa_beyond_the_gl_is_warned_about_and_the_manifest_records_what_was_us
     assert ("output.samples=8: the GL allows at most" in result.stderr) == (used < 8)
 
 
+@pytest.mark.cli
 def test_variants_show_frame_progress_over_all_variants(tmp_path):
     result = cappa("variants", DEFAULT_SCENE, *SMALL, "--frames", 2, "--matrix", "seed=1,2",
                    "-o", tmp_path / "s{seed}" / "f_#.png")  # fmt: skip
@@ -298,6 +314,7 @@ def test_variants_show_frame_progress_over_all_variants(tmp_path):
     assert re.search(r"^frame 4/4  [\d.]+ fps$", result.stderr, re.M), result.stderr
 
 
+@pytest.mark.cli
 def test_imageio_ffmpeg_exe_picks_the_ffmpeg_that_encodes(tmp_path):
     import imageio_ffmpeg
 
@@ -316,6 +333,7 @@ def test_imageio_ffmpeg_exe_picks_the_ffmpeg_that_encodes(tmp_path):
     assert out.stat().st_size > 0 and "libx264" in calls.read_text()
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize(
     "args, says",
     [

@@ -61,6 +61,7 @@ def test_every_light_that_reaches_a_visible_point_is_in_its_cluster():
     assert listed_total / len(points) < 0.1 * len(lights)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pass_name", ["beauty", "points-only"])
 def test_a_frame_with_clusters_is_within_a_step_of_the_exact_sum(ctx, pass_name):
     # Lights cut short (binned in clusters) and lights that reach the whole scene (the default:

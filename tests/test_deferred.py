@@ -11,6 +11,7 @@ from renderer.gl.renderer import Renderer, shades_deferred
 from tests.conftest import tiny
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pass_name", ["beauty", "sun-only", "points-only"])
 def test_deferred_shading_matches_shading_as_drawn(ctx, pass_name):
     # Every kind of surface in view (terrain, land beyond, chimneys, envelopes, baskets), their
@@ -37,6 +38,7 @@ def test_only_a_cpu_rasteriser_shades_deferred():
     assert not shades_deferred(llvmpipe, True, 1, 4096 * 2160)
 
 
+@pytest.mark.slow
 def test_only_lit_single_sample_frames_are_deferred(ctx):
     scene = tiny("output.width=64", "output.height=36")
     assert Renderer(ctx, scene).lighting is not None

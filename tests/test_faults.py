@@ -70,6 +70,7 @@ def slow_joins(tmp_path):
 # --- signals -------------------------------------------------------------------------------------
 
 
+@pytest.mark.cli
 def test_sigterm_during_concat_exits_130_and_leaves_nothing(tmp_path, slow_joins):
     env, marker = slow_joins
     out = tmp_path / "out"
@@ -90,6 +91,7 @@ def test_sigterm_during_concat_exits_130_and_leaves_nothing(tmp_path, slow_joins
     assert leftovers(out) == [] and not (out / "joined.mp4.json").exists()
 
 
+@pytest.mark.cli
 def test_sigterm_during_the_join_of_jobs_keeps_the_chunks_for_resume(tmp_path, slow_joins):
     env, marker = slow_joins
     out = tmp_path / "out"
@@ -112,6 +114,7 @@ def test_sigterm_during_the_join_of_jobs_keeps_the_chunks_for_resume(tmp_path, s
 _PROGRESS = re.compile(r"frame \d+/\d+\b")  # a log line of render's progress (not a terminal)
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 @pytest.mark.parametrize("command", ["still", "validate", "render"])
 def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, command, signum):
@@ -142,6 +145,7 @@ def test_sigterm_at_any_moment_of_a_short_command_is_an_interrupt(tmp_path, comm
     assert 130 in codes
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize(
     "raised, interrupt",
     [
@@ -168,6 +172,7 @@ def _whole(out: Path) -> bool:
     return bool(record["complete"]) and count_frames(out) == record["frames"]["count"]
 
 
+@pytest.mark.cli
 def test_an_interrupt_just_after_the_last_rename_leaves_the_whole_output(tmp_path):
     """The race the test above can meet, made certain: SIGINT sent as the final commit returns."""
     probe = (
@@ -249,6 +254,7 @@ def _children(pid: int) -> set[int]:
     return found
 
 
+@pytest.mark.cli
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
 def test_workers_die_with_a_killed_parent_and_resume_cleans_up_after_it(tmp_path):
     out = tmp_path / "out"
@@ -297,6 +303,7 @@ def _limit_file_size(size: int):
     return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize(
     "output", [f"f/f_##{f.suffix}" if f.sequence else f"v{f.suffix}" for f in FORMATS.values()]
 )
@@ -321,6 +328,7 @@ def test_a_file_size_limit_is_one_line_naming_the_output_and_keeps_the_earlier_o
     assert leftovers(target.parent) == []
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize(
     "case", ["folder as file", "file as folder", "device", "still folder", "concat folder"]
 )
@@ -342,6 +350,7 @@ def test_an_output_path_that_cannot_be_a_file_is_bad_usage_in_one_line(tmp_path,
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.mp4", "plain", "s.png"]
 
 
+@pytest.mark.cli
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
 def test_a_read_only_folder_is_a_failed_write_in_one_line(tmp_path):
     folder = tmp_path / "ro"
@@ -355,6 +364,7 @@ def test_a_read_only_folder_is_a_failed_write_in_one_line(tmp_path):
     assert len(done.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.cli
 def test_a_truncated_part_is_named_by_concat(tmp_path):
     for i in (1, 2):
         done = cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", 6, "--shard", f"{i}/2",

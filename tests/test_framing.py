@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from renderer.frame.state import frame_state
 from renderer.gl.renderer import Renderer
@@ -25,6 +26,7 @@ def coverage(ctx, scene, state) -> float:
     return float((drawn & ~disc).mean())
 
 
+@pytest.mark.slow
 def test_the_land_and_balloons_fill_the_frame_below_a_horizon_kept_40_percent_up(ctx):
     # The framing keeps the horizon at least 40% of the frame's height up and widens the view for
     # a high sun, so the land (to the horizon) and the balloons fill about 40% of the frame or

@@ -282,6 +282,7 @@ balloons: {count: 1, height: [500, 500], physics: {count: 0}, waypoints: {every:
     assert pixels[int(facing[1]), int(facing[0])] > pixels[int(away[1]), int(away[0])] + 20
 
 
+@pytest.mark.slow
 def test_points_only_lights_take_their_colour_and_fade_with_distance(ctx, tmp_path):
     Image.new("RGB", (8, 8), (230, 230, 230)).save(tmp_path / "white.png")
     Image.new("L", (16, 16), 0).save(tmp_path / "flat.png")

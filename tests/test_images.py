@@ -199,6 +199,7 @@ def _with_pixels(chunks, raw: bytes) -> list[tuple[bytes, bytes]]:
     return [c for c in chunks if c[0] != b"IDAT"][:-1] + [(b"IDAT", raw), (b"IEND", b"")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("interlace", [False, True])
 @pytest.mark.parametrize("mode", ["L", "RGB", "RGBA", "I;16", "P", "1"])
 def test_a_png_whose_image_data_is_damaged_under_good_crcs_is_refused_at_load(

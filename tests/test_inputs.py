@@ -186,6 +186,7 @@ def test_no_scheduler_says_how_to_give_one():
         scheduler_address(None, None)
 
 
+@pytest.mark.cli
 def test_the_cli_refuses_a_bad_address_and_shard_with_one_line_at_once():
     from tests.conftest import cappa
 

@@ -141,6 +141,7 @@ def test_json_schema_lists_the_fixed_keys():
 # --- the validator, kept between runs ------------------------------------------------------------
 
 
+@pytest.mark.cli
 def test_the_validator_is_kept_between_runs_and_the_next_start_skips_pydantic(tmp_path):
     """The first process builds the validator with pydantic and keeps it; the next one reads it
     back and validates (and refuses) without importing pydantic's schema machinery."""

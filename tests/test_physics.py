@@ -99,6 +99,7 @@ def tracks(overrides) -> list[PhysicsTrack]:
     return fleet(scene).group(PhysicsMotion).tracks
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SCENES)
 def test_states_equal_the_original_integrator_bit_for_bit(name):
     for track, fresh in zip(tracks(SCENES[name]), tracks(SCENES[name]), strict=True):

@@ -101,6 +101,7 @@ def run_line(line: str, cwd: Path, env: dict) -> subprocess.CompletedProcess:
     )  # fmt: skip
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("block", BLOCKS, ids=[b[0][:40] for b in BLOCKS])
 def test_every_readme_command_runs_with_the_status_it_promises(block, tmp_path, request):
     (tmp_path / "scenes").symlink_to(ROOT / "scenes")

@@ -270,6 +270,7 @@ def test_a_bake_is_kept_on_disk_and_read_back(tmp_path, monkeypatch):
     assert len(list((tmp_path / "bakes").glob("*.npy"))) == 2 and not np.array_equal(other, first)
 
 
+@pytest.mark.slow
 def test_a_balloon_low_behind_a_ridge_loses_the_sun(ctx, tmp_path):
     """A wall across a flat map between a low balloon and a low sun: the balloon is dark in the
     sun-only pass, and lit when the ridges cast no shadows or when it flies above the shadow."""

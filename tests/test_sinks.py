@@ -288,6 +288,7 @@ def _snapshot(folder):
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "step", ["fsync 1", "fsync 2", "fsync 3", "replace 1", "replace 2", "backup", "manifest"]
 )
