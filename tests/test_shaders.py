@@ -174,3 +174,25 @@ def test_a_mesh_layout_skips_what_a_program_does_not_read_and_refuses_a_wrong_wi
         vertex_format(sphere.layout, wide)
     for program in (sun, wide):
         program.release()
+
+
+# GL's sampler types (a sampler uniform's gl_type): 2D, shadow, array, integer and multisample.
+_SAMPLER_TYPES = {0x8B5E, 0x8B62, 0x8DC1, 0x8DC4, 0x8DCA, 0x8DD2, 0x9108, 0x8DCC, 0x8DCF}
+
+
+@pytest.mark.parametrize("overrides", [(), ("look.chimneys=false",), ("output.samples=4",)])
+def test_every_sampler_has_a_unit_of_its_own(ctx, overrides):
+    """Texture units are handed out by sampler name (gl/textures.py's TextureUnits): every sampler
+    of every program is set to its name's unit, and no two names share one (an unset sampler
+    would read unit 0, the height map)."""
+    renderer = Renderer(ctx, tiny(*overrides))
+    programs = [*renderer.programs, *renderer.balloons.depth_programs]
+    units: dict[str, set[int]] = {}
+    for program in programs:
+        for name in program:
+            member = program[name]
+            if isinstance(member, moderngl.Uniform) and member.gl_type in _SAMPLER_TYPES:
+                units.setdefault(name, set()).add(member.value)
+    assert {"u_height_map", "u_texture_low", "u_envelope_textures"} <= set(units)
+    assert all(values == {renderer.units[name]} for name, values in units.items()), units
+    assert len({renderer.units[name] for name in units}) == len(units)

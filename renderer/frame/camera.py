@@ -158,7 +158,8 @@ def sun_framing(
     bottom (the ground below it, the balloons above), and only then widens its view just enough,
     tilting with it, the sun at the frame's top edge. Backing the camera off instead would
     shrink the valley to a strip at the bottom of a frame of haze; widening alone, at the
-    framing's pitch, needs a 146° view for a sun at 60°; tilting alone loses the ground. Returns (forward, fov); a sun too high for `widest` gets the widest view."""
+    framing's pitch, needs a 146° view for a sun at 60°; tilting alone loses the ground.
+    Returns (forward, fov); a sun too high for `widest` gets the widest view."""
 
     def highest_pitch(f: float) -> float:
         """The pitch that puts the horizon at `horizon` of the frame's height."""

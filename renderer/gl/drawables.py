@@ -22,6 +22,7 @@ from renderer.frame.terrain_data import HeightField, grid_quads
 from renderer.gl.canvas import GBuffer
 from renderer.gl.layouts import CHIMNEY, INSTANCE, Layout, pack, row_bytes, vertex_format
 from renderer.gl.shaders import Defines, build_program, set_uniforms
+from renderer.gl.textures import TextureUnits
 from renderer.scene.model import Scene
 
 DEFERRED: Defines = {"DEFERRED": None}  # lit surfaces write the G-buffer; Lighting shades it
@@ -245,9 +246,10 @@ class Lighting:
         ctx: moderngl.Context,
         look: Defines,
         gbuffer: GBuffer,
-        units: tuple[int, int, int],
+        units: TextureUnits,
     ):
-        self.ctx, self.gbuffer, self.units = ctx, gbuffer, units
+        names = ("u_gbuffer_position", "u_gbuffer_normal", "u_gbuffer_albedo")
+        self.ctx, self.gbuffer, self.units = ctx, gbuffer, tuple(units[n] for n in names)
         self.programs = tuple(
             build_program(
                 ctx,
@@ -258,8 +260,7 @@ class Lighting:
             for kind in SURFACE_LIST
         )
         kinds = build_program(ctx, "sky.vert", "kinds.frag")
-        names = ("u_gbuffer_position", "u_gbuffer_normal", "u_gbuffer_albedo")
-        set_uniforms([*self.programs, kinds], dict(zip(names, units, strict=True)))
+        set_uniforms([*self.programs, kinds], units.of(*names))
         self.kinds = ctx.vertex_array(kinds, [])
         self.passes = [ctx.vertex_array(program, []) for program in self.programs]
 

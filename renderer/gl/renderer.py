@@ -45,8 +45,9 @@ from renderer.gl.drawables import (
 from renderer.gl.layouts import INSTANCE, pack
 from renderer.gl.light_table import LightTable
 from renderer.gl.shaders import Uniforms, set_uniforms
-from renderer.gl.shadow_map import ShadowMap, gl_matrix
+from renderer.gl.shadow_map import SHADOW_SAMPLERS, ShadowMap, gl_matrix
 from renderer.gl.textures import (
+    TextureUnits,
     color_texture,
     color_texture_array,
     data_texture,
@@ -61,9 +62,6 @@ __all__ = ["PASSES", "Renderer"]
 # Rendering upside down (y flipped in clip space) makes GL's first row the image's top row, so
 # readback needs no flip. Winding flips with it.
 _FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
-_UNIT = {"height": 0, "low": 1, "high": 2, "envelopes": 3, "basket": 4, "image": 5}
-_UNIT.update(terrain_light=6, shadow_map=7, shadow_depths=8, shadow_casters=9, chimney_light=13)
-_GBUFFER_UNITS = (10, 11, 12)  # the deferred light pass reads the G-buffer here
 _4K = 3840 * 2160
 
 
@@ -86,7 +84,8 @@ class Renderer:
         self.width, self.height = scene.output.width, scene.output.height
         ctx.front_face = "cw"  # meshes are counter-clockwise outside; _FLIP_Y mirrors them
         field = height_field(scene.terrain, scene.seed)
-        self.textures = _scene_textures(ctx, scene, field)
+        self.units = units = TextureUnits()
+        self.textures = _scene_textures(ctx, scene, field)  # by their samplers' names
         self.shadows = scene.look.balloon_shadows and shows.sun_shadows
         wanted = scene.output.samples
         samples = min(wanted, ctx.max_samples or 1)
@@ -103,15 +102,15 @@ class Renderer:
         self.balloons = Balloons(ctx, scene, surface)
         # Front to back: see the module's docstring.
         self.surfaces: list[Drawable] = [self.balloons]
-        uniforms = _scene_uniforms(scene, field, self.pass_index)
+        uniforms = _scene_uniforms(scene, field, self.pass_index) | units.of(*self.textures)
         if scene.look.chimneys:
             chimneys = Chimneys(ctx, scene, field, surface)
             self.surfaces.append(chimneys)
-            self.textures["chimney_light"] = ChimneyLight(
+            self.textures["u_chimney_light"] = ChimneyLight(
                 ctx,
                 chimneys.placed,
                 field,
-                typing.cast(moderngl.Texture, self.textures["height"]),
+                typing.cast(moderngl.Texture, self.textures["u_height_map"]),
                 direction_from_angles(scene.sun.azimuth, scene.sun.elevation),
                 sun_angular_radius(scene),
                 uniforms,
@@ -120,9 +119,9 @@ class Renderer:
         if scene.look.horizon:
             self.surfaces.append(horizon_land(ctx, scene, field, surface))
         size = (self.width, self.height)
-        self.canvas = Canvas(ctx, size, samples, fxaa, _UNIT["image"], deferred)
+        self.canvas = Canvas(ctx, size, samples, fxaa, units["u_image"], deferred)
         g = self.canvas.gbuffer
-        self.lighting = Lighting(ctx, look, g, _GBUFFER_UNITS) if g else None
+        self.lighting = Lighting(ctx, look, g, units) if g else None
         self.backdrop: list[Drawable] = [sun(ctx), Sky(ctx)]
         drawn = [*self.surfaces, *([self.lighting] if self.lighting else []), *self.backdrop]
         self.programs = tuple(p for d in drawn for p in d.programs)
@@ -137,15 +136,13 @@ class Renderer:
         if self.shadows:
             uniforms |= {
                 "u_sun_spread": float(np.tan(sun_angular_radius(scene))),
-                "u_shadow_map": _UNIT["shadow_map"],
-                "u_shadow_depths": _UNIT["shadow_depths"],
-                "u_shadow_casters": _UNIT["shadow_casters"],
+                **units.of(*SHADOW_SAMPLERS),
             }
         if scene.look.detail:
-            rock = typing.cast(moderngl.Texture, self.textures["high"])
+            rock = typing.cast(moderngl.Texture, self.textures["u_texture_high"])
             uniforms["u_rock_mean"] = last_mip_level(rock)[:3]
         if scene.look.chimneys:
-            uniforms["u_chimney_light"] = _UNIT["chimney_light"]
+            uniforms |= units.of("u_chimney_light")
         set_uniforms(self.programs, uniforms)
 
     def draw(self, state: FrameState) -> None:
@@ -161,8 +158,8 @@ class Renderer:
             set_uniforms(self.programs, self.shadow_map.draw(frame, self.balloons, _FLIP_Y))
         self.canvas.begin()
         for name, texture in self.textures.items():
-            texture.use(location=_UNIT[name])
-        self.shadow_map.bind(_UNIT["shadow_map"], _UNIT["shadow_depths"], _UNIT["shadow_casters"])
+            texture.use(location=self.units[name])
+        self.shadow_map.bind(*(self.units[name] for name in SHADOW_SAMPLERS))
         self.lights.bind()
         for drawable in self.surfaces:
             drawable.draw(frame)
@@ -222,12 +219,14 @@ def _scene_textures(
         look.occlusion,
     )
     return {
-        "height": height_texture(ctx, field.heights),
-        "low": color_texture(ctx, t.textures[0], "terrain.textures[0]"),
-        "high": color_texture(ctx, t.textures[1], "terrain.textures[1]"),
-        "envelopes": color_texture_array(ctx, b.envelope_textures, "balloons.envelope_textures"),
-        "basket": color_texture(ctx, b.basket_texture, "balloons.basket_texture"),
-        "terrain_light": data_texture(ctx, baked),
+        "u_height_map": height_texture(ctx, field.heights),
+        "u_texture_low": color_texture(ctx, t.textures[0], "terrain.textures[0]"),
+        "u_texture_high": color_texture(ctx, t.textures[1], "terrain.textures[1]"),
+        "u_envelope_textures": color_texture_array(
+            ctx, b.envelope_textures, "balloons.envelope_textures"
+        ),
+        "u_basket_texture": color_texture(ctx, b.basket_texture, "balloons.basket_texture"),
+        "u_terrain_light": data_texture(ctx, baked),
     }
 
 
@@ -243,7 +242,6 @@ def _scene_uniforms(s: Scene, field: HeightField, pass_index: int) -> Uniforms:
         "u_ambient": tuple(srgb_to_linear(sky.ambient) * sky.ambient_intensity),
         "u_ground_bounce": tuple(srgb_to_linear(sky.ground) * sky.ambient_intensity),
         "u_terrain_size": t.size,
-        "u_terrain_light": _UNIT["terrain_light"],
         "u_sky_zenith": tuple(srgb_to_linear(sky.zenith)),
         "u_sky_horizon": tuple(srgb_to_linear(sky.horizon)),
         "u_sky_glow": tuple(srgb_to_linear(sky.glow) * sun.intensity),
@@ -259,11 +257,6 @@ def _scene_uniforms(s: Scene, field: HeightField, pass_index: int) -> Uniforms:
         "u_texture_repeat": t.texture_repeat,
         "u_stretch": s.balloons.stretch,
         "u_glow": light.glow,
-        "u_height_map": _UNIT["height"],
-        "u_texture_low": _UNIT["low"],
-        "u_texture_high": _UNIT["high"],
-        "u_envelope_textures": _UNIT["envelopes"],
-        "u_basket_texture": _UNIT["basket"],
     }
 
 

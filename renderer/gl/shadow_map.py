@@ -13,6 +13,7 @@ from renderer.gl.drawables import Balloons, Frame
 from renderer.gl.shaders import set_uniforms
 
 # Clip space (x, y, z in [-1, 1]) → texture coordinates and depth in [0, 1].
+SHADOW_SAMPLERS = ("u_shadow_map", "u_shadow_depths", "u_shadow_casters")  # what bind() binds
 _TO_UNIT = np.array([[0.5, 0, 0, 0.5], [0, 0.5, 0, 0.5], [0, 0, 0.5, 0.5], [0, 0, 0, 1.0]])
 
 

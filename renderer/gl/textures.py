@@ -134,3 +134,19 @@ def data_texture(ctx: moderngl.Context, values: np.ndarray) -> moderngl.Texture:
     texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
     texture.repeat_x = texture.repeat_y = False
     return texture
+
+
+class TextureUnits:
+    """Each sampler's texture unit, by the sampler uniform's name, handed out the first time it
+    is asked for: no unit is numbered by hand, and no two samplers share one. A new texture is
+    its sampler's name where it is bound and set; its unit follows."""
+
+    def __init__(self) -> None:
+        self._units: dict[str, int] = {}
+
+    def __getitem__(self, sampler: str) -> int:
+        return self._units.setdefault(sampler, len(self._units))
+
+    def of(self, *samplers: str) -> dict[str, int]:
+        """`{sampler: unit}`, to set as the programs' uniforms."""
+        return {name: self[name] for name in samplers}
