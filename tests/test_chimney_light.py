@@ -12,7 +12,7 @@ from renderer.frame.sun import sun_angular_radius
 from renderer.frame.terrain_data import HeightField
 from renderer.gl.chimney_light import SIDE, SILHOUETTE, TOP, ChimneyLight
 from renderer.gl.renderer import _scene_uniforms
-from renderer.gl.textures import height_texture
+from renderer.gl.textures import TextureUnits, height_texture
 from tests.conftest import tiny
 from tests.test_textures import fetched
 
@@ -52,7 +52,7 @@ def chimney_light(ctx) -> ChimneyLight:
     columns = Chimneys(base, np.array([5.0, 3.0]), np.array([1.0, 0.6]), np.zeros(2))
     height_map = height_texture(ctx, field.heights)
     towards = direction_from_angles(scene.sun.azimuth, scene.sun.elevation)
-    uniforms = _scene_uniforms(scene, field, 0)
+    uniforms = _scene_uniforms(scene, field, 0) | TextureUnits().of("u_height_map")
     light = ChimneyLight(
         ctx, columns, field, height_map, towards, sun_angular_radius(scene), uniforms
     )
