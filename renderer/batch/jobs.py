@@ -37,8 +37,9 @@ from renderer.output.formats import (
 )
 from renderer.output.segments import SegmentStore, store_of
 from renderer.output.sinks import MIN_SEGMENT
-from renderer.scene.load import load_scene_text, read_scene_file
+from renderer.scene.load import load_scene_text
 from renderer.scene.model import Scene
+from renderer.scene.yaml_reader import read_scene_file
 
 if TYPE_CHECKING:
     import moderngl
