@@ -64,6 +64,7 @@ def test_mp4_shards_work_for_any_ci_matrix_up_to_8_and_are_as_even_as_segments_a
         assert [len(s) for s in shards] == [74, 74, 74, 78]
 
 
+@pytest.mark.cli
 def test_a_split_the_segments_cannot_make_names_the_segment_that_would(tmp_path):
     common = [DEFAULT_SCENE, *SMALL, "-o", tmp_path / "v.mp4"]
     result = cappa("render", *common, "--frames", 300, "--shard", "10/10")
@@ -199,6 +200,7 @@ def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
     assert not (tmp_path / "x.mp4").exists() and not (tmp_path / "y.mp4").exists()
 
 
+@pytest.mark.cli
 def test_a_join_is_the_whole_clip_or_refused_naming_the_missing_frames(tmp_path):
     """One missed artifact download must not become a short video with exit 0."""
     common = [DEFAULT_SCENE, *SEGMENTS, "--frames", 9]
@@ -287,6 +289,7 @@ def test_manifest_says_what_was_rendered_and_resume_trusts_only_a_matching_whole
     assert json.loads((tmp_path / "v.mp4.json").read_text())["sha256"] == sha256(out)
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("resumed_jobs", [1, 2])
 def test_an_interrupted_mp4_resumes_keeping_every_finished_segment(tmp_path, resumed_jobs):
     """Stopped part-way, a render's finished segments stay (hidden, beside the output): the
@@ -317,6 +320,7 @@ def test_an_interrupted_mp4_resumes_keeping_every_finished_segment(tmp_path, res
     assert sha256(out) == sha256(one)
 
 
+@pytest.mark.cli
 def test_progress_counts_the_frames_this_run_draws(tmp_path):
     """Shard 1/4 of 300 frames said "frame 1/75" and rendered 60; a resume counted the whole."""
     out = tmp_path / "v.mp4"
@@ -520,6 +524,7 @@ def test_list_json_renders_nothing_and_feeds_a_ci_matrix(tmp_path):
     assert listing[2]["output"] == str(tmp_path / "s3.mp4") and not list(tmp_path.iterdir())
 
 
+@pytest.mark.cli
 def test_a_listed_variant_is_the_whole_job_and_renders_the_same_bytes(tmp_path):
     """The shared overrides and shorthands were left out of each entry, so a CI job rendering the
     listed variant rendered the default clip: each entry carries them, and a command line."""

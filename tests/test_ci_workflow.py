@@ -17,6 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 ROOT = Path(__file__).parents[1]
@@ -50,6 +51,7 @@ def _sha(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+@pytest.mark.cli
 def test_the_readme_ci_workflow_shards_joins_refuses_a_missed_part_and_resumes(tmp_path):
     (tmp_path / "scenes").symlink_to(ROOT / "scenes")
     listing = re.search(r"\$\((.*)\)", _run_of("plan"), re.S).group(1)  # the variants' list

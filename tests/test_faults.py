@@ -386,6 +386,7 @@ def test_a_truncated_part_is_named_by_concat(tmp_path):
 @pytest.mark.parametrize(
     "case", ["manifest", "shard manifest", "frame", "parts folder", "concat manifest"]
 )
+@pytest.mark.cli
 def test_a_path_in_the_way_of_what_a_render_writes_is_refused_before_it_renders(tmp_path, case):
     """A manifest path that was a folder was found after the render, exit 1, naming a temporary
     file: every file a render will write (its manifest, a sequence's frames) and the folder its
@@ -418,6 +419,7 @@ def test_a_path_in_the_way_of_what_a_render_writes_is_refused_before_it_renders(
     assert sorted(p.name for p in tmp_path.iterdir()) == before
 
 
+@pytest.mark.cli
 def test_jobs_under_a_file_size_limit_say_what_they_could_not_make(tmp_path):
     """`--jobs 2` under `ulimit -f` said only "File too large": the processes' shared counter
     is a file (multiprocessing's, in shared memory), which the limit forbids."""
@@ -432,6 +434,7 @@ def test_jobs_under_a_file_size_limit_say_what_they_could_not_make(tmp_path):
     assert leftovers(tmp_path) == []
 
 
+@pytest.mark.cli
 def test_a_folder_named_with_a_dot_and_a_slash_is_a_png_sequences_folder(tmp_path):
     """`-o out/v1.5/` was "an unknown output type '.5'", though the '/' says a folder."""
     done = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 2, "-o", f"{tmp_path}/v1.5/")

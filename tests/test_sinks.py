@@ -492,6 +492,7 @@ def test_a_gif_plays_at_the_clips_rate_on_average_in_hundredths_of_a_second(tmp_
     assert sum(shown) == 300  # 9 frames at 30 fps: 0.3 s
 
 
+@pytest.mark.cli
 def test_a_rendered_gif_has_the_delays_of_its_frame_rate(tmp_path):
     from PIL import Image
 
