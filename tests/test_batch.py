@@ -270,7 +270,7 @@ def test_manifest_says_what_was_rendered_and_resume_trusts_only_a_matching_whole
     assert record["scene"]["output"]["width"] == 96 and len(record["scene_hash"]) == 64
     assert record["gl"]["renderer"] and record["cappa"] and record["timings"]["wall_s"] > 0
     assert record["size_bytes"] == out.stat().st_size
-    assert record["segment_frames"] == 60 and record["sha256"] == sha256(out)
+    assert record["segment_frames"] == 3 and record["sha256"] == sha256(out)  # 4 frames: auto 3
 
     def status(*extra):
         result = cappa(*args, "--resume", *extra)
