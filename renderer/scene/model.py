@@ -199,8 +199,8 @@ class Output:
     """x264 speed preset."""
     # MP4: frames per independently encoded segment (closed GOP; a split falls on their bounds),
     # 3 or more; 0 (automatic): frames // 8, from 3 to 60 (segment_frames).
-    # 60 costs +28% in size against one continuous encode of the default clip, 120 +6%
-    # (benchmarks/README.md)
+    # Against one continuous encode of the default 300-frame clip, 37 (its automatic one) costs
+    # +74% in size, 60 +30%, 120 +6% (benchmarks/README.md)
     segment: Annotated[int, Bounds(ge=0, le=MAX_FRAMES), Check(_segment)] = 0
     """MP4: frames per independently encoded segment (splits fall on its bounds); 0: by the clip."""
 
