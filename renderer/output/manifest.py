@@ -126,8 +126,9 @@ def _whole_clip(frames: Record, total: object) -> bool:
 
 
 def is_done(manifest: Record) -> bool:
-    """Every frame the manifest names is there (a shard's or an excerpt's too)."""
-    return manifest.get("done") is True
+    """Every frame the manifest names is there (a shard's or an excerpt's too; a manifest of
+    before `done` was kept said so by `complete`)."""
+    return manifest.get("done", manifest.get("complete")) is True
 
 
 def finish(
