@@ -1,5 +1,5 @@
-"""The camera: the scene's own, or one that frames the terrain, every balloon's whole path and the
-sun (the same for every frame of a scene)."""
+"""The automatic camera (a scene that sets none): it frames the terrain, every balloon's whole
+path and the sun, the same for every frame of a scene. A scene's own camera: camera_paths.py."""
 
 from __future__ import annotations
 
@@ -19,13 +19,6 @@ from renderer.frame.motion import fleet
 from renderer.frame.sun import sun_angular_radius
 from renderer.frame.terrain_data import height_field
 from renderer.scene.model import Scene
-
-
-def scene_camera(scene: Scene, aspect: float) -> CameraState:
-    c = scene.camera
-    assert c is not None, "scene_camera is for a scene that sets its camera"
-    far = 2.5 * (scene.sun.distance + float(np.linalg.norm(np.subtract(c.position, c.target))))
-    return make_camera(c.position, c.target, c.fov, aspect, far)
 
 
 def points_of_interest(scene: Scene) -> np.ndarray:

@@ -436,6 +436,12 @@ class Fleet:
             positions[motion.indices] = motion.positions(t)
         return positions
 
+    def position_of(self, index: int, t: float) -> np.ndarray:
+        """(3,) balloon `index`'s envelope centre at time t (its group alone is moved)."""
+        motion = self.of_balloon[index]
+        row = int(np.searchsorted(motion.indices, index))
+        return np.asarray(motion.positions(t)[row])
+
     def group(self, kind: type[M]) -> M:
         """The motion of the balloons of one kind (KeyError if there are none)."""
         found = next((m for m in self.groups if isinstance(m, kind)), None)

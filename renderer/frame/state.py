@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from renderer.frame.camera import CameraState
-from renderer.frame.framing import auto_camera, scene_camera
+from renderer.frame.camera_paths import camera_at
+from renderer.frame.framing import auto_camera
 from renderer.frame.light_reach import light_reach
 from renderer.frame.motion import balloon_positions, fleet
 from renderer.frame.sun import SunState, sun_state
@@ -39,7 +40,7 @@ def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
     offset = scene.balloons.light.offset * f.size
     light_position = positions + np.stack([np.zeros_like(offset), offset, np.zeros_like(offset)], 1)
     aspect = scene.output.width / scene.output.height
-    camera = scene_camera(scene, aspect) if scene.camera else auto_camera(scene, aspect)
+    camera = camera_at(scene, t, aspect) if scene.camera else auto_camera(scene, aspect)
     return FrameState(
         time=t,
         frame=frame,

@@ -15,7 +15,7 @@ from pydantic_core import ValidationError
 
 from renderer.errors import SceneError
 from renderer.scene.asset_paths import resolve_assets
-from renderer.scene.messages import format_errors
+from renderer.scene.messages import format_errors, format_problems
 from renderer.scene.model import Scene
 from renderer.scene.overrides import apply_overrides
 from renderer.scene.validator import scene_validator
@@ -59,4 +59,7 @@ def build_scene(
         scene = scene_validator().validate_python(data)
     except ValidationError as exc:
         raise SceneError(format_errors(exc, where, data)) from None
+    problems = scene.problems()
+    if problems:
+        raise SceneError(format_problems(problems, where))
     return resolve_assets(scene, where, base_dir, command_dir)

@@ -118,3 +118,11 @@ def _dataclass_in(hint: Any) -> Any:
             if found is not None:
                 return found
     return None
+
+
+def format_problems(problems: list[tuple[KeyPath, str]], where: Where) -> str:
+    """Problems found across sections (Scene.problems), each on its key's line, in the file's
+    order."""
+    lines = [f"{origin_of(path, where)}: {dotted(path)}: {why}" for path, why in problems]
+    order = [_reading_order(origin_of(path, where)) for path, _ in problems]
+    return "\n".join(line for _, line in sorted(zip(order, lines, strict=True)))

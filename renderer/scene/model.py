@@ -203,20 +203,140 @@ class Output:
             )
 
 
+Fov = Annotated[float, Bounds(gt=5, lt=150)]
+Easing = Literal["linear", "ease-in", "ease-out", "ease-in-out"]
+Angle = Annotated[float, Bounds(ge=-360, le=360)]
+
+
+def _looks_somewhere(position: tuple[float, ...], target: tuple[float, ...]) -> None:
+    if max(abs(a - b) for a, b in zip(position, target, strict=True)) < 1e-6:
+        raise ValueError(f"target {list(target)} is the position: it looks nowhere")
+
+
 @scene_type
-class Camera:
-    """A fixed camera."""
+class Pose:
+    """Where a camera is, what it looks at and how wide it sees."""
 
     position: Vec3
     """Eye position, world units."""
     target: Vec3 = (0.0, 0.0, 0.0)
     """The point looked at, world units."""
-    fov: Annotated[float, Bounds(gt=5, lt=150)] = 45.0
+    fov: Fov = 45.0
     """Vertical field of view, degrees."""
 
     def __post_init__(self) -> None:
-        if max(abs(a - b) for a, b in zip(self.position, self.target, strict=True)) < 1e-6:
-            raise ValueError(f"target {list(self.target)} is the position: it looks nowhere")
+        _looks_somewhere(self.position, self.target)
+
+
+@scene_type
+class Orbit:
+    """Round a point at a fixed radius and height, always looking at it."""
+
+    radius: Length = 70.0
+    """Distance from the point circled, across the ground, world units."""
+    height: Coord = 6.0
+    """Height above the point circled, world units."""
+    speed: Angle = 6.0
+    """Degrees a second round the point (6: a turn a minute); negative turns clockwise seen from
+    above."""
+    start: Angle = 0.0
+    """Where the camera is at t = 0: degrees round the point from the side away from the sun (0:
+    looking towards the sun)."""
+    center: Vec3 | None = None
+    """The point circled and looked at; null: the fleet's centre (balloons.center, halfway up
+    balloons.height)."""
+    fov: Fov = 45.0
+    """Vertical field of view, degrees."""
+
+
+@scene_type
+class Dolly:
+    """From one pose to another over a span of the clip, eased; the first pose holds before it and
+    the last after it."""
+
+    start: Pose
+    """The pose the move starts from."""
+    end: Pose
+    """The pose the move ends at."""
+    span: Annotated[tuple[Time, Time], Check(_ordered)] | None = None
+    """[from, to] scene times of the move, seconds; null: the clip's first frame to its last."""
+    easing: Easing = "ease-in-out"
+    """How the move starts and ends: linear, ease-in (from rest), ease-out (to rest), or both."""
+
+
+@scene_type
+class Follow:
+    """Chasing one balloon from an offset, always looking at it; the chase smoothed so that the
+    camera does not shake with the balloon's bob or its physics."""
+
+    balloon: Annotated[int, Bounds(ge=0, lt=MAX_BALLOONS)] = 0
+    """The balloon chased (its index, from 0: `cappa state` lists them)."""
+    offset: Vec3 = (-24.0, 8.0, -30.0)
+    """Where the camera is from the balloon's smoothed path, world units (x, y, z)."""
+    smoothing: Annotated[float, Bounds(ge=0, le=120)] = 16.0
+    """Seconds of the balloon's path the camera's position is averaged over (a Gaussian window
+    centred on t, of this width at two standard deviations each side); 0: locked to it, bob and
+    all."""
+    fov: Fov = 40.0
+    """Vertical field of view, degrees."""
+
+
+@scene_type
+class Key:
+    """A keyframe: the camera's pose at a time."""
+
+    time: Time
+    """Scene time of the key, seconds."""
+    position: Vec3
+    """Eye position, world units."""
+    target: Vec3 = (0.0, 0.0, 0.0)
+    """The point looked at, world units."""
+    fov: Fov = 45.0
+    """Vertical field of view, degrees."""
+    easing: Easing = "linear"
+    """The move from this key to the next: ease-in starts it from rest, ease-out ends it at rest
+    (the camera is then at rest at that key from both sides, so its velocity stays continuous),
+    ease-in-out both; linear passes through the keys at speed."""
+
+    def __post_init__(self) -> None:
+        _looks_somewhere(self.position, self.target)
+
+
+CAMERA_PATHS = ("orbit", "dolly", "follow", "keyframes")
+
+
+@scene_type
+class Camera:
+    """The scene's camera: fixed (position, target, fov) or moving along one path (orbit,
+    dolly, follow or keyframes). Absent: framed automatically, the sun in frame."""
+
+    position: Vec3 | None = None
+    """A fixed camera's eye position, world units."""
+    target: Vec3 = (0.0, 0.0, 0.0)
+    """A fixed camera's point looked at, world units."""
+    fov: Fov = 45.0
+    """A fixed camera's vertical field of view, degrees."""
+    orbit: Orbit | None = None
+    """Round a point (the fleet's centre), looking at it."""
+    dolly: Dolly | None = None
+    """From one pose to another, eased."""
+    follow: Follow | None = None
+    """Chasing one balloon."""
+    keyframes: Annotated[tuple[Key, ...], Bounds(min_length=1, max_length=MAX_LIST)] | None = None
+    """Poses at times, passed through smoothly (the first holds before it, the last after)."""
+
+    def __post_init__(self) -> None:
+        given = [name for name in ("position", *CAMERA_PATHS) if getattr(self, name) is not None]
+        if len(given) != 1:
+            what = f"{' and '.join(given)} both" if len(given) == 2 else "none of them"
+            if len(given) > 2:
+                what = f"{', '.join(given)} all"
+            raise ValueError(
+                "a camera is one of: position (fixed), orbit, dolly, follow, keyframes;"
+                f" {what} given"
+            )
+        if self.position is not None:
+            _looks_somewhere(self.position, self.target)
 
 
 @scene_type
@@ -478,7 +598,7 @@ class Scene:
     output: Output = field(default_factory=Output)
     """Frame size, rate, length and encoding."""
     camera: Camera | None = None
-    """A fixed camera; absent or null: framed automatically."""
+    """The camera: fixed, or moving along a path; absent or null: framed automatically."""
     framing: Framing = field(default_factory=Framing)
     """How the automatic camera frames the scene."""
     terrain: Terrain = field(default_factory=Terrain)
@@ -491,6 +611,31 @@ class Scene:
     """The balloons."""
     look: Look = field(default_factory=Look)
     """Shadows and occlusion: what the picture spends its time on."""
+
+    def problems(self) -> list[tuple[tuple[str | int, ...], str]]:
+        """What is wrong across sections, each (the key path to blame, why): checked after every
+        section has validated on its own, and said on that key's line."""
+        found: list[tuple[tuple[str | int, ...], str]] = []
+        camera = self.camera
+        if camera and camera.follow and camera.follow.balloon >= self.balloons.count:
+            found.append(
+                (
+                    ("camera", "follow", "balloon"),
+                    f"balloon {camera.follow.balloon} does not exist"
+                    f" (balloons.count is {self.balloons.count}: 0 to {self.balloons.count - 1})",
+                )
+            )
+        keys = camera.keyframes if camera and camera.keyframes else ()
+        for i in range(1, len(keys)):
+            if keys[i].time <= keys[i - 1].time:
+                found.append(
+                    (
+                        ("camera", "keyframes", i, "time"),
+                        f"{keys[i].time:g} s is not after keyframes[{i - 1}] at"
+                        f" {keys[i - 1].time:g} s: keys are in time order, each at its own time",
+                    )
+                )
+        return found
 
     def frame_time(self, frame: int) -> float:
         """Scene time of a frame: time is an input, never a clock."""
