@@ -82,7 +82,15 @@ def override(path: str, value) -> str:
 
 # Where the simplest value is not valid with the others' defaults: a camera at its target
 # (0, 0, 0) looks nowhere.
-EXAMPLES = {"camera.position": [0.0, 60.0, 140.0]}
+EYE = [0.0, 60.0, 140.0]
+EXAMPLES = {
+    "camera.position": EYE,
+    "camera.keyframes": [{"time": 0.0, "position": EYE}],
+    **{f"camera.dolly.{end}": {"position": EYE} for end in ("start", "end")},
+    **{f"camera.dolly.{end}.position": EYE for end in ("start", "end")},
+}
+# A fixed camera's other fields need its position: a camera is one kind, exactly.
+NEEDS = {f"camera.{key}": (f"camera.position={EYE}",) for key in ("target", "fov")}
 
 
 def example_at(path: str, prop: dict):
@@ -101,7 +109,7 @@ def scene_fields(definition: dict, prefix: str = "", context: tuple[str, ...] = 
             )
             yield from scene_fields(target, f"{path}.", context + needs)
         else:
-            yield path, prop, context
+            yield path, prop, context + NEEDS.get(path, ())
 
 
 def _set(value, index, leaf):

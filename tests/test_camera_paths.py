@@ -82,7 +82,10 @@ def test_a_dollys_easing_starts_and_ends_its_move_at_rest_where_it_says(
         "camera:\n  dolly:\n    start: {position: [0, 40, -90]}\n"
         f"    end: {{position: [40, 40, -90]}}\n    span: [0, 4]\n    easing: {easing}\n"
     )
-    x = lambda t: path_pose(scene, t).position[0]  # noqa: E731
+
+    def x(t: float) -> float:
+        return float(path_pose(scene, t).position[0])
+
     dt = 1e-4
     straight = 40 / 4
     assert (x(dt) - x(0)) / dt == pytest.approx(speed_at_start * straight, abs=0.01)
@@ -99,17 +102,19 @@ def test_keyframes_pass_through_their_keys_with_a_continuous_velocity_and_hold_o
     dt = 1e-5
     for key in keys:
         t = key.time
-        row = lambda s: np.r_[keyframe_pose(keys, s)[0], keyframe_pose(keys, s)[1]]  # noqa: E731
+
+        def row(s: float) -> np.ndarray:
+            return np.r_[keyframe_pose(keys, s).position, keyframe_pose(keys, s).target]
+
         before = (row(t) - row(t - dt)) / dt
         after = (row(t + dt) - row(t)) / dt
         assert np.allclose(before, after, atol=2e-3), (t, before, after)
+
     # at rest where a move eases, and before the first key; at speed through linear keys
-    speed = lambda t: (
-        np.linalg.norm(  # noqa: E731
-            keyframe_pose(keys, t + dt).position - keyframe_pose(keys, t).position
-        )
-        / dt
-    )
+    def speed(t: float) -> float:
+        step = keyframe_pose(keys, t + dt).position - keyframe_pose(keys, t).position
+        return float(np.linalg.norm(step)) / dt
+
     assert speed(keys[0].time) == pytest.approx(0, abs=1e-3)  # the first pose holds before
     assert speed(keys[2].time) == pytest.approx(0, abs=1e-3)  # after key 1's ease-out
     assert speed(keys[3].time) == pytest.approx(0, abs=1e-3)  # key 3 eases in

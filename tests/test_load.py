@@ -342,8 +342,8 @@ def test_merge_keys_give_way_to_explicit_keys_and_earlier_merges_win():
         ("terrain: {limits: {low: 0.1, high: 0.2}}\n", "terrain.limits.low=0.5", "limits"),
         ("seed: 1\n", "output.fps=.nan", "output.fps"),
         # a group the override makes, missing what the file never had: the override's fault
-        ("seed: 1\n", "camera.fov=60", "camera.position"),
-        ("seed: 1\nsun: {elevation: 9}\n", "camera.target=[0, 1, 0]", "camera.position"),
+        ("seed: 1\n", "camera.fov=60", "camera: a camera is one of"),
+        ("seed: 1\nsun: {elevation: 9}\n", "camera.target=[0, 1, 0]", "none of them given"),
     ],
 )
 def test_an_error_in_an_override_is_blamed_on_the_override(text, item, blamed):
@@ -455,6 +455,7 @@ def test_a_file_name_that_is_no_name_still_gives_a_scene_name(tmp_path):
 
 
 def test_a_group_the_file_made_is_blamed_on_the_file_even_under_an_override():
-    """The file's camera lacks a position: an override of its fov does not make that its fault."""
-    message = error_of("seed: 1\ncamera:\n  fov: 50\n", ["camera.fov=60"])
-    assert message.startswith("s.yaml:3: camera.position"), message  # the group's first line
+    """The file's dolly lacks its start: an override of its end does not make that its fault."""
+    text = "seed: 1\ncamera:\n  dolly:\n    end: {position: [0, 9, 9]}\n"
+    message = error_of(text, ["camera.dolly.end.fov=60"])
+    assert message.startswith("s.yaml:4: camera.dolly.start: Field required"), message

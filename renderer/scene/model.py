@@ -237,14 +237,11 @@ class Orbit:
     height: Coord = 6.0
     """Height above the point circled, world units."""
     speed: Angle = 6.0
-    """Degrees a second round the point (6: a turn a minute); negative turns clockwise seen from
-    above."""
+    """Degrees a second round the point (6: a turn a minute); negative: clockwise from above."""
     start: Angle = 0.0
-    """Where the camera is at t = 0: degrees round the point from the side away from the sun (0:
-    looking towards the sun)."""
+    """Degrees round the point at t = 0, from the side away from the sun (0: facing the sun)."""
     center: Vec3 | None = None
-    """The point circled and looked at; null: the fleet's centre (balloons.center, halfway up
-    balloons.height)."""
+    """The point circled and looked at; null: the fleet's centre, halfway up balloons.height."""
     fov: Fov = 45.0
     """Vertical field of view, degrees."""
 
@@ -274,9 +271,7 @@ class Follow:
     offset: Vec3 = (-24.0, 8.0, -30.0)
     """Where the camera is from the balloon's smoothed path, world units (x, y, z)."""
     smoothing: Annotated[float, Bounds(ge=0, le=120)] = 16.0
-    """Seconds of the balloon's path the camera's position is averaged over (a Gaussian window
-    centred on t, of this width at two standard deviations each side); 0: locked to it, bob and
-    all."""
+    """Seconds of the balloon's path (a Gaussian window, ±2σ) its place averages; 0: none."""
     fov: Fov = 40.0
     """Vertical field of view, degrees."""
 
@@ -294,9 +289,7 @@ class Key:
     fov: Fov = 45.0
     """Vertical field of view, degrees."""
     easing: Easing = "linear"
-    """The move from this key to the next: ease-in starts it from rest, ease-out ends it at rest
-    (the camera is then at rest at that key from both sides, so its velocity stays continuous),
-    ease-in-out both; linear passes through the keys at speed."""
+    """The move to the next key: ease-in starts it at rest, ease-out ends it at rest, or both."""
 
     def __post_init__(self) -> None:
         _looks_somewhere(self.position, self.target)
