@@ -215,6 +215,8 @@ class BalloonDraws(NamedTuple):
     phase: np.ndarray  # a circle's starting angle, a fraction of a turn
     bob_amplitude: np.ndarray  # within balloons.bob_amplitude
     bob_omega: np.ndarray  # within balloons.bob_omega
+    burst_period: np.ndarray  # within balloons.light.bursts.every
+    burst_phase: np.ndarray  # where its first slot of bursts starts, a fraction of its period
 
     @classmethod
     def draw(cls, seed: int, count: int) -> BalloonDraws:
@@ -423,7 +425,9 @@ class Fleet:
     texture: np.ndarray  # (n,) index into balloons.envelope_textures
     spin: np.ndarray  # (n, 2) yaw phase and rate (radians, radians/s)
     light_color: np.ndarray  # (n, 3) display colour
-    light_intensity: np.ndarray  # (n,)
+    light_intensity: np.ndarray  # (n,) the assignment's seeded intensity: the bursts' base
+    burst_period: np.ndarray  # (n,) seconds from one burst's start to the next (burners.py)
+    burst_phase: np.ndarray  # (n,) seconds: where its slots of bursts start
 
     @property
     def kinds(self) -> tuple[str, ...]:
@@ -475,6 +479,8 @@ def fleet(scene: Scene) -> Fleet:
         spin=np.stack([draws.yaw * 2 * np.pi, (draws.yaw_rate - 0.5) * 0.1], axis=1),
         light_color=_light_colors(scene, draws.light_color),
         light_intensity=_lerp(b.light.intensity, draws.light_intensity),
+        burst_period=(period := _lerp(b.light.bursts.every, draws.burst_period)),
+        burst_phase=draws.burst_phase * period,
     )
 
 

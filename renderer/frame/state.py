@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from renderer.frame.burners import light_intensity
 from renderer.frame.camera import CameraState
 from renderer.frame.camera_paths import camera_at
 from renderer.frame.framing import auto_camera
@@ -53,6 +54,6 @@ def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
         texture=f.texture,
         light_position=light_position,
         light_color=f.light_color,
-        light_intensity=f.light_intensity,
-        light_range=light_reach(scene, f.light_intensity),
+        light_intensity=(intensity := light_intensity(scene, t)),
+        light_range=light_reach(scene, intensity),
     )

@@ -466,6 +466,24 @@ class Look:
 
 
 @scene_type
+class Bursts:
+    """The burners firing in seeded bursts: a balloon's light and its envelope's inner glow rise
+    for a burst, with a pilot glow between (the physics balloons fire when their burner events
+    say)."""
+
+    enabled: bool = True
+    """false: every burner steady at its intensity all the time."""
+    every: PositiveRange = (5.0, 12.0)
+    """[low, high] seconds from a burst's start to the next, each balloon a seeded value."""
+    length: PositiveRange = (1.5, 3.5)
+    """[low, high] seconds a burst lasts, each burst a seeded value (at most 0.7 of the above)."""
+    strength: Annotated[float, Bounds(ge=0, le=10)] = 1.5
+    """A burst's light at its height, times the burner's intensity."""
+    pilot: Annotated[float, Bounds(ge=0, le=10)] = 0.3
+    """The light between bursts, times the burner's intensity."""
+
+
+@scene_type
 class Light:
     """The point light each balloon carries at its burner."""
 
@@ -492,6 +510,8 @@ class Light:
     """Burner light seen through the fabric."""
     offset: Annotated[float, Bounds(ge=-10, le=10)] = -1.55
     """Burner height relative to the envelope centre, in envelope radii."""
+    bursts: Bursts = field(default_factory=Bursts)
+    """The burners firing in bursts (the intensity above is each light's base)."""
 
 
 @scene_type
