@@ -9,9 +9,11 @@ import json
 import numpy as np
 import pytest
 
+from renderer.frame import geometry
 from renderer.frame.burners import FADE_S, LONGEST, RISE_S, burst_levels, light_intensity
 from renderer.frame.motion import fleet
 from renderer.frame.state import frame_state
+from renderer.gl.drawables import flame_rows
 from renderer.gl.renderer import Renderer
 from tests.conftest import SMALL, cappa, tiny
 
@@ -22,10 +24,12 @@ def levels_over(scene, times=TIMES) -> np.ndarray:
     return np.array([burst_levels(scene, t) for t in times])
 
 
-def test_bursts_off_are_todays_steady_lights():
+def test_bursts_off_are_todays_steady_lights_and_no_flames():
     scene = tiny("balloons.light.bursts.enabled=false")
     for t in (0.0, 4.5, 300.0):
         assert light_intensity(scene, t).tolist() == fleet(scene).light_intensity.tolist()
+        state = frame_state(scene, t)
+        assert not state.burst.any() and len(flame_rows(state, 0.55)) == 0
 
 
 def test_the_schedule_is_a_function_of_t_alone_in_any_order():
@@ -117,3 +121,27 @@ def test_cappa_state_shows_a_bursts_intensity():
     b = scene.balloons.light.bursts
     assert pilot == pytest.approx(base * b.pilot, abs=1e-6)
     assert burst == pytest.approx(base * b.strength, abs=1e-6)
+
+
+@pytest.mark.gl
+def test_a_flame_shows_at_the_mouth_during_a_burst_and_not_before(ctx):
+    """Seen from the side and a little below, the gap between basket and mouth: warm and bright
+    while the balloon bursts, the sky behind it before."""
+    overrides = ("balloons.physics.count=1", "balloons.count=1", "output.width=320",
+                 "output.height=180", "balloons.light.bursts.pilot=0")  # fmt: skip
+    scene = tiny(*overrides)
+    event = scene.balloons.physics.burner[0]
+    during = event.at + event.duration / 2
+    here = frame_state(scene, during)
+    centre, size = here.positions[0], here.size[0]
+    foot = centre + [0, (geometry.mouth_y(scene.balloons.stretch) - 0.2) * size, 0]
+    eye = foot + [-5 * size, -0.5 * size, -5 * size]
+    camera = f"camera={{position: {eye.tolist()}, target: {foot.tolist()}, fov: 20}}"
+    scene = tiny(*overrides, camera)
+    renderer = Renderer(ctx, scene)
+    shown = []
+    for t in (event.at - 0.5, during):
+        pixels = renderer.render(frame_state(scene, t)).astype(int)
+        shown.append(pixels[88:93, 158:163, :3].mean(axis=(0, 1)))  # the frame's centre
+    before, lit = shown
+    assert lit.sum() > before.sum() + 60 and lit[0] >= lit[2], shown  # brighter, and warm

@@ -35,6 +35,8 @@ def burst_levels(scene: Scene, t: float) -> np.ndarray:
     """(n,) how far each burner is into a burst at t: 0 at the pilot glow, 1 at its height."""
     f, b = fleet(scene), scene.balloons
     n = b.count
+    if not b.light.bursts.enabled:
+        return np.zeros(n)
     period, phase = f.burst_period, f.burst_phase
     slot = np.floor((t - phase) / period)
     u = _uniform(scene.seed, np.arange(n), slot, 2)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from renderer.frame.burners import light_intensity
+from renderer.frame.burners import burst_levels, light_intensity
 from renderer.frame.camera import CameraState
 from renderer.frame.camera_paths import camera_at
 from renderer.frame.framing import auto_camera
@@ -32,6 +32,7 @@ class FrameState:
     light_color: np.ndarray  # (n, 3) display colour
     light_intensity: np.ndarray  # (n,)
     light_range: np.ndarray  # (n,) no light reaches further (see light_reach)
+    burst: np.ndarray  # (n,) how far each burner is into a burst: 0 its pilot glow, 1 full
 
 
 def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
@@ -56,4 +57,5 @@ def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
         light_color=f.light_color,
         light_intensity=(intensity := light_intensity(scene, t)),
         light_range=light_reach(scene, intensity),
+        burst=burst_levels(scene, t),
     )

@@ -20,7 +20,7 @@ from renderer.frame.state import FrameState
 from renderer.frame.surfaces import SURFACE_LIST, Surface, surface_index
 from renderer.frame.terrain_data import HeightField, grid_quads
 from renderer.gl.canvas import GBuffer
-from renderer.gl.layouts import CHIMNEY, INSTANCE, Layout, pack, row_bytes, vertex_format
+from renderer.gl.layouts import CHIMNEY, FLAME, INSTANCE, Layout, pack, row_bytes, vertex_format
 from renderer.gl.shaders import Defines, build_program, set_uniforms
 from renderer.gl.textures import TextureUnits
 from renderer.scene.model import Scene
@@ -59,6 +59,7 @@ class Frame:
     grid: ClusterGrid  # the light clusters the light table is binned into
     lights: np.ndarray  # the light table's rows, as balloon indices (frame/lights.table_order)
     shared: int  # how many of the first rows every fragment reads (the rest are binned)
+    flames: np.ndarray  # FLAME rows of the burners that are bursting
 
 
 class Drawable(Protocol):
@@ -228,6 +229,44 @@ class Chimneys:
         if self.count:
             draw_state(self.ctx, cull=False)
             self.vao.render(instances=self.count)
+
+
+class Flames:
+    """The burners' flames, drawn into the lit picture after its shading (a flame gives light
+    and takes none; it casts no shadow): one instanced draw of the balloons that are bursting."""
+
+    def __init__(self, ctx: moderngl.Context, scene: Scene):
+        self.ctx = ctx
+        self.program = build_program(ctx, "flame.vert", "flame.frag")
+        self.programs = (self.program,)
+        self.rows = ctx.buffer(reserve=scene.balloons.count * row_bytes(FLAME))
+        mesh = geometry.sphere(*ENVELOPE_LODS[-1])
+        self.vao = mesh_array(ctx, self.program, mesh, self.rows, instance_layout=FLAME)
+
+    def draw(self, frame: Frame) -> None:
+        if not len(frame.flames):
+            return
+        self.rows.write(frame.flames.tobytes())
+        draw_state(self.ctx, cull=False)
+        self.vao.render(instances=len(frame.flames))
+
+
+NO_FLAMES = np.empty((0, 6), np.float32)
+
+
+def flame_rows(state: FrameState, stretch: float) -> np.ndarray:
+    """FLAME rows of the bursting burners: from the burner just above the basket up into the
+    envelope's mouth, longer and wider as the burst grows."""
+    on = np.flatnonzero(state.burst > 1e-3)
+    if not len(on):
+        return NO_FLAMES
+    size, level = state.size[on], state.burst[on]
+    foot = state.positions[on] + np.outer((geometry.mouth_y(stretch) - 0.36) * size, [0, 1, 0])
+    return pack(
+        FLAME,
+        in_flame=np.column_stack([foot, 0.62 * size * level]),
+        in_shape=np.column_stack([0.12 * size * (0.5 + 0.5 * level), level]),
+    )
 
 
 def sun(ctx: moderngl.Context) -> Solid:

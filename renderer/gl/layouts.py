@@ -21,6 +21,8 @@ Layout = tuple[str, ...]
 # Per balloon: its envelope's centre (xyz) and radius (w); yaw (radians), envelope texture layer,
 # index of its light in the light table.
 INSTANCE: Layout = ("in_placement:4", "in_look:3")
+# Per burner flame: its foot (xyz) and height (w); its width, how far into its burst.
+FLAME: Layout = ("in_flame:4", "in_shape:2")
 # Per fairy chimney: its foot's centre (xyz) and height (w); the foot's radius, yaw (radians).
 CHIMNEY: Layout = ("in_base:4", "in_shape:2")
 # Per point light: position (xyz), 1 / range² (w); linear colour times intensity (rgb),

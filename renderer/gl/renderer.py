@@ -31,12 +31,15 @@ from renderer.gl.chimney_light import ChimneyLight
 from renderer.gl.context import signals_held
 from renderer.gl.drawables import (
     DEFERRED,
+    NO_FLAMES,
     Balloons,
     Chimneys,
     Drawable,
+    Flames,
     Frame,
     Lighting,
     Sky,
+    flame_rows,
     horizon_land,
     look_defines,
     sun,
@@ -122,7 +125,10 @@ class Renderer:
         self.canvas = Canvas(ctx, size, samples, fxaa, units["u_image"], deferred)
         g = self.canvas.gbuffer
         self.lighting = Lighting(ctx, look, g, units) if g else None
-        self.backdrop: list[Drawable] = [sun(ctx), Sky(ctx)]
+        # Flames give light: drawn in the passes that show the burners' (not in the debug views).
+        self.flames = shows.lit and shows.name != "sun-only"
+        flames = [Flames(ctx, scene)] if self.flames else []
+        self.backdrop: list[Drawable] = [*flames, sun(ctx), Sky(ctx)]
         drawn = [*self.surfaces, *([self.lighting] if self.lighting else []), *self.backdrop]
         self.programs = tuple(p for d in drawn for p in d.programs)
         self.shadow_map = ShadowMap(
@@ -203,7 +209,8 @@ class Renderer:
         # Levels from the float32 rows, as the GPU places them.
         levels = envelope_lod(instances[:, :3], instances[:, 3], state.camera, self.height)
         grid = cluster_grid(state.camera, self.width, self.height)
-        return Frame(state, order, instances, levels, grid, order[table], int(shared.sum()))
+        flames = flame_rows(state, self.scene.balloons.stretch) if self.flames else NO_FLAMES
+        return Frame(state, order, instances, levels, grid, order[table], int(shared.sum()), flames)
 
 
 def _scene_textures(
