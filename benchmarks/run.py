@@ -8,7 +8,8 @@ first_frame_s (a second run of the scene: cappa's cache warm), first_frame_cold_
 empty), look_cost (each look.* feature: frame time with it / without it), fps_by_balloons
 (8/100/1000), frame_time_vs_8, culled_vs_exact_max_steps (the largest 8-bit difference between a
 frame as rendered and one summing every light at every fragment, 100/1000 balloons), peak_rss_mb
-(60/600 frames). Everything at the
+(60/600 frames), moving_camera_cost (each camera path's frame time over fixed cameras' at its
+own poses, interleaved). Everything at the
 default scene's settings (1280×720, its 300 frames, its encoder) unless a key says otherwise.
 Render-only and end-to-end runs are interleaved so that a slow minute of a shared machine hits
 both alike. --quick: 320×180 and fewer frames, a smoke test of the benchmark itself.
@@ -167,6 +168,38 @@ def look_costs(ctx, size, frames: int, reps: int, say) -> dict:
     return costs
 
 
+CAMERA_PATHS = {
+    "orbit": "camera.orbit={}",
+    "follow": "camera.follow={balloon: 3}",
+    "keyframes": "camera.keyframes=[{time: 0, position: [-70, 30, -90], target: [0, 25, 0]},"
+    " {time: 10, position: [45, 60, -40], target: [0, 20, 10]}]",
+}
+
+
+def moving_camera_costs(ctx, size, frames: int, reps: int, say) -> dict:
+    """Each camera path's frame time over that of fixed cameras at the path's own poses (every
+    third frame's, each held for three frames): what moving costs, the views being the same
+    (1.0: nothing). Interleaved."""
+    seconds: dict[str, list[float]] = {}
+    for _ in range(reps):
+        for key, path in CAMERA_PATHS.items():
+            moving = scene_at(size, path)
+            seconds.setdefault(key, []).append(render_seconds(ctx, moving, frames)[0])
+            held = 0.0
+            for k in range(0, frames, 3):
+                cam = frame_state(moving, moving.frame_time(k), k).camera
+                fixed = (
+                    f"camera={{position: {cam.position.tolist()}, target: {cam.target.tolist()},"
+                    f" fov: {cam.fov}}}"
+                )
+                held += render_seconds(ctx, scene_at(size, fixed), 3)[0]
+            seconds.setdefault(f"{key} fixed", []).append(held)
+    median = {k: statistics.median(v) for k, v in seconds.items()}
+    costs = {k: median[k] / median[f"{k} fixed"] for k in CAMERA_PATHS}
+    say(f"  moving camera costs: {costs}")
+    return costs
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
@@ -234,6 +267,9 @@ def main() -> None:
         first_frame_cold_seconds(size) for _ in range(reps)
     )
     results["look_cost"] = look_costs(ctx, size, 10 if args.quick else 20, reps, say)
+    results["moving_camera_cost"] = moving_camera_costs(
+        ctx, size, 10 if args.quick else 30, reps, say
+    )
     by_count = {}
     for count, n in ((8, 20), (100, 10), (1000, 5)):
         crowd = scene_at(size, f"balloons.count={count}")

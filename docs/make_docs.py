@@ -1,5 +1,6 @@
 """Regenerate the README's pictures: a still of the default scene, the debug passes, the burner
-lights alone, and the assignment's normals figure (flat | recomputed, under one point light).
+lights alone, the assignment's normals figure (flat | recomputed, under one point light), and an
+animated preview of each camera path's example scene (docs/camera_<kind>.gif).
 
 python docs/make_docs.py      (or: make docs)
 """
@@ -18,10 +19,13 @@ from renderer.frame.passes import PASSES  # noqa: E402
 from renderer.frame.state import frame_state  # noqa: E402
 from renderer.gl.context import create_context  # noqa: E402
 from renderer.gl.renderer import Renderer  # noqa: E402
-from renderer.resources import DEFAULT_SCENE  # noqa: E402
+from renderer.resources import DEFAULT_SCENE, SCENES_DIR  # noqa: E402
 from renderer.scene.load import load_scene  # noqa: E402
 
 TIME = 4.0
+CAMERA_SCENES = ("orbit", "dolly", "follow", "keyframes")
+PREVIEW = ("output.width=256", "output.height=144")
+PREVIEW_FRAMES = 24  # spread over the whole clip, shown at 8 a second
 
 
 NO_CHIMNEYS = "look.chimneys=false"
@@ -74,6 +78,22 @@ def main() -> None:
     ]
     names = ["terrain.normals: flat (0, 1, 0)", "terrain.normals: recomputed"]
     labelled(normals, names, 2).save(HERE / "normals.png", optimize=True)
+    for name in CAMERA_SCENES:
+        first, *rest = preview(ctx, name)
+        first.save(HERE / f"camera_{name}.gif", save_all=True, append_images=rest,
+                   duration=125, loop=0, optimize=True)  # fmt: skip
+
+
+def preview(ctx, name: str) -> list[Image.Image]:
+    """The camera scene's clip, PREVIEW_FRAMES frames of it from its first to its last."""
+    scene = load_scene(SCENES_DIR / f"{name}.yaml", PREVIEW)
+    renderer = Renderer(ctx, scene)
+    last = scene.output.frames - 1
+    frames = []
+    for k in [round(i * last / (PREVIEW_FRAMES - 1)) for i in range(PREVIEW_FRAMES)]:
+        pixels = renderer.render(frame_state(scene, scene.frame_time(k), k))
+        frames.append(Image.fromarray(pixels[..., :3].copy()).quantize(128))
+    return frames
 
 
 if __name__ == "__main__":

@@ -184,3 +184,49 @@ def error_of(camera_yaml: str, *overrides: str) -> str:
 def test_bad_paths_are_refused_on_their_line(text, says):
     message = error_of(text)
     assert says.replace("Value error, ", "") in message and "\n" not in message, message
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("name", ["orbit", "dolly", "follow", "keyframes"])
+def test_each_camera_scene_renders_its_path_and_the_camera_moves(ctx, name):
+    from renderer.gl.renderer import Renderer
+    from renderer.resources import bundled_scenes
+    from renderer.scene.load import load_scene
+
+    scene = load_scene(bundled_scenes()[name], ["output.width=160", "output.height=90"])
+    assert getattr(scene.camera, name) is not None
+    renderer = Renderer(ctx, scene)
+    last = scene.output.frames - 1
+    states = [frame_state(scene, scene.frame_time(k), k) for k in (0, last // 2, last)]
+    frames = [renderer.render(s).copy() for s in states]
+    for pixels in frames:  # a picture: land and sky, neither black nor washed out
+        assert 40 < pixels[..., :3].mean() < 230 and pixels[..., :3].std() > 8
+    moved = [np.linalg.norm(states[0].camera.position - s.camera.position) for s in states[1:]]
+    assert min(moved) > 1.0 and not np.array_equal(frames[0], frames[2])
+
+
+@pytest.mark.cli
+@pytest.mark.parametrize("name", ["orbit", "follow"])
+def test_a_moving_camera_clip_in_shards_and_parts_is_the_full_run_byte_for_byte(tmp_path, name):
+    from tests.conftest import SMALL, cappa
+
+    common = [name, *SMALL, "--frames", 6, "output.fps=2"]  # 2.5 s: the camera moves
+    runs = {"full": [], "range": ["--frame-range", "3-5"], "shard": ["--shard", "2/2"]}
+    for run, extra in runs.items():
+        result = cappa("render", *common, *extra, "-o", tmp_path / run / "f_#.png")
+        assert result.returncode == 0, result.stderr
+    full = sorted((tmp_path / "full").glob("*.png"))
+    assert len(full) == 6 and full[0].read_bytes() != full[-1].read_bytes()
+    for run in ("range", "shard"):
+        for k in (3, 4, 5):
+            part = (tmp_path / run / f"f_{k}.png").read_bytes()
+            assert part == (tmp_path / "full" / f"f_{k}.png").read_bytes(), (run, k)
+    still = tmp_path / "still.png"
+    assert cappa("still", *common, "--frame", 4, "-o", still).returncode == 0
+    assert np.array_equal(_pixels(still), _pixels(tmp_path / "full" / "f_4.png"))
+
+
+def _pixels(path):
+    from PIL import Image
+
+    return np.asarray(Image.open(path).convert("RGB"))
