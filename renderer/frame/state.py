@@ -7,8 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from renderer.frame.burners import burst_levels, light_intensity
 from renderer.frame.camera import CameraState
-from renderer.frame.framing import auto_camera, scene_camera
+from renderer.frame.camera_paths import camera_at
+from renderer.frame.framing import auto_camera
 from renderer.frame.light_reach import light_reach
 from renderer.frame.motion import balloon_positions, fleet
 from renderer.frame.sun import SunState, sun_state
@@ -30,6 +32,7 @@ class FrameState:
     light_color: np.ndarray  # (n, 3) display colour
     light_intensity: np.ndarray  # (n,)
     light_range: np.ndarray  # (n,) no light reaches further (see light_reach)
+    burst: np.ndarray  # (n,) how far each burner is into a burst: 0 its pilot glow, 1 full
 
 
 def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
@@ -39,7 +42,7 @@ def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
     offset = scene.balloons.light.offset * f.size
     light_position = positions + np.stack([np.zeros_like(offset), offset, np.zeros_like(offset)], 1)
     aspect = scene.output.width / scene.output.height
-    camera = scene_camera(scene, aspect) if scene.camera else auto_camera(scene, aspect)
+    camera = camera_at(scene, t, aspect) if scene.camera else auto_camera(scene, aspect)
     return FrameState(
         time=t,
         frame=frame,
@@ -52,6 +55,7 @@ def frame_state(scene: Scene, t: float, frame: int | None = None) -> FrameState:
         texture=f.texture,
         light_position=light_position,
         light_color=f.light_color,
-        light_intensity=f.light_intensity,
-        light_range=light_reach(scene, f.light_intensity),
+        light_intensity=(intensity := light_intensity(scene, t)),
+        light_range=light_reach(scene, intensity),
+        burst=burst_levels(scene, t),
     )
