@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -31,7 +30,7 @@ from cli.options import (
     warn_unused_scheduler,
     worker_path,
 )
-from renderer import __version__
+from renderer import __version__, interrupts
 from renderer.batch.plan import auto_jobs, shard_output
 from renderer.errors import CappaError
 from renderer.output.formats import FORMATS, GIF, MP4, check_output, default_output, format_of
@@ -43,11 +42,9 @@ class CappaGroup(click.Group):
     """Prints cappa's errors as one clear message (no traceback) with the right exit code."""
 
     def main(self, *args, **kwargs):
-        from renderer.errors import raise_interrupted
         from renderer.output.commit import cause, remove_temporaries
 
-        signal.signal(signal.SIGTERM, raise_interrupted)  # like Ctrl-C, in every command
-        signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C: KeyboardInterrupt
+        interrupts.enter("working")  # SIGTERM like Ctrl-C, in every command
         interrupted = False
         try:
             return super().main(*args, standalone_mode=False, **kwargs)
@@ -78,11 +75,7 @@ class CappaGroup(click.Group):
             sys.exit(1)
         finally:
             remove_temporaries()  # whatever an interrupt caught half-made
-            # Done or undone: a SIGTERM or Ctrl-C now changes nothing, and in the interpreter's
-            # shutdown (which resets Python's handlers) it would kill cappa with 143 or by SIGINT
-            # after its output was whole.
-            signal.signal(signal.SIGTERM, signal.SIG_IGN)
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            interrupts.enter("finished")  # done or undone: a signal now changes nothing
         if interrupted:  # cleaned up: end now, 130, not by whatever the shutdown meets
             sys.stdout.flush()
             sys.stderr.flush()

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-from types import FrameType
-from typing import NoReturn
-
 
 class CappaError(Exception):
     """Base of every error cappa reports to a user (printed without a traceback)."""
@@ -43,10 +40,3 @@ class Interrupted(KeyboardInterrupt):
     Exception, so no `except Exception` on the way (ours or a library's) can swallow it."""
 
     exit_code = 130
-
-
-def raise_interrupted(signum: int, _frame: FrameType | None) -> NoReturn:
-    """A signal handler: SIGTERM (or any) stops the work like Ctrl-C does."""
-    import signal
-
-    raise Interrupted(f"interrupted by {signal.Signals(signum).name}")

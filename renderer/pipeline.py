@@ -9,7 +9,6 @@ re-raised in the main thread at once; an interrupt or failure aborts the sink (n
 from __future__ import annotations
 
 import queue
-import signal
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -18,7 +17,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from renderer.errors import Interrupted, raise_interrupted
+from renderer import interrupts
+from renderer.errors import Interrupted
 from renderer.frame.state import frame_state
 from renderer.output.sinks import FrameSink, Pairs
 from renderer.scene.model import Scene
@@ -104,56 +104,44 @@ def render_to_sink(
     pool: queue.Queue[np.ndarray] = queue.Queue()
     for _ in range(depth + sink.workers + 1):
         pool.put(np.empty((renderer.height, renderer.width, 4), dtype=np.uint8))
-    previous = {}
     # SIGTERM stops the render like Ctrl-C, unless the process already says what it means.
-    if threading.current_thread() is threading.main_thread():
-        if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
-            previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, raise_interrupted)}
-    writers = _Writers(sink, pool, depth)
-    first_frame_s = 0.0
-    try:
-        for done, index in enumerate(frames, start=1):
-            buffer = pool.get()
-            renderer.render(frame_state(scene, scene.frame_time(index), index), buffer)
-            if done == 1:
-                first_frame_s = time.perf_counter() - started
-            if done == 1 and sink.frame_files:
-                # Written here, before the next frame is drawn: a writer thread would wait for
-                # that draw to end (the GL calls hold the GIL), and the first file is the one
-                # someone is waiting to look at.
-                sink.write(index, buffer)
-                pool.put(buffer)
-            else:
-                writers.put(index, buffer)
-            if on_frame:
-                on_frame(done)
-        writers.join()
-        files = sink.finish()
-    except KeyboardInterrupt as exc:
-        _abort(writers, sink)
-        if isinstance(exc, Interrupted):
+    with interrupts.during("working", only_if_default=True):
+        writers = _Writers(sink, pool, depth)
+        first_frame_s = 0.0
+        try:
+            for done, index in enumerate(frames, start=1):
+                buffer = pool.get()
+                renderer.render(frame_state(scene, scene.frame_time(index), index), buffer)
+                if done == 1:
+                    first_frame_s = time.perf_counter() - started
+                if done == 1 and sink.frame_files:
+                    # Written here, before the next frame is drawn: a writer thread would wait for
+                    # that draw to end (the GL calls hold the GIL), and the first file is the one
+                    # someone is waiting to look at.
+                    sink.write(index, buffer)
+                    pool.put(buffer)
+                else:
+                    writers.put(index, buffer)
+                if on_frame:
+                    on_frame(done)
+            writers.join()
+            files = sink.finish()
+        except KeyboardInterrupt as exc:
+            _abort(writers, sink)
+            if isinstance(exc, Interrupted):
+                raise
+            raise Interrupted("interrupted by SIGINT") from None
+        except BaseException:
+            _abort(writers, sink)
             raise
-        raise Interrupted("interrupted by SIGINT") from None
-    except BaseException:
-        _abort(writers, sink)
-        raise
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
     return RenderStats(len(frames), time.perf_counter() - started, first_frame_s, files)
 
 
 def _abort(writers: _Writers, sink: FrameSink) -> None:
     """Stop the writers and undo the sink; a second Ctrl-C or SIGTERM meanwhile is ignored, so
     the partial file is always removed."""
-    shielded = {}
-    if threading.current_thread() is threading.main_thread():
-        shielded = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with interrupts.during("undoing"):
         _stop_and_undo(writers, sink)
-    finally:
-        for sig, handler in shielded.items():
-            signal.signal(sig, handler)
 
 
 def _stop_and_undo(writers: _Writers, sink: FrameSink) -> None:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1] / "renderer"
 ROOMS = ["scene", "frame", "gl", "output", "pipeline", "batch"]
-SHARED = {"errors", "notices", "resources", "__version__"}  # used by every room, import no room
+SHARED = {"errors", "interrupts", "notices", "resources", "__version__"}  # used by every room, import no room
 
 
 def room_of(module: str) -> str | None:

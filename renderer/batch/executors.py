@@ -16,9 +16,10 @@ import threading
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
+from renderer import interrupts
 from renderer.batch.dask_address import scheduler_address
 from renderer.batch.jobs import Job, Result, cancelled, failed, run_job, worker_init
-from renderer.errors import OutputError, SceneError, raise_interrupted
+from renderer.errors import OutputError, SceneError
 from renderer.output.commit import cause
 
 if TYPE_CHECKING:
@@ -75,34 +76,32 @@ def run_local(
         initializer=worker_init,
         initargs=(frames_done, render_threads, os.getpid()),
     )
-    previous = signal.signal(signal.SIGTERM, raise_interrupted)
-    try:
-        futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
-        waiting = set(futures)
-        while waiting:
-            finished, waiting = cf.wait(waiting, timeout=0.25, return_when=cf.FIRST_COMPLETED)
-            if on_frames:
-                on_frames(frames_done.value)
-            for future in finished:
-                i = futures[future]
-                if settle(i, _outcome(future, jobs[i])):
-                    for other in futures:
-                        other.cancel()
-        pool.shutdown(wait=True)
-    except BaseException:
-        workers_now = list(getattr(pool, "_processes", {}) or {})
-        _signal(workers_now, signal.SIGTERM)  # they abort their own sinks
-        # One that does not end within the grace (stuck in a driver's wait, say) is killed: the
-        # shutdown below would otherwise wait on it for ever. Its unfinished part is a temporary
-        # file that the next run clears; no output it owns is touched.
-        killer = threading.Timer(STOP_GRACE_S, _signal, (workers_now, signal.SIGKILL))
-        killer.daemon = True
-        killer.start()
-        pool.shutdown(wait=True, cancel_futures=True)
-        killer.cancel()
-        raise
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    with interrupts.during("working"):
+        try:
+            futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
+            waiting = set(futures)
+            while waiting:
+                finished, waiting = cf.wait(waiting, timeout=0.25, return_when=cf.FIRST_COMPLETED)
+                if on_frames:
+                    on_frames(frames_done.value)
+                for future in finished:
+                    i = futures[future]
+                    if settle(i, _outcome(future, jobs[i])):
+                        for other in futures:
+                            other.cancel()
+            pool.shutdown(wait=True)
+        except BaseException:
+            workers_now = list(getattr(pool, "_processes", {}) or {})
+            _signal(workers_now, signal.SIGTERM)  # they abort their own sinks
+            # One that does not end within the grace (stuck in a driver's wait, say) is killed: the
+            # shutdown below would otherwise wait on it for ever. Its unfinished part is a temporary
+            # file that the next run clears; no output it owns is touched.
+            killer = threading.Timer(STOP_GRACE_S, _signal, (workers_now, signal.SIGKILL))
+            killer.daemon = True
+            killer.start()
+            pool.shutdown(wait=True, cancel_futures=True)
+            killer.cancel()
+            raise
     return [r or cancelled(j) for r, j in zip(results, jobs, strict=True)]
 
 

@@ -11,20 +11,18 @@ from __future__ import annotations
 import itertools
 import os
 import platform
-import signal
-import sys
 import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from types import FrameType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from renderer.errors import CappaError, Interrupted, SceneError, raise_interrupted
+from renderer import interrupts
+from renderer.errors import CappaError, Interrupted, SceneError
 from renderer.output import manifest
 from renderer.output.commit import claim, commit, discard, remove_temporaries
 from renderer.output.formats import (
@@ -337,51 +335,24 @@ def _thumbnail(scene: Scene, renderer: Renderer, frame: int, width: int) -> np.n
     return np.asarray(image.resize((width, height), Image.Resampling.LANCZOS))
 
 
-_stopping = False  # set in a worker process once it has been told to stop
 _frames_done = None  # in a local worker process: the counter its parent shows progress from
-_busy = False  # a job is running in this process
 
 
 def worker_init(
     frames_done: Any = None, render_threads: int | None = None, parent: int = 0
 ) -> None:
-    """For local worker processes: the first SIGINT or SIGTERM stops the job at hand cleanly (its
-    sink aborted) and every job after it, and ends an idle worker at once; later signals are
-    ignored, so clean-up runs to the end (a Ctrl-C reaches the whole process group, and the
-    parent may send a SIGTERM on top). A worker dies with its parent (`parent`: its pid): the
-    kernel sends it SIGTERM when the parent goes (Linux), and a watcher thread does the same
-    wherever the parent's pid stops being its parent's. `render_threads`: llvmpipe's rasterizer
-    threads in this process (read when its first context is made)."""
+    """For local worker processes: the `worker` phase of renderer/interrupts.py (the first
+    SIGINT or SIGTERM stops the job at hand cleanly and every job after it, an idle worker ends
+    at once), dying with its parent (`parent`: its pid). `frames_done`: the shared counter of
+    frames drawn; `render_threads`: llvmpipe's rasterizer threads in this process (read when its
+    first context is made)."""
     global _frames_done
     _frames_done = frames_done
     if render_threads:
         os.environ["LP_NUM_THREADS"] = str(render_threads)
-    signal.signal(signal.SIGINT, _stop)
-    signal.signal(signal.SIGTERM, _stop)
+    interrupts.enter("worker")
     if parent:
-        _die_with(parent)
-
-
-def _die_with(parent: int) -> None:
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        PR_SET_PDEATHSIG = 1
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
-    if os.getppid() != parent:  # it died before that took effect
-        os._exit(130)
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(0.5)
-        os.kill(os.getpid(), signal.SIGTERM)  # a busy job aborts its sink; idle: gone
-        deadline = time.monotonic() + 60
-        while _busy and time.monotonic() < deadline:
-            time.sleep(0.1)
-        os._exit(130)
-
-    threading.Thread(target=watch, daemon=True, name="cappa-parent-watch").start()
+        interrupts.worker.die_with(parent)
 
 
 def _count_frame(_done: int) -> None:
@@ -391,31 +362,22 @@ def _count_frame(_done: int) -> None:
         counter.value += 1
 
 
-def _stop(signum: int, _frame: FrameType | None) -> None:
-    global _stopping
-    if not _busy:  # between jobs there is nothing to undo: an idle worker just ends
-        os._exit(130)
-    if not _stopping:
-        _stopping = True
-        raise_interrupted(signum, _frame)
-
-
 def run_job(job: Job, in_worker: bool = True, on_frame: OnFrame | None = None) -> Result:
     """`execute`, with every failure turned into a failed Result (what executors collect). Here in
     the main process (`in_worker=False`) an interrupt stops the whole batch instead."""
-    global _stopping, _busy
+    worker = interrupts.worker
     started = time.perf_counter()
-    if _stopping:
+    if worker.stopping:
         return cancelled(job)
     if on_frame is None and _frames_done is not None:
         on_frame = _count_frame
     try:
-        _busy = True
-        return execute(job, on_frame, started)
+        with worker.job():
+            return execute(job, on_frame, started)
     except (Interrupted, KeyboardInterrupt) as exc:
         if not in_worker:
             raise
-        _stopping = True
+        worker.stopping = True
         if _frames_done is not None:  # a local worker process: its one job made them all
             remove_temporaries()
         error = exc if isinstance(exc, Interrupted) else Interrupted("interrupted by SIGINT")
@@ -426,8 +388,6 @@ def run_job(job: Job, in_worker: bool = True, on_frame: OnFrame | None = None) -
         detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
         where = traceback.extract_tb(exc.__traceback__)[-1]
         return failed(job, f"{detail} (at {where.filename}:{where.lineno})", 1, started)
-    finally:
-        _busy = False
 
 
 def failed(job: Job, error: str, code: int = 1, started: float | None = None) -> Result:

@@ -6,16 +6,14 @@ import ctypes
 import ctypes.util
 import functools
 import os
-import signal
-from collections.abc import Callable
 from typing import Any, ParamSpec, TypeVar
 
 import moderngl
 
 from renderer.errors import GpuError
+from renderer.interrupts import held
 
 REQUIRED_GL = 430  # storage buffers hold the balloons' lights
-_HELD = {signal.SIGINT, signal.SIGTERM}
 _P = ParamSpec("_P")
 _R = TypeVar("_R")
 _EGL_FIX = (
@@ -24,26 +22,7 @@ _EGL_FIX = (
 )
 
 
-def signals_held(function: Callable[_P, _R]) -> Callable[_P, _R]:
-    """`function` with SIGINT and SIGTERM held back from this thread until it returns, then
-    delivered (their handlers run as it returns). A signal that lands inside Mesa can crash it:
-    Ctrl-C during shader compilation ended cappa with a segfault about once in 30 tries. The
-    threads Mesa starts (llvmpipe's rasterizers, its shader cache's) inherit the mask, so no
-    signal ever lands in them; one caught by a thread of ours still stops the work, between
-    two GL calls."""
-
-    @functools.wraps(function)
-    def held(*args: _P.args, **kwargs: _P.kwargs) -> _R:
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
-        try:
-            return function(*args, **kwargs)
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-
-    return held
-
-
-@signals_held
+@held
 def create_context(device: int | None = None) -> moderngl.Context:
     """A headless OpenGL ≥ 4.3 core context; `device` picks an EGL device by index."""
     kwargs: dict[str, Any] = {"standalone": True, "backend": "egl", "require": REQUIRED_GL}

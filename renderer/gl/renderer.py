@@ -28,7 +28,6 @@ from renderer.frame.terrain_data import HeightField, height_field
 from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.canvas import Canvas
 from renderer.gl.chimney_light import ChimneyLight
-from renderer.gl.context import signals_held
 from renderer.gl.drawables import (
     DEFERRED,
     NO_FLAMES,
@@ -57,6 +56,7 @@ from renderer.gl.textures import (
     height_texture,
     last_mip_level,
 )
+from renderer.interrupts import held
 from renderer.notices import warn
 from renderer.scene.model import Scene
 
@@ -69,7 +69,7 @@ _4K = 3840 * 2160
 
 
 class Renderer:
-    @signals_held
+    @held
     def __init__(
         self,
         ctx: moderngl.Context,
@@ -175,7 +175,7 @@ class Renderer:
             drawable.draw(frame)
         self.canvas.finish()
 
-    @signals_held
+    @held
     def render(self, state: FrameState, out: np.ndarray | None = None) -> np.ndarray:
         """Draw and read back: H×W×4 uint8, top row first (into `out` if given)."""
         self.draw(state)

@@ -15,13 +15,12 @@ import fcntl
 import os
 import re
 import shutil
-import signal
 import tempfile
-import threading
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from renderer.errors import OutputBusy, OutputError, SceneError
+from renderer.interrupts import during
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -58,7 +57,7 @@ def temporary_beside(target: Path, suffix: str | None = None, folder: bool = Fal
     remembered until it is committed or removed, so an interrupt anywhere leaves none behind
     (`remove_temporaries`)."""
     target = Path(target)
-    with writing(target), _signals_deferred():
+    with writing(target), during("committing"):
         target.parent.mkdir(parents=True, exist_ok=True)
         tail = _MARK + (target.suffix if suffix is None else suffix)
         if folder:
@@ -102,26 +101,6 @@ def fsync_folder(folder: Path) -> None:
         os.close(fd)
 
 
-@contextlib.contextmanager
-def _signals_deferred() -> Iterator[None]:
-    """SIGINT/SIGTERM take effect after the block, never between two renames of one commit.
-    (Python runs handlers in the main thread only, whichever thread the kernel picked, so the
-    handlers are swapped rather than the thread's signal mask.)"""
-    if threading.current_thread() is not threading.main_thread():
-        yield  # no handler can interrupt this thread
-        return
-    caught: list[int] = []
-    held = (signal.SIGINT, signal.SIGTERM)
-    previous = {s: signal.signal(s, lambda signum, _frame: caught.append(signum)) for s in held}
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
-        if caught:
-            signal.raise_signal(caught[0])  # now, to the handler it was meant for
-
-
 def commit(pairs: Iterable[tuple[Path, Path]]) -> None:
     """Rename each complete temporary file onto its target, all or none.
 
@@ -133,7 +112,7 @@ def commit(pairs: Iterable[tuple[Path, Path]]) -> None:
     single = len(pairs) == 1  # one rename is atomic by itself: nothing to put back
     replaced: list[tuple[Path, Path | None]] = []
     backups: list[Path] = []
-    with _signals_deferred():
+    with during("committing"):
         try:
             for temp, target in pairs:
                 with writing(target):
