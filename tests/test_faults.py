@@ -201,8 +201,8 @@ def test_the_gl_work_holds_signals_back_until_it_returns(ctx):
     """A signal that lands inside Mesa can crash it; the GL calls run with SIGINT and SIGTERM
     blocked, and a signal sent meanwhile is delivered as they return."""
     from renderer.frame.state import frame_state
-    from renderer.interrupts import held as signals_held
     from renderer.gl.renderer import Renderer
+    from renderer.interrupts import held as signals_held
     from tests.conftest import tiny
 
     caught = []

@@ -7,7 +7,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1] / "renderer"
 ROOMS = ["scene", "frame", "gl", "output", "pipeline", "batch"]
-SHARED = {"errors", "interrupts", "notices", "resources", "__version__"}  # used by every room, import no room
+# Used by every room, importing no room:
+SHARED = {"errors", "interrupts", "notices", "resources", "__version__"}
 
 
 def room_of(module: str) -> str | None:
