@@ -1,6 +1,6 @@
-"""The README's GitHub Actions workflow, run end to end as its jobs would run it, at a tiny size.
+"""The GitHub Actions workflow of docs/batch.md, run end to end as its jobs would, at a tiny size.
 
-Its `plan`, `render` and `join` steps are read from the README's YAML and run in a scratch folder
+Its `plan`, `render` and `join` steps are read from the page's YAML and run in a scratch folder
 (a `scenes/` link, as in a checkout): the variants listed as JSON, each rendered from its entry in
 4 shards, one shard's artifact missed (the join refuses, writing nothing), that job re-run, and
 the parts joined: the same bytes as one process rendering the variant.
@@ -31,7 +31,7 @@ TINY = [
     *(f"look.{k}=false" for k in ("terrain_shadows", "balloon_shadows", "occlusion", "detail")),
 ]
 WORKFLOW = yaml.safe_load(
-    re.search(r"```yaml\n(.*?)```", (ROOT / "README.md").read_text(), re.S).group(1)
+    re.search(r"```yaml\n(.*?)```", (ROOT / "docs" / "batch.md").read_text(), re.S).group(1)
 )["jobs"]
 
 
@@ -74,7 +74,7 @@ def test_the_readme_ci_workflow_shards_joins_refuses_a_missed_part_and_resumes(t
     def join(variant: dict) -> subprocess.CompletedProcess:
         return _bash(join_step.replace("${{ matrix.variant.output }}", variant["output"]), tmp_path)
 
-    long_clip = plan()[1]  # the README's 300 frames, its second seed
+    long_clip = plan()[1]  # the workflow's 300 frames, its second seed
     short_clip = plan("--frames", "90")[0]  # and a 90-frame clip
     for variant, frames, parts in ((short_clip, 90, [22, 22, 22, 24]),
                                    (long_clip, 300, [74, 74, 74, 78])):  # fmt: skip

@@ -32,7 +32,7 @@ def test_the_land_and_balloons_fill_the_frame_below_a_horizon_kept_40_percent_up
     # a high sun, so the land (to the horizon) and the balloons fill about 40% of the frame or
     # more for every sun from 0 to 60 degrees. (The issue asks for over half: with a level
     # horizon that needs it at the frame's middle, and a 126-degree-high view for a sun 60 degrees
-    # up; README, "What is drawn".)
+    # up; docs/drawn.md.)
     for elevation in (0, 15, 30, 45, 60):
         scene = tiny(f"output.width={W}", f"output.height={H}", f"sun.elevation={elevation}")
         state = frame_state(scene, 4.0)

@@ -1,5 +1,5 @@
 """The package layout is the architecture: each room of renderer/ imports only the rooms above it
-in this list (the README's Layout section), so scene state, the frame's maths, GPU code, output
+in this list (docs/layout.md), so scene state, the frame's maths, GPU code, output
 encoding and batch work stay in separate rooms."""
 
 import ast

@@ -202,7 +202,7 @@ def test_a_light_reaches_as_far_as_the_picture_can_show_it():
 
 
 def test_the_first_balloon_flies_by_physics_and_every_fourth_after_it_on_waypoints():
-    """The README's pattern, read from how each balloon moves: a circling balloon keeps its
+    """docs/drawn.md's pattern, read from how each balloon moves: a circling balloon keeps its
     distance from the centre; a balloon whose path follows the wind is the physics one; one whose
     path follows the waypoints' speed is on waypoints."""
     base = ["balloons.count=13", "balloons.physics.count=1", "balloons.waypoints.every=4"]

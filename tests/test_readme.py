@@ -1,10 +1,11 @@
 """The README's commands are the user's contract: each one is run here, as written, at a tiny size.
 
-Every indented command block of README.md is run line by line in one scratch folder (a `scenes/`
-link beside it, as in a checkout), each `cappa` call with `--size 96x54 --frames 12` appended (and
-`--frame-range`/`--frame` moved inside those frames); the status must be 0, or the `exit N` its
-comment promises. `make` targets are checked by a dry run, and the cappa command `make render`
-would run is run too. Dask commands run against a local cluster; `/shared/` is a scratch folder.
+Every indented command block of README.md and of the pages in docs/ is run line by line in one
+scratch folder (a `scenes/` link beside it, as in a checkout), each `cappa` call with `--size
+96x54 --frames 12` appended (and `--frame-range`/`--frame` moved inside those frames); the status
+must be 0, or the `exit N` its comment promises. `make` targets are checked by a dry run, and the
+cappa command `make render` would run is run too. Dask commands run against a local cluster;
+`/shared/` is a scratch folder.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import pytest
 
 ROOT = Path(__file__).parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
+PAGES = [README, *(p.read_text(encoding="utf-8") for p in sorted((ROOT / "docs").glob("*.md")))]
 TINY = {"--size": "96x54", "--frames": "12"}
 SEGMENTS = "output.segment=3"  # MP4 segments of 3 frames, so 12 frames split in 4 shards
 INSIDE_THE_FRAMES = {"--frame-range": "1-2", "--frame": "2"}  # appended: the last one given wins
@@ -82,7 +84,7 @@ def as_shell(line: str) -> str:
     return "\n".join([*functions, code])
 
 
-BLOCKS = command_blocks(README)
+BLOCKS = [block for page in PAGES for block in command_blocks(page)]
 
 
 @pytest.fixture(scope="module")
@@ -145,7 +147,7 @@ def test_the_readme_has_the_commands_this_test_runs():
 
 
 def test_every_make_target_the_readme_names_exists():
-    for target in sorted(set(re.findall(r"`make (\w+)`", README))):
+    for target in sorted({t for page in PAGES for t in re.findall(r"`make ([\w-]+)`", page)}):
         dry = subprocess.run(["make", "-n", target], cwd=ROOT, capture_output=True, text=True)
         assert dry.returncode == 0, f"make {target}: {dry.stderr}"
 
