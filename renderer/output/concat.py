@@ -17,6 +17,7 @@ from renderer.notices import warn
 from renderer.output import ffmpeg, manifest
 from renderer.output.commit import claim, commit, discard, temporary_beside
 from renderer.output.formats import check_not_inputs, format_of, manifest_path
+from renderer.output.verify import check_video
 
 _HEADER_KEYS = ("codec", "size", "pix_fmt")  # as imageio reads them
 _STREAM_KEYS = (*_HEADER_KEYS, "frame rate")
@@ -27,7 +28,8 @@ def stream_info(path: Path) -> dict[str, Any]:
 
     if not path.is_file():
         raise SceneError(f"{path}: no such file")
-    reader = imageio_ffmpeg.read_frames(str(path))
+    ffmpeg.exe()  # none to run is said as such, not as a part that cannot be read
+    reader = imageio_ffmpeg.read_frames(ffmpeg.url(path))
     try:
         meta = next(reader)
     except (RuntimeError, OSError, StopIteration) as exc:
@@ -109,6 +111,7 @@ def join_parts(parts: list[Path], output: Path) -> dict[str, Any]:
     listing = temporary_beside(output, suffix=".txt")
     try:
         ffmpeg.join(parts, temp, listing)
+        check_video(temp, output, sum(counts), *stream_info(parts[0])["size"])
         joined = count_frames(temp)
         if joined != sum(counts):
             raise EncoderError(

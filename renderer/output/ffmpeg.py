@@ -30,10 +30,23 @@ BITEXACT = ["-fflags", "+bitexact", "-flags:v", "+bitexact"]
 
 
 def exe() -> str:
+    """The ffmpeg to run (imageio-ffmpeg's, or $IMAGEIO_FFMPEG_EXE): an EncoderError, one line,
+    where there is none to run."""
     import imageio_ffmpeg
 
-    path: str = imageio_ffmpeg.get_ffmpeg_exe()
+    try:
+        path: str = imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError as exc:
+        raise EncoderError(f"no ffmpeg: {exc}") from None
+    if not (os.path.isfile(path) and os.access(path, os.X_OK)):
+        raise EncoderError(f"no ffmpeg: {path} is not an executable file (IMAGEIO_FFMPEG_EXE?)")
     return path
+
+
+def url(path: Path | str) -> str:
+    """A file name as ffmpeg must be given it: ffmpeg reads names as URLs, so `12:30.mp4` would
+    be the protocol `12`; `file:` makes any name a file's."""
+    return "file:" + os.fspath(path)
 
 
 def reason(stderr: str, returncode: int | None) -> str:
@@ -43,6 +56,9 @@ def reason(stderr: str, returncode: int | None) -> str:
         line = _ADDRESS.sub("", raw.strip())
         if line and not _NOISE.match(raw) and not _NOISE.match(line) and line not in lines:
             lines.append(line)
+    if not lines:  # only ffmpeg's own summary: it says why too ("Error opening …: Permission …")
+        stripped = (_ADDRESS.sub("", raw.strip()) for raw in stderr.splitlines())
+        lines = list(dict.fromkeys(line for line in stripped if line.startswith("Error")))
     said = "; ".join(lines[:2])  # the first lines say why; the rest is consequence
     if returncode is not None and returncode < 0:
         try:
@@ -130,17 +146,21 @@ class Watch:
                 self.idle()
 
 
-def _run(args: list[str], doing: str) -> tuple[int, str]:
-    """ffmpeg with `args`, watched: its exit status and stderr. Killed with its group if this
-    is interrupted (it runs in a session of its own, as the encoders do)."""
+def run_status(args: list[str], doing: str, cwd: Path | None = None) -> tuple[int, str]:
+    """ffmpeg with `args` (in folder `cwd`), watched: its exit status and stderr. Killed with its
+    group if this is interrupted (it runs in a session of its own, as the encoders do)."""
     with tempfile.TemporaryFile() as log:
-        process = subprocess.Popen(
-            [exe(), "-hide_banner", *args],
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
-            stderr=log,
-            start_new_session=True,
-        )
+        try:
+            process = subprocess.Popen(
+                [exe(), "-hide_banner", *args],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=log,
+                start_new_session=True,
+                cwd=cwd,
+            )
+        except OSError as exc:
+            raise EncoderError(f"{doing}: cannot run ffmpeg: {exc.strerror}") from None
         try:
             status = Watch(process, doing).wait()
         except BaseException:
@@ -151,9 +171,9 @@ def _run(args: list[str], doing: str) -> tuple[int, str]:
         return status, log.read().decode(errors="replace")
 
 
-def run(args: list[str], what: str) -> str:
+def run(args: list[str], what: str, cwd: Path | None = None) -> str:
     """ffmpeg with `args`; its stderr, or an EncoderError saying `what` failed, and why."""
-    status, stderr = _run(args, what)
+    status, stderr = run_status(args, what, cwd)
     if status != 0:
         raise EncoderError(f"{what}: {reason(stderr, status)}")
     return stderr
@@ -161,34 +181,43 @@ def run(args: list[str], what: str) -> str:
 
 def join(parts: list[Path], output: Path, listing: Path) -> None:
     """Stream-copy the video of `parts` into one MP4 at `output` (the concat demuxer; `listing`
-    is a scratch file for its list). Joining joins is bit-exact: the same packets make the same
-    file however they were grouped into parts (nothing of the first part's own header is carried
-    over: no metadata, no bitrate box, which ffmpeg would take from it)."""
-    lines = []
-    for part in parts:
-        path = str(Path(part).resolve())
-        if any(c in path for c in "\n\r"):  # the concat demuxer's list is one path a line
-            raise EncoderError(f"cannot join {path!r}: a line break in a path")
-        lines.append("file '" + path.replace("'", "'\\''") + "'\n")
+    is a scratch file for its list, beside `output`). Joining joins is bit-exact: the same packets
+    make the same file however they were grouped into parts (nothing of the first part's own
+    header is carried over: no metadata, no bitrate box, which ffmpeg would take from it).
+
+    ffmpeg runs in the listing's folder and every name is given relative to it, as bytes, as a
+    `file:` URL: a name of any bytes (not UTF-8, a `:`, a quote) is a file's, and a line break
+    in the folders around it (the working folder's name) is no line of the list."""
+    folder = Path(listing).parent
     try:
-        with open(listing, "w") as f:
+        lines = [b"file " + list_entry(part, folder) + b"\n" for part in parts]
+        with open(listing, "wb") as f:
             f.writelines(lines)
     except OSError as exc:
         why = f"writing {listing}: {exc.strerror}"
         raise EncoderError(f"cannot join into {output}: {why}") from None
     run(
-        ["-loglevel", "error", "-y", "-f", "concat", "-safe", "0", "-i", str(listing),
+        ["-loglevel", "error", "-y", "-f", "concat", "-safe", "0", "-i", url(Path(listing).name),
          "-map", "0:v", "-map_metadata", "-1", "-c", "copy", *BITEXACT, "-write_btrt", "0",
-         "-movflags", "+faststart", "-f", "mp4", str(output)],
-        f"cannot join into {output}",
+         "-movflags", "+faststart", "-f", "mp4", url(os.path.relpath(output, folder))],
+        f"cannot join into {output}", cwd=folder,
     )  # fmt: skip
+
+
+def list_entry(part: Path | str, folder: Path) -> bytes:
+    """A part's name in a concat list read in `folder`: quoted, as a `file:` URL of its path
+    from there (a line break in it cannot be written in the list: an EncoderError)."""
+    name = os.fsencode(url(os.path.relpath(part, folder)))
+    if b"\n" in name or b"\r" in name:
+        raise EncoderError(f"cannot join {os.fsdecode(name)!r}: a line break in its name")
+    return b"'" + name.replace(b"'", b"'\\''") + b"'"
 
 
 def frame_rate(path: Path) -> str:
     """A video's nominal frame rate and time base as ffmpeg reads them ('30 tbr, 15360 tbn'):
     what two parts must share to join. Not the average rate, which a part ending on a short
     segment has a little off its nominal one (30.02 for 20 + 10 frames at 30)."""
-    status, stderr = _run(["-i", str(path)], f"{path}: cannot read its stream")
+    status, stderr = run_status(["-i", url(path)], f"{path}: cannot read its stream")
     found = re.search(r"Video: .*?([\d.]+k? tbr), ([\d.]+k? tbn)", stderr)
     if not found:
         raise EncoderError(f"{path}: not a readable video: {reason(stderr, status)}")
@@ -198,8 +227,8 @@ def frame_rate(path: Path) -> str:
 def count_frames(path: Path) -> int:
     """The video frames in a file, counted by copying its packets to the null muxer: no decoding
     (imageio_ffmpeg.count_frames_and_secs decodes every frame, 10× slower)."""
-    command = ["-i", str(path), "-map", "0:v:0", "-c", "copy", "-f", "null", "-"]
-    status, stderr = _run(command, f"{path}: cannot count its frames")
+    command = ["-i", url(path), "-map", "0:v:0", "-c", "copy", "-f", "null", "-"]
+    status, stderr = run_status(command, f"{path}: cannot count its frames")
     found = re.findall(r"frame=\s*(\d+)", stderr)
     if status != 0 or not found:
         raise EncoderError(f"{path}: not a readable video: {reason(stderr, status)}")

@@ -31,6 +31,7 @@ from PIL import Image
 from renderer.errors import EncoderError, SceneError
 from renderer.output import ffmpeg
 from renderer.output.commit import commit, temporary_beside, writing
+from renderer.output.verify import check_video
 
 PNG_COMPRESSION = 1  # ~3× faster than Pillow's default 6 for ~20% larger files (benchmarks/)
 MIN_SEGMENT = 3  # frames: x264's largest B-frame delay (b-pyramid) + 1
@@ -138,7 +139,7 @@ class _Encoder:
         command = [
             ffmpeg.exe(), "-hide_banner", "-loglevel", "error", "-y",
             "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-r", f"{fps}",
-            "-i", "pipe:0", "-an", *codec_args, "-f", container, str(output),
+            "-i", "pipe:0", "-an", *codec_args, "-f", container, ffmpeg.url(output),
         ]  # fmt: skip
         try:
             # Its own session: a Ctrl-C in the terminal reaches cappa, which stops ffmpeg itself
@@ -175,7 +176,11 @@ class _Encoder:
             except BlockingIOError:
                 continue
             except OSError:  # it exited: its own message says why
-                self.process.wait()
+                if self.process.wait() == 0:
+                    raise EncoderError(
+                        f"ffmpeg failed writing {self.target}: it exited (status 0) before it "
+                        "took every frame; nothing replaced"
+                    ) from None
                 raise self._failure() from None
             self._watch.moved()
 
@@ -205,7 +210,7 @@ class EncodedFile(FrameSink):
 
     def __init__(self, path: Path, width: int, height: int, fps: float, codec_args: list[str],
                  container: str):  # fmt: skip
-        self.path = path
+        self.path, self.size, self.frames = path, (width, height), 0
         self.temp = temporary_beside(path)
         try:
             self.encoder = _Encoder(self.temp, path, width, height, fps, codec_args, container)
@@ -215,10 +220,12 @@ class EncodedFile(FrameSink):
 
     def write(self, index: int, frame: np.ndarray) -> None:
         self.encoder.write(frame)
+        self.frames += 1
 
     def finish(self) -> Pairs:
         try:
             self.encoder.wait()
+            check_video(self.temp, self.path, self.frames, *self.size)
         except BaseException:
             self.abort()
             raise
@@ -251,6 +258,7 @@ class Mp4Sink(FrameSink):
         self.settings = (width, height, fps, h264_args(crf, preset))
         self.folder = temporary_beside(path, suffix=".d", folder=True)
         self.encoders: dict[int, _Encoder] = {}  # by segment number, in order
+        self.frames = 0
         self.temp: Path | None = None
 
     def segment_path(self, number: int) -> Path:
@@ -266,6 +274,7 @@ class Mp4Sink(FrameSink):
                 self.segment_path(number), self.path, width, height, fps, args, "mp4"
             )
         self.encoders[number].write(frame)
+        self.frames += 1
 
     def finish(self) -> Pairs:
         try:
@@ -276,6 +285,8 @@ class Mp4Sink(FrameSink):
             self.temp = temporary_beside(self.path)
             segments = [self.segment_path(n) for n in self.encoders]
             ffmpeg.join(segments, self.temp, self.folder / "segments.txt")
+            width, height = self.settings[:2]
+            check_video(self.temp, self.path, self.frames, width, height)
         except BaseException:
             self.abort()
             raise
