@@ -6,11 +6,13 @@ earlier output byte-identical and nothing left behind."""
 from __future__ import annotations
 
 import hashlib
+import os
 import sys
 from pathlib import Path
 
 import pytest
 
+from renderer.output.ffmpeg import count_frames
 from renderer.resources import DEFAULT_SCENE
 from tests.conftest import SMALL, cappa
 
@@ -96,3 +98,122 @@ def test_a_lying_ffmpeg_in_a_join_never_replaces_a_good_output(tmp_path, lying_f
     assert done.returncode == 1
     one_line_error(done, "v.mp4")
     assert digests(out) == before
+
+
+# --- paths are bytes, and ffmpeg reads names as URLs ---------------------------------------------
+
+
+def _render_in(folder: Path, name: str, *how, frames=8):
+    return cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", frames, *how, "-o", name,
+                 "--quiet", cwd=folder)  # fmt: skip
+
+
+def split_in(jobs: int) -> list:
+    return ["--jobs", 1] if jobs == 1 else ["--jobs", jobs, "--chunks", jobs]
+
+
+NAMES = {
+    "colon": "sunset-12:30.mp4",
+    "not-utf8": "\udcffv'q.mp4",  # the byte 0xFF (as Python spells it) and a quote
+    "protocol-like": "concat:a.mp4",
+    "240-bytes": "é" * 118 + "abcd.mp4",
+    "240-bytes-gif": "g" * 236 + ".gif",
+    "240-bytes-png": "p" * 232 + "####.png",
+}
+
+
+@pytest.mark.parametrize("name", NAMES.values(), ids=NAMES.keys())
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_any_legal_name_renders_one_process_or_chunks(tmp_path, name, jobs):
+    if jobs == 2 and name.endswith(".gif"):
+        pytest.skip("a GIF is not split")
+    assert len(os.fsencode(name)) == 240 or "240" not in name
+    done = _render_in(tmp_path, name, *split_in(jobs))
+    assert done.returncode == 0, done.stderr
+    outputs = [p for p in tmp_path.iterdir() if not p.name.endswith(".json")]
+    assert all(not p.name.startswith(".") for p in tmp_path.iterdir())  # nothing left behind
+    if name.endswith(".png"):
+        assert len(outputs) == 8
+    else:
+        assert [p.name for p in outputs] == [name]
+        assert count_frames(outputs[0]) == 8
+
+
+def test_a_line_break_and_odd_bytes_in_the_working_folder_are_no_obstacle(tmp_path):
+    folder = tmp_path / "we\nird\udcff:12"
+    folder.mkdir()
+    for jobs in (1, 2):
+        done = _render_in(folder, f"v{jobs}.mp4", *split_in(jobs))
+        assert done.returncode == 0, done.stderr
+    for i in (1, 2):
+        assert _render_in(folder, "s.mp4", "--shard", f"{i}/2").returncode == 0
+    joined = cappa("concat", "s.part1of2.mp4", folder / "s.part2of2.mp4", "-o", "s.mp4",
+                   cwd=folder)  # fmt: skip
+    assert joined.returncode == 0, joined.stderr
+    same = {(folder / n).read_bytes() for n in ("v1.mp4", "v2.mp4", "s.mp4")}
+    assert len(same) == 1  # the same bytes however it was split
+
+
+@pytest.mark.parametrize("what", ["mp4", "sequence"])
+def test_a_name_too_long_for_its_manifest_is_refused_before_rendering(tmp_path, what):
+    name = "b" * 250 + ".mp4" if what == "mp4" else "b" * 247 + "#.png"
+    done = _render_in(tmp_path, name)
+    assert done.returncode == 2
+    one_line_error(done, "bytes", "255")
+    assert list(tmp_path.iterdir()) == []
+
+
+# --- links planted in the output folder ----------------------------------------------------------
+
+
+def _plant(where: Path, how: str, victim: Path) -> None:
+    if how == "link":
+        where.symlink_to(victim)
+    elif how == "dangling link":
+        where.symlink_to(victim.with_name("created-through-a-link"))
+    else:
+        os.mkfifo(where)
+
+
+@pytest.mark.parametrize("how", ["link", "dangling link", "fifo"])
+@pytest.mark.parametrize("command", ["render", "sequence", "still", "concat"])
+def test_a_lock_planted_as_a_link_or_fifo_is_never_followed(tmp_path, command, how):
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir()
+    elsewhere.mkdir()
+    victim = elsewhere / "victim"
+    victim.write_bytes(b"precious")
+    target = {"render": "v.mp4", "sequence": "f_#.png", "still": "s.png", "concat": "j.mp4"}
+    args = {
+        "render": ["render", DEFAULT_SCENE, *SEGMENTS, "--frames", 4],
+        "sequence": ["render", DEFAULT_SCENE, *SEGMENTS, "--frames", 2],
+        "still": ["still", DEFAULT_SCENE, *SMALL],
+        "concat": ["concat", out / "v.mp4"],
+    }[command]
+    assert (
+        cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", 4, "-o", out / "v.mp4").returncode
+        == 0
+    )
+    if command != "render":
+        assert cappa(*args, "-o", out / target[command]).returncode == 0
+    locked = out / target[command]
+    lock = out / f".{locked.name}{'.json' if command == 'sequence' else ''}.lock"
+    _plant(lock, how, victim)
+    before, victims = digests(out), digests(elsewhere)
+    done = cappa(*args, "-o", out / target[command], timeout=60)
+    assert done.returncode == 1
+    one_line_error(done, str(lock))
+    assert digests(out) == before and digests(elsewhere) == victims
+
+
+def test_a_parts_folder_planted_as_a_link_is_never_written_through(tmp_path):
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir()
+    elsewhere.mkdir()
+    (out / ".v.mp4.parts").symlink_to(elsewhere)
+    done = cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", 8, "--jobs", 2, "--chunks", 2,
+                 "-o", out / "v.mp4")  # fmt: skip
+    assert done.returncode == 1
+    one_line_error(done, ".v.mp4.parts", "link")
+    assert list(elsewhere.iterdir()) == []
+    assert sorted(p.name for p in out.iterdir()) == [".v.mp4.parts"]

@@ -21,7 +21,7 @@ from pathlib import Path
 from renderer.batch.jobs import Job, Result, select_frames, split
 from renderer.errors import CappaError, SceneError
 from renderer.output import manifest
-from renderer.output.commit import claim
+from renderer.output.commit import claim, hidden_name, own_folder
 from renderer.output.formats import (
     Format,
     check_not_inputs,
@@ -54,7 +54,7 @@ class ChunkPlan:
 
     @property
     def parts_dir(self) -> Path:
-        return self.output.with_name(f".{self.output.name}.parts")
+        return hidden_name(self.output, ".parts")
 
     def units(self, count: int) -> list[Job]:
         """`count` contiguous chunks of whole units (fewer if there are fewer units), in frame
@@ -145,6 +145,8 @@ def run_chunks(
             and manifest.is_complete_output(record_file, plan.work, output)
         ):
             return [], []
+        if plan.kind.joinable:
+            own_folder(plan.parts_dir)  # never a link planted in its place
         client = dask_client(scheduler) if executor == "dask" else None
         try:
             if client:

@@ -12,14 +12,17 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import hashlib
 import os
 import re
 import shutil
 import signal
+import stat
 import tempfile
 import threading
 from collections.abc import Iterable, Iterator
 from pathlib import Path
+from typing import BinaryIO
 
 from renderer.errors import OutputBusy, OutputError, SceneError
 
@@ -28,6 +31,10 @@ os.umask(_UMASK)
 _MARK = ".partial"  # every temporary name has it: `.TARGET.XXXXXXXX.partial[.ext]`
 _LIVE: set[Path] = set()  # this process's temporaries not yet committed or removed
 _TEMP = re.compile(r"^\.(?P<target>.+)\.[a-z0-9_]{8}\.partial(?:-old)?(?:\.[^.]*)?$")
+NAME_MAX = 255  # bytes in a file name, on every common file system
+_TAIL_MAX = 16  # bytes of a temporary's suffix kept ('.mp4', '-old'); a longer one is dropped
+# A hidden name is `.` + the target's name (shortened past this) + `.XXXXXXXX.partial` + a tail.
+_SHORT_MAX = NAME_MAX - len(".") - len(".XXXXXXXX.partial") - _TAIL_MAX
 
 
 def cause(exc: OSError) -> str:
@@ -53,22 +60,63 @@ def writing(path: Path | str) -> Iterator[None]:
         raise output_error(path, exc) from None
 
 
+def short_name(name: str) -> str:
+    """A target's name as its hidden names carry it: itself, or where it is too long for a
+    temporary's name to stay within NAME_MAX bytes, its first bytes and a hash of the whole
+    (so two long names never share their temporaries)."""
+    raw = os.fsencode(name)
+    if len(raw) <= _SHORT_MAX:
+        return name
+    tag = "~" + hashlib.sha256(raw).hexdigest()[:8]
+    return os.fsdecode(raw[: _SHORT_MAX - len(tag)]) + tag
+
+
+def hidden_name(target: Path, tail: str) -> Path:
+    """`.NAME{tail}` beside the target (its lock, its parts folder), within NAME_MAX bytes."""
+    return target.with_name(f".{short_name(target.name)}{tail}")
+
+
 def temporary_beside(target: Path, suffix: str | None = None, folder: bool = False) -> Path:
     """A fresh hidden name in the target's folder (same file system, so the rename is atomic),
-    remembered until it is committed or removed, so an interrupt anywhere leaves none behind
-    (`remove_temporaries`)."""
+    made only as a new file or folder (never through a link planted there), within NAME_MAX
+    bytes, and remembered until it is committed or removed, so an interrupt anywhere leaves none
+    behind (`remove_temporaries`)."""
     target = Path(target)
     with writing(target), _signals_deferred():
         target.parent.mkdir(parents=True, exist_ok=True)
-        tail = _MARK + (target.suffix if suffix is None else suffix)
+        ending = target.suffix if suffix is None else suffix
+        tail = _MARK + (ending if len(os.fsencode(ending)) <= _TAIL_MAX else "")
+        prefix = f".{short_name(target.name)}."
         if folder:
-            name = tempfile.mkdtemp(prefix=f".{target.name}.", suffix=tail, dir=target.parent)
-        else:
-            fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=tail, dir=target.parent)
-            os.close(fd)
-            os.chmod(name, 0o666 & ~_UMASK)  # what open() would have made, not mkstemp's 0600
+            name = tempfile.mkdtemp(prefix=prefix, suffix=tail, dir=target.parent)
+        else:  # mkstemp: O_CREAT | O_EXCL, which never follows a link
+            fd, name = tempfile.mkstemp(prefix=prefix, suffix=tail, dir=target.parent)
+            try:
+                os.fchmod(fd, 0o666 & ~_UMASK)  # what open() would have made, not mkstemp's 0600
+            finally:
+                os.close(fd)
         _LIVE.add(Path(name))
     return Path(name)
+
+
+def open_temporary(path: Path) -> BinaryIO:
+    """A temporary made by `temporary_beside`, opened to write, never through a link."""
+    fd = os.open(path, os.O_WRONLY | os.O_TRUNC | os.O_NOFOLLOW | os.O_CLOEXEC)
+    return os.fdopen(fd, "wb")
+
+
+def own_folder(path: Path) -> None:
+    """Make the hidden working folder `path` (a render's parts), or take the one there if it is
+    a real folder of this user's: never a link planted in its place, nor another's folder."""
+    with writing(path):
+        try:
+            os.mkdir(path, 0o777 & ~_UMASK)
+            return
+        except FileExistsError:
+            info = os.lstat(path)
+    if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.geteuid():
+        what = "a link" if stat.S_ISLNK(info.st_mode) else "not a folder of this user's"
+        raise OutputError(f"{path}: {what}, where cappa keeps its work; not used (remove it)")
 
 
 def remove_temporaries() -> None:
@@ -186,7 +234,7 @@ def discard(*paths: Path | None) -> None:
 def clean_stale(folder: Path, targets: Iterable[str]) -> int:
     """Remove the temporary files and folders that runs killed before cleaning up left for these
     target names (only ever called while their lock is held). Returns how many."""
-    names = set(targets)
+    names = {short_name(name) for name in targets}
     removed = 0
     try:
         entries = list(os.scandir(folder))
@@ -204,7 +252,25 @@ def clean_stale(folder: Path, targets: Iterable[str]) -> int:
 
 
 def lock_path(target: Path) -> Path:
-    return target.with_name(f".{target.name}.lock")
+    return hidden_name(target, ".lock")
+
+
+def _open_lock(path: Path, target: Path) -> int:
+    """The lock file, opened without following a link and without blocking (a FIFO planted
+    there), and only if it is a regular file: created new, or one a killed run left."""
+    flags = os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW | os.O_NONBLOCK
+    try:
+        fd = os.open(path, flags, 0o666 & ~_UMASK)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise OutputError(
+                f"cannot write {target}: its lock {path} is a link; not followed (remove it)"
+            ) from None
+        raise output_error(target, exc) from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise OutputError(f"cannot write {target}: its lock {path} is not a regular file")
+    return fd
 
 
 @contextlib.contextmanager
@@ -212,8 +278,7 @@ def locked(target: Path) -> Iterator[None]:
     """Hold the target's lock file for the block; a second writer is refused at once."""
     path = lock_path(target)
     while True:
-        with writing(target):
-            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666 & ~_UMASK)
+        fd = _open_lock(path, target)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -223,7 +288,7 @@ def locked(target: Path) -> Iterator[None]:
                 "wait for it to finish or choose another output"
             ) from None
         try:
-            same = os.fstat(fd).st_ino == os.stat(path).st_ino
+            same = os.fstat(fd).st_ino == os.lstat(path).st_ino
         except FileNotFoundError:
             same = False
         if same:
@@ -241,6 +306,7 @@ def check_target(target: Path) -> None:
     """A file output's path must name a file (or nothing yet) in a folder: usage errors, exit 2."""
     if "\0" in str(target):
         raise SceneError(f"-o {target!r}: a path cannot contain a NUL byte")
+    check_name_length(target, target.name)
     for parent in target.parents:
         if parent.exists():
             if not parent.is_dir():
@@ -252,12 +318,24 @@ def check_target(target: Path) -> None:
         raise SceneError(f"-o {target}: is not a regular file (a device or a pipe); cannot replace")
 
 
+def check_name_length(target: Path, name: str) -> None:
+    """A name that `target` needs (its own, its manifest's) must fit in a folder (exit 2)."""
+    length = len(os.fsencode(name))
+    if length > NAME_MAX:
+        whose = "its name" if name == target.name else f"the name of a file it writes ({name})"
+        raise SceneError(
+            f"-o {target}: {whose} is {length} bytes, more than a file name may have ({NAME_MAX})"
+        )
+
+
 @contextlib.contextmanager
 def claim(target: Path, stale: Iterable[str] = ()) -> Iterator[None]:
     """Make `target` ours for the block: a sane path, its folder, the lock, no stale temporaries
     (those of `target` and of the other names in `stale`, e.g. its manifest)."""
-    target = Path(target)
+    target, stale = Path(target), list(stale)
     check_target(target)
+    for name in stale:
+        check_name_length(target, name)
     with writing(target):
         target.parent.mkdir(parents=True, exist_ok=True)
     with locked(target):

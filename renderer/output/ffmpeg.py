@@ -191,7 +191,8 @@ def join(parts: list[Path], output: Path, listing: Path) -> None:
     folder = Path(listing).parent
     try:
         lines = [b"file " + list_entry(part, folder) + b"\n" for part in parts]
-        with open(listing, "wb") as f:
+        flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW | os.O_CLOEXEC
+        with os.fdopen(os.open(listing, flags, 0o600), "wb") as f:  # never through a link
             f.writelines(lines)
     except OSError as exc:
         why = f"writing {listing}: {exc.strerror}"

@@ -30,7 +30,7 @@ from PIL import Image
 
 from renderer.errors import EncoderError, SceneError
 from renderer.output import ffmpeg
-from renderer.output.commit import commit, temporary_beside, writing
+from renderer.output.commit import commit, open_temporary, temporary_beside, writing
 from renderer.output.verify import check_video
 
 PNG_COMPRESSION = 1  # ~3× faster than Pillow's default 6 for ~20% larger files (benchmarks/)
@@ -44,9 +44,9 @@ def encode_png(path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESS
     """One RGB(A) frame to a complete, fsynced temporary PNG beside `path`; returns its name."""
     temp = temporary_beside(path)
     try:
-        with writing(path):
+        with writing(path), open_temporary(temp) as f:
             Image.fromarray(np.ascontiguousarray(frame[..., :3])).save(
-                temp, format="PNG", compress_level=compress_level
+                f, format="PNG", compress_level=compress_level
             )
     except BaseException:
         temp.unlink(missing_ok=True)
