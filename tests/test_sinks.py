@@ -295,7 +295,6 @@ def test_a_failure_at_any_step_of_the_commit_keeps_the_earlier_pair_byte_identic
     tmp_path, monkeypatch, step
 ):
     import os
-    from pathlib import Path
 
     from renderer.batch.jobs import execute
     from renderer.errors import OutputError
@@ -308,7 +307,8 @@ def test_a_failure_at_any_step_of_the_commit_keeps_the_earlier_pair_byte_identic
     name, _, n = step.partition(" ")
     calls: list = []
     if name == "manifest":
-        monkeypatch.setattr(Path, "write_text", _failing(Path.write_text, 1, calls))
+        opened = _failing(manifest.open_temporary, 1, calls)  # as the disk fills up
+        monkeypatch.setattr(manifest, "open_temporary", opened)
     elif name == "backup":  # no hard link, and no room for a copy either
         monkeypatch.setattr(os, "link", _failing(os.link, 1, calls))
         monkeypatch.setattr(shutil, "copy2", _failing(shutil.copy2, 1, []))
