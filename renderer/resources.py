@@ -2,8 +2,10 @@
 where what is worth keeping between runs (bakes, the scene's validator) is kept."""
 
 import contextlib
+import errno
 import hashlib
 import os
+import stat
 import tempfile
 from pathlib import Path
 
@@ -43,6 +45,20 @@ def cache_path(kind: str, key: bytes, suffix: str) -> Path:
         os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache"), "cappa"
     )
     return Path(root) / kind / f"{hashlib.sha256(key).hexdigest()[:32]}{suffix}"
+
+
+def read_bounded(path: Path, limit: int) -> bytes:
+    """The bytes of `path`, read as untrusted input: only a regular file (not through a link,
+    and without blocking on a FIFO), of at most `limit` bytes. An OSError that says why not
+    (FileNotFoundError where there is nothing)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    with open(fd, "rb") as f:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise OSError(errno.EINVAL, "not a regular file", str(path))
+        data = f.read(limit + 1)
+    if len(data) > limit:
+        raise OSError(errno.EFBIG, f"larger than {limit} bytes", str(path))
+    return data
 
 
 def store(path: Path, data: bytes) -> None:

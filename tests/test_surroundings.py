@@ -6,15 +6,19 @@ earlier output byte-identical and nothing left behind."""
 from __future__ import annotations
 
 import hashlib
+import json
 import os
+import shutil
+import signal
 import sys
 from pathlib import Path
 
 import pytest
 
+from renderer.output import manifest
 from renderer.output.ffmpeg import count_frames
 from renderer.resources import DEFAULT_SCENE
-from tests.conftest import SMALL, cappa
+from tests.conftest import SMALL, cappa, long_cappa
 
 SEGMENTS = [*SMALL, "output.segment=3"]
 
@@ -217,3 +221,56 @@ def test_a_parts_folder_planted_as_a_link_is_never_written_through(tmp_path):
     one_line_error(done, ".v.mp4.parts", "link")
     assert list(elsewhere.iterdir()) == []
     assert sorted(p.name for p in out.iterdir()) == [".v.mp4.parts"]
+
+
+# --- resume by content, not by who wrote last ----------------------------------------------------
+
+
+def _sequence(pattern: Path, *more, frames=6):
+    done = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", frames, "-o", pattern, "--json",
+                 "--jobs", 1, *more)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)["frames"]
+
+
+def test_resume_keeps_only_frames_whose_content_is_the_works(tmp_path):
+    """A paused process of another scene and size that began first and wrote last, and a still
+    written into the pattern: by the clock both looked like the work's own frames."""
+    pattern = tmp_path / "a" / "f_#.png"
+    assert _sequence(pattern, "--seed", 1) == 6
+    truth = {p.name: p.read_bytes() for p in pattern.parent.glob("f_*.png")}
+    other = tmp_path / "b" / "f_#.png"  # another scene, another size
+    assert _sequence(other, "--seed", 2, "--size", "64x36") == 6
+    record = json.loads((other.parent / "f_#.png.json").read_text())
+    record.update(started_ns=1, runs_ns=[1], output=str(pattern))  # it began before everything
+    (pattern.parent / "g.json").write_text(json.dumps(record))
+    shutil.copy(other.parent / "f_2.png", pattern.parent / "f_2.png")  # and wrote after
+    still = cappa("still", DEFAULT_SCENE, *SMALL, "--seed", 3, "-o", pattern.parent / "f_4.png")
+    assert still.returncode == 0, still.stderr
+    assert _sequence(pattern, "--seed", 1, "--resume") == 2
+    assert {p.name: p.read_bytes() for p in pattern.parent.glob("f_*.png")} == truth
+    assert _sequence(pattern, "--seed", 1, "--resume") == 0
+
+
+def test_a_sequence_stopped_part_way_names_its_finished_frames_for_resume(tmp_path):
+    pattern = tmp_path / "f_###.png"
+    record_file = tmp_path / "f_###.png.json"
+
+    def recorded() -> dict:
+        try:
+            return json.loads(record_file.read_text()).get("frame_sha256") or {}
+        except (OSError, ValueError):
+            return {}
+
+    args = ["render", DEFAULT_SCENE, *SMALL, "--frames", 600, "--jobs", 1, "-o", pattern]
+    process = long_cappa(*args, started=lambda: len(recorded()) >= 3)
+    process.send_signal(signal.SIGINT)
+    assert process.wait(60) == 130
+    done = recorded()
+    assert len(done) >= 3
+    assert all(
+        manifest.frame_digest(tmp_path / f"f_{int(k):03d}.png") == d for k, d in done.items()
+    )
+    resumed = cappa(*args, "--resume", "--json")
+    assert resumed.returncode == 0, resumed.stderr
+    assert json.loads(resumed.stdout)["frames"] <= 600 - len(done)

@@ -8,6 +8,7 @@ function of (scene, k), so any split of the frames gives the same pixels as a fu
 
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
 import signal
@@ -33,7 +34,7 @@ from renderer.output.formats import (
     format_of,
     manifest_path,
 )
-from renderer.output.sinks import MIN_SEGMENT
+from renderer.output.sinks import MIN_SEGMENT, PngSequence
 from renderer.scene.load import load_scene_text, read_scene_file
 from renderer.scene.model import Scene
 
@@ -226,6 +227,7 @@ def _render_claimed(
     if job.resume and not kind.sequence:
         if manifest.is_complete_output(manifest_file, expected, output):
             todo = range(0)
+    done: dict[int, str] = {}
     if job.resume and kind.sequence:
         done = manifest.frames_done(output, expected, lambda k: files_of(output, [k])[0])
         todo = [k for k in frames if k not in done]
@@ -242,19 +244,23 @@ def _render_claimed(
             record = manifest.new_manifest(
                 scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
             )
-            resumed = job.resume and kind.sequence
-            earlier = manifest.work_runs(output, expected) if resumed else []
-            if earlier:  # resumed: the frames already done stay this work's
-                record["started_ns"] = min(record["started_ns"], earlier[0])
-                record["runs_ns"] = sorted({*earlier, *record["runs_ns"]})
             record["used"] = renderer.used  # where the GL could not do what the scene asks
             if kind.joinable:  # parts join bit-exactly only on these bounds
                 record["segment_frames"] = o.segment
             starts = unit_bounds(frames, kind.segment(o.segment))[:-1]
             sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts)
-            if kind.sequence:  # PNGs land one by one: say what they belong to from the start
-                manifest.write(manifest_file, record)
-            stats = render_to_sink(scene, renderer, todo, sink, on_frame, started)
+            journal = None
+            if isinstance(sink, PngSequence):  # PNGs land one by one: each recorded as it lands
+                journal = manifest.FrameJournal(manifest_file, record, done)
+                journal.flush()
+                sink.on_written = journal.note
+            try:
+                stats = render_to_sink(scene, renderer, todo, sink, on_frame, started)
+            except BaseException:
+                if journal is not None:  # the frames it finished, for --resume
+                    with contextlib.suppress(Exception):
+                        journal.flush()
+                raise
             content = stats.files[0][0] if stats.files else None
             try:
                 final = manifest.finish(record, output, stats.wall_s, stats.first_frame_s, content)

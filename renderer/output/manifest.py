@@ -3,6 +3,8 @@
 `--resume` trusts an output only when its manifest says it is complete, for the same resolved scene
 (hashed with the assets' contents, not their paths, so two checkouts agree), the same frames, the
 same pass and the same cappa version, and the file on disk has the sha256 the manifest recorded.
+A PNG sequence's manifest records each frame's sha256 as the frame lands (`FrameJournal`), so a
+frame is the work's own when its content is what the work wrote, whoever wrote there since.
 A manifest is read through a schema: one that does not fit it (hand-edited, truncated, another
 tool's) is no manifest at all, so it can never make cappa skip work or do unbounded work.
 """
@@ -15,6 +17,8 @@ import hashlib
 import json
 import os
 import platform
+import stat
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from datetime import UTC, datetime
@@ -24,12 +28,14 @@ from typing import Any, TypeGuard
 from renderer import __version__
 from renderer.errors import SceneError
 from renderer.output.commit import commit, open_temporary, temporary_beside, writing
-from renderer.output.sinks import frame_number
+from renderer.resources import read_bounded
 from renderer.scene.assets import asset_values, map_assets
 from renderer.scene.model import Scene
 
 Record = dict[str, Any]  # a manifest, as JSON data
-MAX_BYTES = 4 << 20  # a manifest is a few KB; a bigger file is not one of ours
+MAX_BYTES = 64 << 20  # a few KB, and ~50 bytes a frame of a sequence: past this, not one of ours
+FRAME_DIGEST = 32  # hex digits of a frame's sha256 a sequence's manifest keeps (128 bits)
+JOURNAL_S = 2.0  # a sequence's manifest is rewritten with its new frames at most this often
 
 
 def scene_dict(scene: Scene) -> Record:
@@ -155,6 +161,9 @@ def merge(parts: list[Record], output: Path, content: Path | None = None) -> Rec
     record["runs_ns"] = sorted({r for p in parts for r in runs_began(p)})  # each part's own
     wall = sum((p.get("timings") or {}).get("wall_s") or 0 for p in parts)
     record["timings"] = {"wall_s": round(wall, 3), "parts": [p.get("timings") for p in parts]}
+    digests = {k: v for p in parts for k, v in (p.get("frame_sha256") or {}).items()}
+    if digests:  # a sequence's chunks: every frame's
+        record["frame_sha256"] = digests
     record.pop("size_bytes", None)
     record.pop("sha256", None)
     if content is not None:
@@ -191,11 +200,8 @@ def read(path: Path, strict: bool = False) -> Record | None:
     not a valid one."""
     problem = None
     try:
-        if Path(path).stat().st_size > MAX_BYTES:
-            problem = f"larger than {MAX_BYTES >> 20} MB"
-        else:
-            data: Record = json.loads(Path(path).read_bytes())
-            problem = check(data)
+        data: Record = json.loads(read_bounded(Path(path), MAX_BYTES))
+        problem = check(data)
     except FileNotFoundError:
         return None
     except (OSError, ValueError, RecursionError) as exc:
@@ -230,38 +236,72 @@ def is_complete_output(manifest_file: Path, expected: Record, output: Path) -> b
         return False
 
 
-def frames_done(output: Path, expected: Record, frame_path: Callable[[int], Path]) -> set[int]:
-    """Frames of a PNG sequence already on disk from the same work: the expected frames whose
-    file, whole (ending with its IEND), was last written by a run of this work. The writer is
-    told by the clock: of the runs whose manifests in the folder name that file for a frame in
-    their span (any pattern: f_#.png and f_##.png both make f_10.png), the one that began last
-    before the file was written. A run stopped part-way is taken to have written all its span,
-    so a frame it may have reached is drawn again; so is one a file system's coarse times make
-    look older than its run."""
-    runs = [
-        (began, same_work(m, expected), Path(str(m.get("output"))).name, m["frames"])
-        for m in _records(output.parent)
-        if isinstance(m.get("frames"), dict)
-        for began in runs_began(m)
-    ]
+def frames_done(
+    output: Path, expected: Record, frame_path: Callable[[int], Path]
+) -> dict[int, str]:
+    """Frames of a PNG sequence already on disk from the same work, with their digests: the
+    expected frames whose file holds what a manifest of this work in the folder (any pattern:
+    f_#.png and f_##.png both make f_10.png) recorded for that frame. Told by content, never by
+    the clock: a frame another scene, a still or a damaged write left there is drawn again."""
+    recorded: dict[int, set[str]] = {}
+    for m in _records(output.parent):
+        if same_work(m, expected):
+            for key, digest in (m.get("frame_sha256") or {}).items():
+                recorded.setdefault(int(key), set()).add(digest)
     wanted = expected["frames"]
-    done: set[int] = set()
+    done: dict[int, str] = {}
     for k in range(wanted["first"], wanted["last"] + 1):
-        path = frame_path(k)
-        try:
-            written = path.stat().st_mtime_ns
-        except OSError:
-            continue
-        writers = [
-            (began, ours)
-            for began, ours, pattern, span in runs
-            if began <= written
-            and span.get("first", 0) <= k <= span.get("last", -1)
-            and frame_number(pattern, path.name) == k
-        ]
-        if writers and max(writers)[1] and _ends_whole(path):
-            done.add(k)
+        if k in recorded:
+            digest = frame_digest(frame_path(k))
+            if digest in recorded[k]:
+                done[k] = digest
     return done
+
+
+def frame_digest(path: Path) -> str | None:
+    """A frame file's digest as a sequence's manifest records it; None unless it is a regular
+    file (not a link, nor a FIFO, which would block) that can be read."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    except OSError:
+        return None
+    with open(fd, "rb") as f:
+        try:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                return None
+            digest = hashlib.sha256()
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
+        except OSError:
+            return None
+    return digest.hexdigest()[:FRAME_DIGEST]
+
+
+class FrameJournal:
+    """A sequence's manifest kept up to date as its frames land: each frame's digest is noted
+    (from the writer threads) and the manifest, still incomplete, rewritten at most every
+    JOURNAL_S and always by `flush`, so a render stopped part-way leaves a manifest that names
+    the frames it finished, by content, for `--resume`."""
+
+    def __init__(self, path: Path, record: Record, done: dict[int, str]):
+        self.path, self.record = path, record
+        record["frame_sha256"] = {str(k): digest for k, digest in sorted(done.items())}
+        self.lock = threading.Lock()
+        self.written = time.monotonic()
+
+    def note(self, frame: int, digest: str) -> None:
+        with self.lock:
+            self.record["frame_sha256"][str(frame)] = digest[:FRAME_DIGEST]
+            if time.monotonic() - self.written >= JOURNAL_S:
+                self._write()
+
+    def flush(self) -> None:
+        with self.lock:
+            self._write()
+
+    def _write(self) -> None:
+        write(self.path, self.record)
+        self.written = time.monotonic()
 
 
 def runs_began(manifest: Record) -> list[int]:
@@ -274,38 +314,14 @@ def runs_began(manifest: Record) -> list[int]:
     return [began] if isinstance(began, int) else []
 
 
-def work_runs(output: Path, expected: Record) -> list[int]:
-    """Every run's start of the same work at this sequence's pattern, earliest (the work's own
-    start) first: a render that resumes it keeps them, so the frames they wrote stay this
-    work's."""
-    return sorted({r for m in _same_work(output, expected) for r in runs_began(m)})
-
-
-def _ends_whole(path: Path) -> bool:
-    """A PNG that ends with its IEND chunk (a frame cut short since it was written does not)."""
-    try:
-        with open(path, "rb") as f:
-            f.seek(-12, os.SEEK_END)
-            return f.read(12) == b"\x00\x00\x00\x00IEND\xaeB`\x82"
-    except OSError:
-        return False
-
-
-def _records(folder: Path, prefix: str = "") -> Iterator[Record]:
-    """Every manifest in a folder that can be read (whose file name starts with `prefix`)."""
+def _records(folder: Path) -> Iterator[Record]:
+    """Every manifest in a folder that can be read."""
     if folder.is_dir():
         for entry in folder.iterdir():
-            if entry.name.startswith(prefix) and entry.name.endswith(".json"):
+            if entry.name.endswith(".json"):
                 manifest = read(entry)
                 if manifest is not None:
                     yield manifest
-
-
-def _same_work(output: Path, expected: Record) -> Iterator[Record]:
-    """The manifests of a sequence's pattern that describe `expected`'s work and its start."""
-    for manifest in _records(output.parent, output.name + "."):
-        if same_work(manifest, expected) and isinstance(manifest.get("started_ns"), int):
-            yield manifest
 
 
 def _now() -> str:

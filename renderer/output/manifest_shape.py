@@ -3,9 +3,14 @@ out of manifest.py so that a render, which only writes manifests, does not impor
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import pydantic
 
 from renderer.scene.model import MAX_FRAMES
+
+_FrameKey = Annotated[str, pydantic.Field(pattern="^[0-9]{1,7}$")]
+_FrameDigest = Annotated[str, pydantic.Field(pattern="^[0-9a-f]{32}$")]
 
 
 class _Frames(pydantic.BaseModel):
@@ -34,6 +39,7 @@ class _Manifest(pydantic.BaseModel):
     sha256: str | None = pydantic.Field(None, pattern="^[0-9a-f]{64}$")
     started_ns: int | None = pydantic.Field(None, ge=0)  # a sequence's frames are newer
     runs_ns: list[pydantic.NonNegativeInt] | None = None
+    frame_sha256: dict[_FrameKey, _FrameDigest] | None = None  # a sequence's frames, by content
 
 
 def problem(data: object) -> str | None:

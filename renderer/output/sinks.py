@@ -15,6 +15,8 @@ bounds fall on segment bounds gives the same file, byte for byte.
 from __future__ import annotations
 
 import bisect
+import hashlib
+import io
 import os
 import re
 import select
@@ -40,23 +42,30 @@ _PADDING = re.compile(r"#+")
 Pairs = list[tuple[Path, Path]]
 
 
-def encode_png(path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESSION) -> Path:
-    """One RGB(A) frame to a complete, fsynced temporary PNG beside `path`; returns its name."""
+def encode_png(
+    path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESSION
+) -> tuple[Path, str]:
+    """One RGB(A) frame to a complete temporary PNG beside `path`: its name, and the sha256 of
+    what was written."""
+    data = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(frame[..., :3])).save(
+        data, format="PNG", compress_level=compress_level
+    )
     temp = temporary_beside(path)
     try:
         with writing(path), open_temporary(temp) as f:
-            Image.fromarray(np.ascontiguousarray(frame[..., :3])).save(
-                f, format="PNG", compress_level=compress_level
-            )
+            f.write(data.getbuffer())
     except BaseException:
         temp.unlink(missing_ok=True)
         raise
-    return temp
+    return temp, hashlib.sha256(data.getbuffer()).hexdigest()
 
 
-def write_png(path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESSION) -> None:
-    """One RGB(A) frame to a PNG, atomically."""
-    commit([(encode_png(path, frame, compress_level), path)])
+def write_png(path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESSION) -> str:
+    """One RGB(A) frame to a PNG, atomically; the sha256 of the file."""
+    temp, digest = encode_png(path, frame, compress_level)
+    commit([(temp, path)])
+    return digest
 
 
 class FrameSink:
@@ -99,6 +108,8 @@ class PngSequence(FrameSink):
         require_frame_number(pattern)
         self.path = pattern
         self.compress_level = compress_level
+        # told each frame's number and digest once it is in place (from the writer threads)
+        self.on_written: typing.Callable[[int, str], None] | None = None
         with writing(pattern):
             pattern.parent.mkdir(parents=True, exist_ok=True)
 
@@ -106,7 +117,9 @@ class PngSequence(FrameSink):
         return self.path.parent / frame_name(self.path.name, index)
 
     def write(self, index: int, frame: np.ndarray) -> None:
-        write_png(self.frame_path(index), frame, self.compress_level)
+        digest = write_png(self.frame_path(index), frame, self.compress_level)
+        if self.on_written is not None:
+            self.on_written(index, digest)
 
 
 def frame_name(pattern: str, index: int) -> str:
