@@ -34,7 +34,7 @@ from renderer import __version__
 from renderer.batch.plan import auto_jobs, shard_output
 from renderer.errors import CappaError
 from renderer.output.formats import FORMATS, MP4, check_output, default_output, format_of
-from renderer.scene.model import Output
+from renderer.scene.model import MAX_FRAMES, Output
 
 
 class CappaGroup(click.Group):
@@ -117,7 +117,9 @@ def main():
 )
 @click.option("--shard-count", type=click.IntRange(1), help="N, with --shard-index-env.")
 @click.option(
-    "--chunks", type=click.IntRange(1), help="Split the frames into K jobs (default: 1 per worker)."
+    "--chunks",
+    type=click.IntRange(1, MAX_FRAMES),
+    help="Split the frames into K jobs (default: 1 per worker).",
 )
 @batch_options
 @pass_option

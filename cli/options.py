@@ -105,10 +105,13 @@ def pass_option(func):
     )(func)
 
 
+MAX_DEVICE = 1023  # EGL device indices: a bound, where the driver crashed on -2147483648
+
+
 def device_option(func):
     return click.option(
         "--device",
-        type=int,
+        type=click.IntRange(0, MAX_DEVICE),
         default=None,
         help="EGL device index (see `cappa info`); default: the driver's first.",
     )(func)

@@ -13,6 +13,7 @@ import signal
 import sys
 from pathlib import Path
 
+import click
 import pytest
 
 from renderer.output import manifest
@@ -274,3 +275,65 @@ def test_a_sequence_stopped_part_way_names_its_finished_frames_for_resume(tmp_pa
     resumed = cappa(*args, "--resume", "--json")
     assert resumed.returncode == 0, resumed.stderr
     assert json.loads(resumed.stdout)["frames"] <= 600 - len(done)
+
+
+# --- every number has a bound, options too -------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["info", "still"])
+@pytest.mark.parametrize("device", ["-2147483648", "-1", "2147483648", "1024"])
+def test_a_device_index_out_of_bounds_is_bad_usage_not_a_crash(tmp_path, command, device):
+    args = (
+        ["info"]
+        if command == "info"
+        else ["still", DEFAULT_SCENE, *SMALL, "-o", tmp_path / "s.png"]
+    )
+    done = cappa(*args, f"--device={device}")
+    assert done.returncode == 2
+    one_line_error(done, "--device", device)
+    assert list(tmp_path.iterdir()) == []
+
+
+def _numeric_options():
+    """Every option of every command that takes a number: (command, option, type)."""
+    from cli.main import main
+
+    for name, command in main.commands.items():
+        for param in command.params:
+            kind = param.type
+            if isinstance(param, click.Option) and not param.is_flag:
+                if isinstance(kind, click.types._NumberParamTypeBase) or kind.name == "N|auto":
+                    yield name, param.opts[0], kind
+
+
+@pytest.fixture
+def in_process(tmp_path):
+    """The command line run here (click's runner), its signal handlers put back after."""
+    from click.testing import CliRunner
+
+    from cli.main import main
+
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    yield lambda *args: CliRunner().invoke(main, [str(a) for a in args])
+    for sig, handler in handlers.items():
+        signal.signal(sig, handler)
+
+
+@pytest.mark.parametrize("command, option, kind", list(_numeric_options()))
+def test_every_numeric_option_of_every_command_has_a_bound(
+    tmp_path, in_process, command, option, kind
+):
+    needs = {
+        "render": [DEFAULT_SCENE, "-o", tmp_path / "r.mp4"],
+        "still": [DEFAULT_SCENE, "-o", tmp_path / "s.png"],
+        "variants": [DEFAULT_SCENE, "--matrix", "seed=1", "-o", tmp_path / "v{seed}.mp4",
+                     "--contact-sheet", tmp_path / "sheet.png"],
+        "info": [],
+    }.get(command, [DEFAULT_SCENE])  # fmt: skip
+    floats = isinstance(kind, click.types.FloatParamType)
+    for value in ["-2147483648", "99999999999999999999", *(["nan", "-inf"] if floats else [])]:
+        done = in_process(command, *needs, f"{option}={value}")
+        assert done.exit_code == 2, (value, done.output)
+        assert option in done.output or "override" in done.output, done.output
+        assert "Traceback" not in done.output
+    assert list(tmp_path.iterdir()) == []

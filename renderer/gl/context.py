@@ -47,6 +47,8 @@ def signals_held(function: Callable[_P, _R]) -> Callable[_P, _R]:
 def create_context(device: int | None = None) -> moderngl.Context:
     """A headless OpenGL ≥ 4.3 core context; `device` picks an EGL device by index."""
     kwargs: dict[str, Any] = {"standalone": True, "backend": "egl", "require": REQUIRED_GL}
+    if device is not None and not 0 <= device < 2**31:  # the driver takes an int: -1 crashed it
+        raise GpuError(f"--device {device}: an EGL device index is from 0 (see `cappa info`)")
     if device is not None:
         kwargs["device_index"] = device
     try:
