@@ -5,6 +5,7 @@ earlier output byte-identical and nothing left behind."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -336,4 +337,65 @@ def test_every_numeric_option_of_every_command_has_a_bound(
         assert done.exit_code == 2, (value, done.output)
         assert option in done.output or "override" in done.output, done.output
         assert "Traceback" not in done.output
+    assert list(tmp_path.iterdir()) == []
+
+
+# --- the cluster's failures are one line ---------------------------------------------------------
+
+QUICK_DASK = {"DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"}  # Dask's own bound, shortened
+
+
+@pytest.fixture(params=["silent", "answering"])
+def web_server(request):
+    """A server on 127.0.0.1 that is not Dask's: a web server that waits for a request line
+    (Dask's client waited for ever), or one that answers at once ("HTTP/1.1 400": Dask read
+    it as a frame of 3 EiB)."""
+    import socketserver
+    import threading
+
+    answer = request.param == "answering"
+
+    class Handler(socketserver.BaseRequestHandler):
+        def handle(self):
+            if answer:
+                self.request.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
+            self.request.settimeout(10)
+            with contextlib.suppress(OSError):
+                self.request.recv(1 << 16)
+
+    server = socketserver.ThreadingTCPServer(("127.0.0.1", 0), Handler)
+    server.daemon_threads = True
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    yield f"tcp://127.0.0.1:{server.server_address[1]}"
+    server.shutdown()
+    server.server_close()
+
+
+def _dask_commands(tmp_path, address):
+    common = [DEFAULT_SCENE, *SMALL, "--frames", 4, "--executor", "dask", "--scheduler", address]
+    return [
+        ["render", *common, "-o", tmp_path / "v.mp4"],
+        ["render", *common, "-o", tmp_path / "f" / "f_#.png"],
+        ["variants", *common, "--matrix", "seed=1,2", "-o", tmp_path / "s{seed}.mp4"],
+    ]
+
+
+def test_a_web_server_as_the_scheduler_is_one_line(tmp_path, web_server):
+    pytest.importorskip("distributed")
+    for args in _dask_commands(tmp_path, web_server):
+        done = cappa(*args, env=QUICK_DASK, timeout=60)
+        assert done.returncode == 2, done.stderr
+        one_line_error(done, web_server, "Dask scheduler")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_scheduler_with_no_workers_says_nothing_can_run(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=0, processes=False, protocol="tcp://", host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        for args in _dask_commands(tmp_path, cluster.scheduler_address):
+            done = cappa(*args, env=QUICK_DASK, timeout=60)
+            assert done.returncode == 1, done.stderr
+            one_line_error(done, cluster.scheduler_address, "no workers", "nothing can run")
     assert list(tmp_path.iterdir()) == []

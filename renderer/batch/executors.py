@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 from renderer.batch.dask_address import scheduler_address
 from renderer.batch.jobs import Job, Result, cancelled, failed, run_job, worker_init
-from renderer.errors import SceneError, raise_interrupted
+from renderer.errors import CappaError, SceneError, raise_interrupted
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -114,15 +114,59 @@ def _outcome(future: cf.Future[Result], job: Job) -> Result:
 
 
 def dask_client(address: str | None) -> Client:
+    """A client of the scheduler at `address` that has at least one worker, each step bounded
+    by Dask's connect timeout (distributed.comm.timeouts.connect): what is wrong with the
+    cluster is one line, never a traceback nor a wait for ever."""
     try:
+        import dask
+        from dask.utils import parse_timedelta
         from distributed import Client
     except ImportError:
         raise SceneError(DASK_HINT) from None
     address = scheduler_address(address, os.environ.get("DASK_SCHEDULER_ADDRESS"))
+    wait_s = parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"), "s")
+    _is_dask(address, wait_s)
     try:
-        return Client(address, timeout="20s")
-    except OSError as exc:
+        client = Client(address, timeout=wait_s)
+    except (OSError, TimeoutError) as exc:
         raise SceneError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    try:
+        client.wait_for_workers(1, timeout=wait_s)
+    except (TimeoutError, OSError):
+        client.close()
+        raise CappaError(
+            f"the Dask scheduler at {address} has no workers (waited {wait_s:g} s), so nothing "
+            f"can run; start some: dask worker {address}"
+        ) from None
+    return client
+
+
+def _is_dask(address: str, wait_s: float) -> None:
+    """Dask's own handshake with `address`, within `wait_s`: Dask's client waits for ever on a
+    server that says nothing (a web server), and takes the first bytes of one that answers
+    ("HTTP/1.1 400") for a frame's length (3 EiB: a MemoryError)."""
+    import asyncio
+
+    from distributed.comm.core import connect
+
+    async def handshake() -> None:
+        comm = await asyncio.wait_for(connect(address, timeout=wait_s), wait_s)
+        await comm.close()
+
+    try:
+        asyncio.run(handshake())
+    except (TimeoutError, OSError) as exc:
+        if isinstance(exc, TimeoutError) or "timed out" in str(exc):
+            raise SceneError(
+                f"cannot use {address} as the Dask scheduler: nothing answered as one within "
+                f"{wait_s:g} s (another kind of server?)"
+            ) from None
+        raise SceneError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    except Exception as exc:  # what a server that is not Dask's sends, misread as Dask's
+        raise SceneError(
+            f"cannot use {address} as the Dask scheduler: it answered, but not in Dask's "
+            f"protocol ({type(exc).__name__}: another kind of server?)"
+        ) from None
 
 
 def run_dask(

@@ -133,37 +133,43 @@ def run_chunks(
     from renderer.batch.executors import dask_client, run_dask, run_local
 
     output, record_file = plan.output, plan.record_file
-    with claim(
-        record_file if plan.kind.sequence else output, stale=[output.name, record_file.name]
-    ):
-        # --resume of a joined output that is already whole: nothing to do. (A sequence's chunks
-        # each skip the frames already on disk themselves.) Checked only on --resume: it hashes
-        # the whole output.
-        if (
-            plan.job.resume
-            and plan.kind.joinable
-            and manifest.is_complete_output(record_file, plan.work, output)
+    # The cluster first: one that cannot run anything is said before any file is touched.
+    client = dask_client(scheduler) if executor == "dask" else None
+    try:
+        with claim(
+            record_file if plan.kind.sequence else output, stale=[output.name, record_file.name]
         ):
-            return [], []
-        if plan.kind.joinable:
-            own_folder(plan.parts_dir)  # never a link planted in its place
-        client = dask_client(scheduler) if executor == "dask" else None
-        try:
-            if client:
-                workers = sum(client.nthreads().values())
-            units = plan.units(chunks or workers)
-            if client:
-                results = run_dask(units, client, on_result=on_result)
-            else:
-                results = run_local(units, workers, False, on_result, on_frames, render_threads)
-        finally:
-            if client:
-                client.close()
+            # --resume of a joined output that is already whole: nothing to do. (A sequence's
+            # chunks each skip the frames already on disk themselves.) Checked only on
+            # --resume: it hashes the whole output.
+            if (
+                plan.job.resume
+                and plan.kind.joinable
+                and manifest.is_complete_output(record_file, plan.work, output)
+            ):
+                return [], []
+            if plan.kind.joinable:
+                own_folder(plan.parts_dir)  # never a link planted in its place
             try:
-                plan.parts_dir.rmdir()  # only if no finished part is left for --resume
-            except OSError:
-                pass
-        plan.finish(units, results)
+                if client:
+                    workers = sum(client.nthreads().values())
+                    if not workers:  # gone since dask_client saw one
+                        where = client.scheduler.address if client.scheduler else scheduler
+                        raise CappaError(f"the Dask scheduler at {where} has no workers left")
+                units = plan.units(chunks or workers)
+                if client:
+                    results = run_dask(units, client, on_result=on_result)
+                else:
+                    results = run_local(units, workers, False, on_result, on_frames, render_threads)
+            finally:
+                try:
+                    plan.parts_dir.rmdir()  # only if no finished part is left for --resume
+                except OSError:
+                    pass
+            plan.finish(units, results)
+    finally:
+        if client:
+            client.close()
     return units, results
 
 
