@@ -228,13 +228,12 @@ def validate(scene_path, overrides, seed, size, fps, frames, output):
 def config(scene_path, overrides, seed, size, fps, frames):
     """Print the resolved scene as YAML: defaults filled in, overrides applied, assets found.
 
-    The output is itself a scene file that loads to the same scene."""
-    import yaml
+    The output is itself a scene file that loads to the same scene (saved beside the scene file,
+    or anywhere if its assets are bundled ones)."""
+    from renderer.scene.config import scene_yaml
 
-    from renderer.output.manifest import scene_dict
-
-    _, scene = load(scene_path, overrides, seed, size, fps, frames)
-    click.echo(yaml.safe_dump(scene_dict(scene), sort_keys=False, allow_unicode=True), nl=False)
+    source, scene = load(scene_path, overrides, seed, size, fps, frames)
+    click.echo(scene_yaml(scene, source.base_dir), nl=False)
 
 
 @main.command()

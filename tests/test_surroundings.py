@@ -399,3 +399,48 @@ def test_a_scheduler_with_no_workers_says_nothing_can_run(tmp_path):
             assert done.returncode == 1, done.stderr
             one_line_error(done, cluster.scheduler_address, "no workers", "nothing can run")
     assert list(tmp_path.iterdir()) == []
+
+
+# --- what cappa writes, it reads back ------------------------------------------------------------
+
+LOOKALIKES = ["1e3", "2e-3", "0o17", "0x1F", "017", "1:30", "1_0", "2024-06-01", "true", "Yes",
+              "off", "null", "~", ".inf", "-.5", "+1", ".nan", "NaN", "- a", "a: b", "#x", " x",
+              "x ", "[1]", "{a}", "'q'", '"q"', "@x", "`x", "%x", "!x", "&x", "*x", "|", ">",
+              "é", "v1.0", ""]  # fmt: skip
+
+
+def test_config_quotes_every_string_its_own_loader_would_read_as_something_else(tmp_path):
+    from renderer.batch.jobs import SceneSource
+    from renderer.output.manifest import scene_hash
+    from renderer.scene.config import scene_yaml
+
+    for text in LOOKALIKES:
+        source = SceneSource.from_path(DEFAULT_SCENE, [f"name={json.dumps(text)}"])
+        scene = source.load()
+        assert scene.name == text
+        written = tmp_path / "resolved.yaml"
+        written.write_text(scene_yaml(scene, source.base_dir))
+        again = SceneSource.from_path(written).load()
+        assert again.name == text and scene_hash(again) == scene_hash(scene), text
+
+
+def test_config_names_assets_so_that_it_loads_on_another_machine(tmp_path):
+    from renderer.batch.jobs import SceneSource
+    from renderer.output.manifest import scene_hash
+
+    here = tmp_path / "here"
+    (here / "maps").mkdir(parents=True)
+    shutil.copy(DEFAULT_SCENE.parent.parent / "assets" / "heightmap.png", here / "maps" / "h.png")
+    (here / "scene.yaml").write_text("name: '1e3'\nterrain: {heightmap: maps/h.png}\n")
+    done = cappa("config", here / "scene.yaml", "--seed", 4)
+    assert done.returncode == 0, done.stderr
+    assert str(tmp_path) not in done.stdout and "heightmap: maps/h.png" in done.stdout
+    (here / "resolved.yaml").write_text(done.stdout)
+    elsewhere = tmp_path / "another-machine"
+    shutil.copytree(here, elsewhere)
+    shutil.rmtree(here)  # nothing of this machine's paths is needed
+    expected = SceneSource.from_path(elsewhere / "scene.yaml", ["seed=4"]).load()
+    again = SceneSource.from_path(elsewhere / "resolved.yaml").load()
+    assert scene_hash(again) == scene_hash(expected) and again.name == "1e3"
+    bundled = cappa("config", "cappadocia")  # a bundled scene's assets: their bundled names
+    assert "/assets/" not in bundled.stdout and "heightmap: heightmap.png" in bundled.stdout

@@ -412,7 +412,7 @@ class Physics:
     burner: Annotated[tuple[Burn, ...], Bounds(max_length=MAX_LIST)] = (
         Burn(at=1.0),
         Burn(at=6.0, duration=2.5),
-        Burn(at=12.0, duration=3),
+        Burn(at=12.0, duration=3.0),
     )
     """Burner events, each {at, duration, strength}."""
     start: Vec3 | None = None
