@@ -444,3 +444,46 @@ def test_config_names_assets_so_that_it_loads_on_another_machine(tmp_path):
     assert scene_hash(again) == scene_hash(expected) and again.name == "1e3"
     bundled = cappa("config", "cappadocia")  # a bundled scene's assets: their bundled names
     assert "/assets/" not in bundled.stdout and "heightmap: heightmap.png" in bundled.stdout
+
+
+# --- the cache is read as untrusted input --------------------------------------------------------
+
+
+def _plant_cache_entry(path: Path, kind: str) -> None:
+    import numpy as np
+
+    path.unlink()
+    if kind == "link to /dev/zero":
+        path.symlink_to("/dev/zero")
+    elif kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "huge":  # sparse: 8 GB that a read without a bound would take
+        with open(path, "wb") as f:
+            f.truncate(8 << 30)
+    elif kind == "garbage":
+        path.write_bytes(b"\x93NUMPY garbage" * 100)
+    elif path.suffix == ".npy":  # foreign: a bake of another shape
+        np.save(path, np.zeros((3, 5), np.float64))
+    else:  # foreign: a validator of another schema
+        import pickle
+
+        import pydantic
+
+        path.write_bytes(pickle.dumps(pydantic.TypeAdapter(dict[str, int]).validator))
+
+
+@pytest.mark.parametrize("kind", ["link to /dev/zero", "fifo", "huge", "garbage", "foreign"])
+def test_every_cache_entry_is_read_as_untrusted_input(tmp_path, kind):
+    env = {"CAPPA_CACHE": str(tmp_path / "cache")}
+    still = ["still", DEFAULT_SCENE, *SMALL]
+    assert cappa(*still, "-o", tmp_path / "a.png", env=env).returncode == 0
+    entries = sorted((tmp_path / "cache").rglob("*.*"))
+    assert {p.suffix for p in entries} == {".npy", ".pickle"}  # the bakes and the validator
+    for entry in entries:
+        _plant_cache_entry(entry, kind)
+    done = cappa(*still, "-o", tmp_path / "b.png", env=env, timeout=120)  # a FIFO blocked it
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
+    assert (tmp_path / "b.png").read_bytes() == (tmp_path / "a.png").read_bytes()
+    for entry in entries:  # rebuilt: a regular file again, of its own size
+        assert entry.is_file() and not entry.is_symlink() and entry.stat().st_size < 64 << 20

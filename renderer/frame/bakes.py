@@ -20,13 +20,14 @@ from pathlib import Path
 import numpy as np
 
 from renderer.frame.terrain_data import HeightField, height_field
-from renderer.resources import cache_path, store
+from renderer.resources import cache_path, read_bounded, store
 from renderer.scene.model import Terrain
 
 OUTSIDE = -1e9  # the height beyond the map's edge: nothing there rises above anything
 MAX_BAKE = 512  # texels per side: a finer map is averaged down (the penumbrae are wider)
 OCCLUSION_DIRECTIONS = 12
 OCCLUSION_REACH = 0.12  # of the terrain's width: how far a valley wall can hide the sky
+NPY_HEADER = 4096  # bytes before a .npy file's data, at most
 
 
 def _steps(limit: float) -> np.ndarray:
@@ -167,13 +168,20 @@ def sky_visibility(field: HeightField) -> np.ndarray:
     return (total / OCCLUSION_DIRECTIONS).astype(np.float32)
 
 
-def cached(key: bytes, bake: Callable[[], np.ndarray]) -> np.ndarray:
-    """bake(), or what an earlier run of the same bake left on disk; keyed by `key` and this
-    module's own source (a changed bake never reads an old one)."""
+def cached(
+    key: bytes, bake: Callable[[], np.ndarray], shape: tuple[int, ...], dtype: type
+) -> np.ndarray:
+    """bake() (an array of `shape` and `dtype`), or what an earlier run of the same bake left on
+    disk; keyed by `key` and this module's own source (a changed bake never reads an old one).
+    The cache is untrusted input: an entry is read only if it is a regular file (not a link,
+    nor a FIFO) no bigger than such an array, and used only if it is one; else it is baked
+    again and replaced."""
     path = cache_path("bakes", key + Path(__file__).read_bytes(), ".npy")
+    size = int(np.prod(shape)) * np.dtype(dtype).itemsize
     try:
-        cached: np.ndarray = np.load(path, allow_pickle=False)
-        return cached
+        found = np.load(io.BytesIO(read_bounded(path, size + NPY_HEADER)), allow_pickle=False)
+        if found.shape == shape and found.dtype == dtype:
+            return np.asarray(found)
     except (OSError, ValueError, EOFError):
         pass
     baked = bake()
@@ -217,6 +225,8 @@ def terrain_light(
         baked = bake()
     else:
         params = (field.size, field.y_offset, towards_sun, angular_radius, shadows, occlusion)
-        baked = cached(field.heights.tobytes() + repr(params).encode(), bake)
+        dim = _world_heights(field)[0].shape[0]
+        key = field.heights.tobytes() + repr(params).encode()
+        baked = cached(key, bake, (dim, dim, 4), np.float32)
     baked.setflags(write=False)
     return baked

@@ -140,7 +140,10 @@ class ChimneyLight:
         )
         inputs = sorted(map(repr, uniforms.items()))
         key = rows.tobytes() + field.heights.tobytes() + repr(inputs).encode() + sources
-        levels = np.split(cached(key, draw), np.cumsum([2 * n * n for n in SIDES[:-1]]))
+        texels = (sum(2 * n * n for n in SIDES),)
+        levels = np.split(
+            cached(key, draw, texels, np.float16), np.cumsum([2 * n * n for n in SIDES[:-1]])
+        )
         self.texture.write(levels[0].tobytes())
         upload_levels(
             self.texture,

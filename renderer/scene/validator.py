@@ -21,11 +21,14 @@ from typing import TYPE_CHECKING, Any
 from pydantic_core import SchemaValidator
 from pydantic_core import __version__ as pydantic_core_version
 
-from renderer.resources import cache_path, store
+from renderer.resources import cache_path, read_bounded, store
 from renderer.scene import model
 
 if TYPE_CHECKING:
     from pydantic.plugin._schema_validator import PluggableSchemaValidator
+
+
+MAX_BYTES = 64 << 20  # a kept validator is ~1 MB: past this, not one
 
 
 @functools.cache
@@ -37,8 +40,8 @@ def scene_validator() -> SchemaValidator | PluggableSchemaValidator:
         path = None
     if path is not None:
         try:
-            return _read(path.read_bytes())
-        except Exception:  # missing, damaged, or from another model: built again below
+            return _read(read_bounded(path, MAX_BYTES))
+        except Exception:  # missing, damaged, a link, a FIFO, another model's: built again
             pass
     import pydantic
 
@@ -86,7 +89,10 @@ class _Unpickler(pickle.Unpickler):
 
 
 def _read(data: bytes) -> SchemaValidator:
+    """A kept validator, if it is the Scene's: it must make the default Scene of no keys."""
     validator = _Unpickler(io.BytesIO(data)).load()
     if not isinstance(validator, SchemaValidator):
         raise pickle.UnpicklingError("not a SchemaValidator")
+    if validator.validate_python({}) != model.Scene():
+        raise pickle.UnpicklingError("not the Scene's validator")
     return validator
