@@ -32,7 +32,7 @@ from cli.options import (
 )
 from renderer import __version__
 from renderer.batch.plan import auto_jobs, shard_output
-from renderer.errors import CappaError
+from renderer.errors import CappaError, OutputError
 from renderer.output.formats import FORMATS, MP4, check_output, default_output, format_of
 from renderer.scene.model import MAX_FRAMES, Output
 
@@ -65,13 +65,21 @@ class CappaGroup(click.Group):
             click.echo("cappa: interrupted", err=True)
             interrupted = True
         except CappaError as exc:
-            click.echo(f"cappa: error: {exc}", err=True)
+            gone = _removed_working_folder() if isinstance(exc, OutputError) else None
+            why = f" (the working folder {gone} was removed)" if gone else ""
+            click.echo(f"cappa: error: {exc}{why}", err=True)
             sys.exit(exc.exit_code)
         except KeyboardInterrupt:
             click.echo("cappa: interrupted", err=True)
             interrupted = True
         except OSError as exc:  # a path no layer below named: still one line, never a traceback
-            where = f"{exc.filename}: " if exc.filename else ""
+            gone = None if exc.filename else _removed_working_folder()
+            if gone:  # a relative path is looked up from it: os.getcwd() fails, naming nothing
+                where = (
+                    f"the working folder {gone} was removed, so no relative path leads anywhere: "
+                )
+            else:
+                where = f"{exc.filename}: " if exc.filename else ""
             click.echo(f"cappa: error: {where}{cause(exc)}", err=True)
             sys.exit(1)
         finally:
@@ -85,6 +93,19 @@ class CappaGroup(click.Group):
             sys.stdout.flush()
             sys.stderr.flush()
             os._exit(130)
+
+
+def _removed_working_folder() -> str | None:
+    """The working folder's path if it was removed while cappa runs in it, else None."""
+    try:
+        os.getcwd()
+        return None
+    except OSError:
+        pass
+    try:
+        return os.readlink("/proc/self/cwd").removesuffix(" (deleted)")
+    except OSError:
+        return os.environ.get("PWD") or "(unknown)"
 
 
 @click.group(
@@ -276,8 +297,6 @@ def state(scene_path, overrides, seed, size, fps, frames, time_s, frame):
 @device_option
 def info(as_json, device):
     """The GL context, the EGL devices and ffmpeg this machine gives cappa."""
-    import imageio_ffmpeg
-
     from renderer.batch.machine import egl_devices, gl_info
 
     report: dict = {"cappa": __version__}
@@ -290,19 +309,19 @@ def info(as_json, device):
     if failure and not as_json:
         raise failure  # one line and a non-zero exit: `cappa info` serves as a health check
     report["egl_devices"] = egl_devices()
-    exe = imageio_ffmpeg.get_ffmpeg_exe()
-    listing = subprocess.run([exe, "-hide_banner", "-encoders"], capture_output=True, text=True)
-    encoders = video_encoders(listing.stdout)
-    report["ffmpeg"] = {
-        "path": exe,
-        "version": imageio_ffmpeg.get_ffmpeg_version(),
-        "video_encoders": encoders,
-    }
+    try:
+        report["ffmpeg"] = ffmpeg_info()
+    except CappaError as exc:
+        failure = failure or exc
+        report["ffmpeg"] = {"error": str(exc)}
+    if failure and not as_json:
+        raise failure
     if as_json:
         click.echo(json.dumps(report, indent=2))
         if failure:
             sys.exit(failure.exit_code)
         return
+    exe, encoders = report["ffmpeg"]["path"], report["ffmpeg"]["video_encoders"]
     gl = report["gl"]
     click.echo(
         f"GL:       {gl['renderer']} ({gl['vendor']}), {gl['version']}, "
@@ -314,6 +333,25 @@ def info(as_json, device):
     click.echo(f"ffmpeg:   {report['ffmpeg']['version']} ({exe})")
     wanted = [e for e in ("libx264", "libx265", "h264_nvenc", "gif", "png") if e in encoders]
     click.echo(f"encoders: {', '.join(wanted)} (+{len(encoders) - len(wanted)} more)")
+
+
+def ffmpeg_info() -> dict:
+    """The ffmpeg cappa runs: its path, version and video encoders (an EncoderError if there is
+    none that runs)."""
+    import imageio_ffmpeg
+
+    from renderer.errors import EncoderError
+    from renderer.output.ffmpeg import exe
+
+    path = exe()
+    try:
+        listing = subprocess.run(
+            [path, "-hide_banner", "-encoders"], capture_output=True, text=True, timeout=60
+        )
+        version = imageio_ffmpeg.get_ffmpeg_version()
+    except (OSError, subprocess.SubprocessError) as exc:
+        raise EncoderError(f"ffmpeg {path} does not run: {exc}") from None
+    return {"path": path, "version": version, "video_encoders": video_encoders(listing.stdout)}
 
 
 def video_encoders(listing: str) -> list[str]:

@@ -11,6 +11,7 @@ import json
 import os
 import shutil
 import signal
+import subprocess
 import sys
 from pathlib import Path
 
@@ -20,7 +21,7 @@ import pytest
 from renderer.output import manifest
 from renderer.output.ffmpeg import count_frames
 from renderer.resources import DEFAULT_SCENE
-from tests.conftest import SMALL, cappa, long_cappa
+from tests.conftest import SMALL, _command, _env, cappa, long_cappa
 
 SEGMENTS = [*SMALL, "output.segment=3"]
 
@@ -487,3 +488,50 @@ def test_every_cache_entry_is_read_as_untrusted_input(tmp_path, kind):
     assert (tmp_path / "b.png").read_bytes() == (tmp_path / "a.png").read_bytes()
     for entry in entries:  # rebuilt: a regular file again, of its own size
         assert entry.is_file() and not entry.is_symlink() and entry.stat().st_size < 64 << 20
+
+
+# --- smaller ones --------------------------------------------------------------------------------
+
+NO_FFMPEG = {"IMAGEIO_FFMPEG_EXE": "/nonexistent/ffmpeg"}
+
+
+def test_info_json_is_json_without_ffmpeg_and_says_why():
+    done = cappa("info", "--json", env=NO_FFMPEG)
+    assert done.returncode == 1
+    report = json.loads(done.stdout)
+    assert "/nonexistent/ffmpeg" in report["ffmpeg"]["error"] and "renderer" in report["gl"]
+    one_line_error(cappa("info", env=NO_FFMPEG), "no ffmpeg", "/nonexistent/ffmpeg")
+
+
+def test_without_ffmpeg_a_good_part_is_not_called_unreadable_and_nothing_renders(tmp_path):
+    part = tmp_path / "p.mp4"
+    assert cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", 4, "-o", part).returncode == 0
+    before = digests(tmp_path)
+    render = ["render", DEFAULT_SCENE, *SMALL, "--frames", 4, "-o"]
+    for args in (["concat", part, "-o", tmp_path / "j.mp4"], [*render, tmp_path / "v.mp4"],
+                 [*render, tmp_path / "v.gif"]):  # fmt: skip
+        done = cappa(*args, env=NO_FFMPEG)
+        assert done.returncode == 1
+        line = one_line_error(done, "no ffmpeg", "/nonexistent/ffmpeg")
+        assert "readable" not in line and "frame 1" not in done.stderr
+    assert digests(tmp_path) == before
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["render", "--jobs", 2, "-o", "v.mp4"], ["render", "--jobs", 1, "-o", "v.mp4"],
+     ["render", "--jobs", 2, "-o", "f/f_#.png"], ["still", "-o", "s.png"]],
+    ids=["jobs-2", "jobs-1", "sequence", "still"],
+)  # fmt: skip
+def test_a_removed_working_folder_is_named(tmp_path, args):
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    command = [sys.executable, "-c", "import os, subprocess, sys; os.rmdir(os.getcwd()); "
+               "sys.exit(subprocess.run(sys.argv[1:]).returncode)", *_command(
+                   [args[0], DEFAULT_SCENE, *SEGMENTS, "--frames", 8, *args[1:]])]  # fmt: skip
+    done = subprocess.run(
+        command, cwd=gone, capture_output=True, text=True, env=_env(), timeout=120
+    )
+    assert done.returncode == 1
+    one_line_error(done, str(gone), "removed")
+    assert list(tmp_path.iterdir()) == []

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from renderer.errors import CappaError, Interrupted, SceneError, raise_interrupted
-from renderer.output import manifest
+from renderer.output import ffmpeg, manifest
 from renderer.output.commit import claim, commit, discard, remove_temporaries
 from renderer.output.formats import (
     check_not_inputs,
@@ -198,6 +198,8 @@ def execute(
     kind = format_of(output)
     if job.shard is not None and not kind.splittable:
         raise SceneError(f"-o {output}: a {kind.name.upper()} cannot be split into shards")
+    if not kind.sequence:
+        ffmpeg.exe()  # none to encode with is said now, not after the first frame
     frames = select_frames(o.frames, job.frame_range, job.shard, kind.segment(o.segment))
     manifest_file = manifest_path(output, frames, o.frames)
     check_not_inputs(output, manifest_file, [job.scene.source, *manifest.input_files(scene)])
