@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import click
+import numpy as np
 import pytest
 
 from renderer.output import manifest
@@ -535,3 +536,36 @@ def test_a_removed_working_folder_is_named(tmp_path, args):
     assert done.returncode == 1
     one_line_error(done, str(gone), "removed")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_contact_sheet_of_stills_of_different_sizes_fits_each_in_its_cell(tmp_path):
+    from PIL import Image
+
+    axes = ["--matrix", "output.width=96,320", "--matrix", "terrain.texture_repeat=14"]
+    sheet_file, out = tmp_path / "s.png", tmp_path / "v{output.width}.mp4"
+    done = cappa("variants", DEFAULT_SCENE, *SMALL, "--frames", 2, *axes, "--quiet",
+                 "-o", out, "--contact-sheet", sheet_file)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    sheet = np.asarray(Image.open(sheet_file).convert("RGB")).astype(int)
+    drawn = np.any(sheet != np.array([18, 18, 22]), axis=2)
+    cell, gap, top = 320, 4, 4 + (90 - 54) // 2  # cells of the larger still, 90 high at least
+    assert sheet.shape[1] == 2 * cell + 3 * gap
+    rows = drawn[top : top + 54]
+    left = gap + (cell - 96) // 2
+    assert rows[:, gap:left].sum() == 0 and rows[:, left : left + 96].all()  # centred, whole
+    assert rows[:, 2 * gap + cell : 2 * gap + 2 * cell].all()  # the large one, all of it, apart
+    assert drawn[top - 1, left : left + 96].sum() == 0  # nothing of another still above it
+
+
+def test_a_long_label_wraps_within_its_cell_rather_than_being_cut_to_its_first_word():
+    from PIL import Image, ImageDraw
+
+    from renderer.output.contact_sheet import _font, _wrap
+
+    draw, font = ImageDraw.Draw(Image.new("RGB", (1, 1))), _font(13)
+    label = "output.width=96, balloons.light.intensity=1.25, seed=7"
+    lines = _wrap(label, draw, font, 154)
+    assert 1 < len(lines) <= 3 and all(draw.textlength(line, font=font) <= 154 for line in lines)
+    assert " ".join(lines).replace(", ", ",").replace(" ", "") == label.replace(" ", "")
+    longer = _wrap(label * 5, draw, font, 154)
+    assert len(longer) == 3 and longer[-1].endswith("…")
