@@ -59,6 +59,7 @@ def slow_joins(tmp_path):
     wrapper.write_text(
         f"#!{sys.executable}\nimport os, sys, time\n"
         "listing = sys.argv[sys.argv.index('-i') + 1] if 'concat' in sys.argv else None\n"
+        "listing = listing and listing.removeprefix('file:')  # a URL, in ffmpeg's folder\n"
         "if listing and 'segment-' not in open(listing).read():\n"
         f"    open({str(marker)!r}, 'w').close()\n    time.sleep(60)\n"
         f"os.execv({real!r}, [{real!r}, *sys.argv[1:]])\n"

@@ -122,6 +122,7 @@ def split_in(jobs: int) -> list:
 
 NAMES = {
     "colon": "sunset-12:30.mp4",
+    "colon-gif": "sunset-12:30.gif",
     "not-utf8": "\udcffv'q.mp4",  # the byte 0xFF (as Python spells it) and a quote
     "protocol-like": "concat:a.mp4",
     "240-bytes": "é" * 118 + "abcd.mp4",
@@ -569,3 +570,17 @@ def test_a_long_label_wraps_within_its_cell_rather_than_being_cut_to_its_first_w
     assert " ".join(lines).replace(", ", ",").replace(" ", "") == label.replace(" ", "")
     longer = _wrap(label * 5, draw, font, 154)
     assert len(longer) == 3 and longer[-1].endswith("…")
+
+
+@pytest.mark.parametrize("name", ["v.mp4", "v.mp4.json", "v.gif", "f_0.png", "s.png"])
+def test_an_output_planted_as_a_link_is_replaced_never_written_through(tmp_path, name):
+    out, victim = tmp_path / "out", tmp_path / "victim"
+    out.mkdir()
+    victim.write_bytes(b"precious")
+    (out / name).symlink_to(victim)
+    target = {"v.mp4.json": "v.mp4", "f_0.png": "f_#.png"}.get(name, name)
+    args = ["still", DEFAULT_SCENE, *SMALL] if name == "s.png" else [
+        "render", DEFAULT_SCENE, *SEGMENTS, "--frames", 2, "--jobs", 1]  # fmt: skip
+    done = cappa(*args, "-o", out / target)
+    assert done.returncode == 0, done.stderr
+    assert victim.read_bytes() == b"precious" and not (out / name).is_symlink()

@@ -213,15 +213,16 @@ def commit(pairs: Iterable[tuple[Path, Path]]) -> None:
 
 
 def _backup(target: Path) -> Path | None:
-    """A second name for the target's current file (no copy where the file system links)."""
-    if not target.is_file():
+    """A second name for the target's current file (no copy where the file system links); a
+    link there is kept as the link, never followed."""
+    if not (target.is_file() or target.is_symlink()):
         return None
     backup = temporary_beside(target, suffix="-old")
     backup.unlink()
     try:
-        os.link(target, backup)
+        os.link(target, backup, follow_symlinks=False)
     except OSError:
-        shutil.copy2(target, backup)
+        shutil.copy2(target, backup, follow_symlinks=False)
     return backup
 
 
