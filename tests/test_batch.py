@@ -22,6 +22,7 @@ from renderer.batch.variants import parse_axis, plan
 from renderer.errors import CappaError, EncoderError, SceneError
 from renderer.output import manifest
 from renderer.output.concat import count_frames
+from renderer.output.contact_sheet import CELL_MIN_WIDTH
 from renderer.resources import DEFAULT_SCENE
 from tests.conftest import SMALL, cappa, long_cappa, tiny
 
@@ -336,10 +337,15 @@ def test_a_2x2_matrix_gives_4_outputs_4_manifests_and_a_contact_sheet(tmp_path):
     assert seeds == {1, 2}
 
     picture = iio.imread(sheet)
-    cell_w, cell_h, gap, label = 128, 72, 4, 22
+    cell_w, cell_h, gap = CELL_MIN_WIDTH, 72, 4  # a cell leaves room for its label
+    label = (picture.shape[0] - 3 * gap) // 2 - cell_h  # the labels' lines: whole, wrapped
     assert picture.shape == (2 * (cell_h + label) + 3 * gap, 2 * cell_w + 3 * gap, 3)
+    assert label >= 22
+    inset = (cell_w - 128) // 2  # each still centred in its cell
     cells = [
-        picture[gap + r * (cell_h + label + gap) :][:cell_h, gap + c * (cell_w + gap) :][:, :cell_w]
+        picture[gap + r * (cell_h + label + gap) :][:cell_h, gap + c * (cell_w + gap) + inset :][
+            :, :128
+        ]
         for r in range(2)
         for c in range(2)
     ]

@@ -549,7 +549,7 @@ def test_a_contact_sheet_of_stills_of_different_sizes_fits_each_in_its_cell(tmp_
     assert done.returncode == 0, done.stderr
     sheet = np.asarray(Image.open(sheet_file).convert("RGB")).astype(int)
     drawn = np.any(sheet != np.array([18, 18, 22]), axis=2)
-    cell, gap, top = 320, 4, 4 + (90 - 54) // 2  # cells of the larger still, 90 high at least
+    cell, gap, top = 320, 4, 4  # cells of the larger still
     assert sheet.shape[1] == 2 * cell + 3 * gap
     rows = drawn[top : top + 54]
     left = gap + (cell - 96) // 2

@@ -36,7 +36,7 @@ def contact_sheet(
         raise ValueError("a contact sheet needs at least one cell")
     pictures = [_fit(p) for _, p in cells if p is not None]
     cell_w = max([CELL_MIN_WIDTH, *(p.width for p in pictures)])
-    cell_h = max([90, *(p.height for p in pictures)])
+    cell_h = max(p.height for p in pictures) if pictures else 180
     font = _font(13)
     measure = ImageDraw.Draw(Image.new("RGB", (1, 1)))
     labels = [_wrap(label, measure, font, cell_w - 6) for label, _ in cells]
