@@ -78,6 +78,7 @@ def lying_ffmpeg(tmp_path):
     "name, how",
     [("v.mp4", ["--jobs", "1"]), ("v.gif", ["--jobs", "1"]), ("v.mp4", ["--jobs", "2"])],
 )
+@pytest.mark.cli
 def test_a_lying_ffmpeg_never_replaces_a_good_output(tmp_path, lying_ffmpeg, name, how, lie):
     out = tmp_path / "out"
     out.mkdir()
@@ -93,6 +94,7 @@ def test_a_lying_ffmpeg_never_replaces_a_good_output(tmp_path, lying_ffmpeg, nam
 
 
 @pytest.mark.parametrize("lie", ["empty", "short"])
+@pytest.mark.cli
 def test_a_lying_ffmpeg_in_a_join_never_replaces_a_good_output(tmp_path, lying_ffmpeg, lie):
     out = tmp_path / "out"
     out.mkdir()
@@ -133,6 +135,7 @@ NAMES = {
 
 @pytest.mark.parametrize("name", NAMES.values(), ids=NAMES.keys())
 @pytest.mark.parametrize("jobs", [1, 2])
+@pytest.mark.cli
 def test_any_legal_name_renders_one_process_or_chunks(tmp_path, name, jobs):
     if jobs == 2 and name.endswith(".gif"):
         pytest.skip("a GIF is not split")
@@ -148,6 +151,7 @@ def test_any_legal_name_renders_one_process_or_chunks(tmp_path, name, jobs):
         assert count_frames(outputs[0]) == 8
 
 
+@pytest.mark.cli
 def test_a_line_break_and_odd_bytes_in_the_working_folder_are_no_obstacle(tmp_path):
     folder = tmp_path / "we\nird\udcff:12"
     folder.mkdir()
@@ -164,6 +168,7 @@ def test_a_line_break_and_odd_bytes_in_the_working_folder_are_no_obstacle(tmp_pa
 
 
 @pytest.mark.parametrize("what", ["mp4", "sequence"])
+@pytest.mark.cli
 def test_a_name_too_long_for_its_manifest_is_refused_before_rendering(tmp_path, what):
     name = "b" * 250 + ".mp4" if what == "mp4" else "b" * 247 + "#.png"
     done = _render_in(tmp_path, name)
@@ -186,6 +191,7 @@ def _plant(where: Path, how: str, victim: Path) -> None:
 
 @pytest.mark.parametrize("how", ["link", "dangling link", "fifo"])
 @pytest.mark.parametrize("command", ["render", "sequence", "still", "concat"])
+@pytest.mark.cli
 def test_a_lock_planted_as_a_link_or_fifo_is_never_followed(tmp_path, command, how):
     out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
     out.mkdir()
@@ -215,6 +221,7 @@ def test_a_lock_planted_as_a_link_or_fifo_is_never_followed(tmp_path, command, h
     assert digests(out) == before and digests(elsewhere) == victims
 
 
+@pytest.mark.cli
 def test_a_parts_folder_planted_as_a_link_is_never_written_through(tmp_path):
     out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
     out.mkdir()
@@ -238,6 +245,7 @@ def _sequence(pattern: Path, *more, frames=6):
     return json.loads(done.stdout)["frames"]
 
 
+@pytest.mark.cli
 def test_resume_keeps_only_frames_whose_content_is_the_works(tmp_path):
     """A paused process of another scene and size that began first and wrote last, and a still
     written into the pattern: by the clock both looked like the work's own frames."""
@@ -257,6 +265,7 @@ def test_resume_keeps_only_frames_whose_content_is_the_works(tmp_path):
     assert _sequence(pattern, "--seed", 1, "--resume") == 0
 
 
+@pytest.mark.cli
 def test_a_sequence_stopped_part_way_names_its_finished_frames_for_resume(tmp_path):
     pattern = tmp_path / "f_###.png"
     record_file = tmp_path / "f_###.png.json"
@@ -286,6 +295,7 @@ def test_a_sequence_stopped_part_way_names_its_finished_frames_for_resume(tmp_pa
 
 @pytest.mark.parametrize("command", ["info", "still"])
 @pytest.mark.parametrize("device", ["-2147483648", "-1", "2147483648", "1024"])
+@pytest.mark.cli
 def test_a_device_index_out_of_bounds_is_bad_usage_not_a_crash(tmp_path, command, device):
     args = (
         ["info"]
@@ -383,6 +393,7 @@ def _dask_commands(tmp_path, address):
     ]
 
 
+@pytest.mark.cli
 def test_a_web_server_as_the_scheduler_is_one_line(tmp_path, web_server):
     pytest.importorskip("distributed")
     for args in _dask_commands(tmp_path, web_server):
@@ -392,6 +403,7 @@ def test_a_web_server_as_the_scheduler_is_one_line(tmp_path, web_server):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.cli
 def test_a_scheduler_with_no_workers_says_nothing_can_run(tmp_path):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(
@@ -427,6 +439,7 @@ def test_config_quotes_every_string_its_own_loader_would_read_as_something_else(
         assert again.name == text and scene_hash(again) == scene_hash(scene), text
 
 
+@pytest.mark.cli
 def test_config_names_assets_so_that_it_loads_on_another_machine(tmp_path):
     from renderer.batch.jobs import SceneSource
     from renderer.output.manifest import scene_hash
@@ -476,6 +489,7 @@ def _plant_cache_entry(path: Path, kind: str) -> None:
 
 
 @pytest.mark.parametrize("kind", ["link to /dev/zero", "fifo", "huge", "garbage", "foreign"])
+@pytest.mark.cli
 def test_every_cache_entry_is_read_as_untrusted_input(tmp_path, kind):
     env = {"CAPPA_CACHE": str(tmp_path / "cache")}
     still = ["still", DEFAULT_SCENE, *SMALL]
@@ -497,6 +511,7 @@ def test_every_cache_entry_is_read_as_untrusted_input(tmp_path, kind):
 NO_FFMPEG = {"IMAGEIO_FFMPEG_EXE": "/nonexistent/ffmpeg"}
 
 
+@pytest.mark.cli
 def test_info_json_is_json_without_ffmpeg_and_says_why():
     done = cappa("info", "--json", env=NO_FFMPEG)
     assert done.returncode == 1
@@ -505,6 +520,7 @@ def test_info_json_is_json_without_ffmpeg_and_says_why():
     one_line_error(cappa("info", env=NO_FFMPEG), "no ffmpeg", "/nonexistent/ffmpeg")
 
 
+@pytest.mark.cli
 def test_without_ffmpeg_a_good_part_is_not_called_unreadable_and_nothing_renders(tmp_path):
     part = tmp_path / "p.mp4"
     assert cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", 4, "-o", part).returncode == 0
@@ -525,6 +541,7 @@ def test_without_ffmpeg_a_good_part_is_not_called_unreadable_and_nothing_renders
      ["render", "--jobs", 2, "-o", "f/f_#.png"], ["still", "-o", "s.png"]],
     ids=["jobs-2", "jobs-1", "sequence", "still"],
 )  # fmt: skip
+@pytest.mark.cli
 def test_a_removed_working_folder_is_named(tmp_path, args):
     gone = tmp_path / "gone"
     gone.mkdir()
@@ -539,6 +556,7 @@ def test_a_removed_working_folder_is_named(tmp_path, args):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.cli
 def test_a_contact_sheet_of_stills_of_different_sizes_fits_each_in_its_cell(tmp_path):
     from PIL import Image
 
@@ -573,6 +591,7 @@ def test_a_long_label_wraps_within_its_cell_rather_than_being_cut_to_its_first_w
 
 
 @pytest.mark.parametrize("name", ["v.mp4", "v.mp4.json", "v.gif", "f_0.png", "s.png"])
+@pytest.mark.cli
 def test_an_output_planted_as_a_link_is_replaced_never_written_through(tmp_path, name):
     out, victim = tmp_path / "out", tmp_path / "victim"
     out.mkdir()
@@ -584,3 +603,14 @@ def test_an_output_planted_as_a_link_is_replaced_never_written_through(tmp_path,
     done = cappa(*args, "-o", out / target)
     assert done.returncode == 0, done.stderr
     assert victim.read_bytes() == b"precious" and not (out / name).is_symlink()
+
+
+def test_ffmpeg_s_reason_is_kept_when_it_is_all_in_its_summary_lines():
+    from renderer.output.ffmpeg import reason
+
+    said = (
+        "[out#0/mp4 @ 0x55d0] Error opening output .s-12:30.mp4.x.partial.mp4: Protocol not found\n"
+        "Error opening output file .s-12:30.mp4.x.partial.mp4.\n"
+        "Error opening output files: Protocol not found\n"
+    )
+    assert "Protocol not found" in reason(said, 8) and "0x55d0" not in reason(said, 8)
