@@ -148,9 +148,12 @@ def _is_dask(address: str, wait_s: float) -> None:
     import asyncio
 
     from distributed.comm.core import connect
+    from distributed.security import Security
+
+    args = Security().get_connection_args("client")  # TLS as the client will use it (config)
 
     async def handshake() -> None:
-        comm = await asyncio.wait_for(connect(address, timeout=wait_s), wait_s)
+        comm = await asyncio.wait_for(connect(address, timeout=wait_s, **args), wait_s)
         await comm.close()
 
     try:
