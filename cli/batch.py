@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -13,6 +14,7 @@ import click
 
 from cli.options import (
     OUTPUT_PATH,
+    OUTPUTS_PATH,
     batch_options,
     device_option,
     pass_option,
@@ -25,6 +27,7 @@ from cli.progress import Progress
 from renderer.batch.jobs import Job, Result
 from renderer.batch.plan import plan_render, run_chunks
 from renderer.errors import SceneError
+from renderer.output.formats import resolve_output
 from renderer.scene.model import MAX_FRAMES
 
 SHEET_WIDTH = 320
@@ -71,7 +74,8 @@ def parse_shard(shard: str | None, index_env: str | None, count: int | None):
 def summary(result: Result) -> dict:
     return {
         "status": result.status,
-        "frames": result.frames,
+        "frames": result.frames,  # drawn by this run
+        "kept": result.kept,  # of the output, drawn by an earlier run (a resume)
         "wall_s": round(result.wall_s, 3),
         "fps": round(result.fps, 3),
         "first_frame_s": round(result.first_frame_s, 3),
@@ -96,9 +100,11 @@ def render_chunked(
     )
     done = sum(r.frames for r in results)
     wall = time.perf_counter() - started
+    joined = bool(results)  # nothing ran: the output was whole already
     return {
-        "status": "ok" if done else "skipped",
+        "status": "ok" if joined else "skipped",
         "frames": done,
+        "kept": len(plan.frames) - done if joined else 0,
         "wall_s": round(wall, 3),
         "fps": round(done / wall, 3) if wall > 0 else 0.0,
         "first_frame_s": round(min((r.first_frame_s for r in results if r.frames), default=0), 3),
@@ -107,12 +113,25 @@ def render_chunked(
     }
 
 
+def said(summary: dict) -> str:
+    """The summary line of a render: what it drew, what an earlier run had, how long it took."""
+    if summary["status"] == "skipped":
+        return f"up to date in {summary['wall_s']:.1f}s → {summary['output']}"
+    did = f"rendered {plural(summary['frames'], 'frame')}"
+    if summary.get("kept"):
+        did += f" ({summary['kept']} kept from an earlier run)"
+    rate = f" ({summary['fps']:.2f} fps)" if summary["frames"] else ""
+    return f"{did} in {summary['wall_s']:.1f}s{rate} → {summary['output']}"
+
+
 def _detail(result: Result) -> str:
     if result.status == "failed":
         return f"— {result.error}"
     if result.status == "ok":
         where = f" on {result.host}" if result.host else ""
-        return f"({result.frames} frames, {result.wall_s:.1f}s{where}) → {result.output}"
+        kept = f", {result.kept} kept" if result.kept else ""
+        drawn = plural(result.frames, "frame")
+        return f"({drawn}{kept}, {result.wall_s:.1f}s{where}) → {result.output}"
     return f"→ {result.output}"
 
 
@@ -131,7 +150,7 @@ def _detail(result: Result) -> str:
     "--output",
     "template",
     required=True,
-    type=OUTPUT_PATH,
+    type=OUTPUTS_PATH,
     help="Output per variant, e.g. 'out/sweep/seed{seed}-n{balloons.count}.mp4'.",
 )
 @click.option("--list", "list_only", is_flag=True, help="Print the variants; render nothing.")
@@ -158,12 +177,8 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
     check_outputs(planned, template, contact_sheet)
     if list_only:
         if as_json:
-            listing = [
-                {"index": v.index, "label": v.label, "values": v.values,
-                 "overrides": list(v.overrides), "output": v.output}
-                for v in planned
-            ]  # fmt: skip
-            click.echo(json.dumps(listing))
+            entries = [listed(v, scene_path, pass_name, device, resume) for v in planned]
+            click.echo(json.dumps(entries))
         else:
             for v in planned:
                 click.echo(f"{v.index:>3}  {v.output}  {' '.join(v.overrides)}")
@@ -205,6 +220,31 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
         sys.exit(max((r.exit_code for r in failed), default=1) or 1)
 
 
+def listed(variant, scene_path: str, pass_name: str, device: int | None, resume: bool) -> dict:
+    """A variant as a whole job for a CI matrix: every override that makes it (the shared ones
+    and the shorthands' before its matrix values, which win, as in `variants`), its output, and
+    the `cappa render` command that renders exactly what `variants` would (run from the same
+    folder: relative paths are from there)."""
+    argv = ["cappa", "render", scene_path, *variant.source.overrides, "-o", variant.output]
+    if pass_name != "beauty":
+        argv += ["--pass", pass_name]
+    if device is not None:
+        argv += ["--device", str(device)]
+    if resume:
+        argv.append("--resume")
+    return {
+        "index": variant.index,
+        "label": variant.label,
+        "values": variant.values,
+        "matrix": list(variant.overrides),
+        "overrides": list(variant.source.overrides),
+        "output": variant.output,
+        "resolved_output": str(resolve_output(variant.output)),
+        "argv": argv,
+        "command": shlex.join(argv),
+    }
+
+
 def _print_table(results: list[Result], wall: float, as_json: bool) -> None:
     if as_json:
         rows = [dict(summary(r), label=r.label, error=r.error) for r in results]
@@ -224,10 +264,19 @@ def _print_table(results: list[Result], wall: float, as_json: bool) -> None:
 @click.command()
 @click.argument("parts", nargs=-1, required=True, type=click.Path())
 @click.option("-o", "--output", required=True, type=OUTPUT_PATH, help="OUT.mp4")
-def concat(parts, output):
-    """Join MP4 parts (e.g. shards) losslessly, after checking they fit together."""
+@click.option(
+    "--excerpt", is_flag=True, help="Join parts that are not the whole clip (its manifest says so)."
+)
+def concat(parts, output, excerpt):
+    """Join MP4 parts (e.g. shards) losslessly into the whole clip, after checking they fit."""
     from renderer.output.concat import concat as join
 
-    record = join([Path(p) for p in parts], Path(output))
-    frames = record["frames"]["count"]
-    click.echo(f"joined {len(parts)} parts, {frames} frames → {output}")
+    record = join([Path(p) for p in parts], Path(output), excerpt)
+    held = record["frames"]
+    what = "" if record.get("complete") else f", frames {held['first']}-{held['last']}: an excerpt"
+    click.echo(f"joined {plural(len(parts), 'part')}, {plural(held['count'], 'frame')}{what}"
+               f" → {output}")  # fmt: skip
+
+
+def plural(count: int, noun: str) -> str:
+    return f"{count} {noun}{'' if count == 1 else 's'}"

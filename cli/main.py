@@ -19,6 +19,7 @@ from cli import batch
 from cli.options import (
     OUT_DIR,
     OUTPUT_PATH,
+    OUTPUTS_PATH,
     batch_options,
     device_option,
     load,
@@ -33,7 +34,8 @@ from cli.options import (
 from renderer import __version__
 from renderer.batch.plan import auto_jobs, shard_output
 from renderer.errors import CappaError, OutputError
-from renderer.output.formats import FORMATS, MP4, check_output, default_output, format_of
+from renderer.output.formats import FORMATS, GIF, MP4, check_output, default_output, format_of
+from renderer.output.gif_timing import MAX_PLAYED_FPS
 from renderer.scene.model import MAX_FRAMES, Output
 
 
@@ -121,7 +123,7 @@ def main():
 @click.option(
     "-o",
     "--output",
-    type=OUTPUT_PATH,
+    type=OUTPUTS_PATH,
     help=", ".join(
         f"frames/f_####{f.suffix}" if f.sequence else f"out{f.suffix}" for f in FORMATS.values()
     )
@@ -169,10 +171,16 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
     span = parse_frame_range(frame_range, scene.output.frames)
     part = batch.parse_shard(shard, shard_index_env, shard_count)
     path = Path(output) if output else default_output(scene.name, OUT_DIR)
-    if format_of(check_output(path, scene.output.width, scene.output.height)) is not MP4:
+    kind = format_of(check_output(path, scene.output.width, scene.output.height))
+    if kind is not MP4:
         for flag, value in (("--crf", crf), ("--preset", preset)):
             if value is not None:
                 warn(f"{flag} {value}: ignored, only an MP4 output is H.264 (-o {path})")
+    if kind is GIF and scene.output.fps > MAX_PLAYED_FPS:
+        warn(
+            f"output.fps={scene.output.fps:g}: a GIF's delays are in 1/100 s and browsers play "
+            f"those under 2/100 s as 1/10 s: above {MAX_PLAYED_FPS:g} fps it plays slower there"
+        )
     warn_unused_scheduler(executor, scheduler)
     if part is not None:
         path = shard_output(path, *part)
@@ -189,7 +197,10 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
         from cli.progress import Progress
         from renderer.batch.jobs import execute, select_frames
 
-        progress = Progress(len(select_frames(scene.output.frames, span, part)), quiet or as_json)
+        frames = select_frames(
+            scene.output.frames, span, part, kind.segment(scene.output.segment_frames)
+        )
+        progress = Progress(len(frames), quiet or as_json)
         try:
             summary = batch.summary(execute(job, progress, started, scene))
         finally:
@@ -198,10 +209,7 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
     if as_json:
         click.echo(json.dumps(summary))
     elif not quiet:
-        skipped = summary["status"] == "skipped"
-        did = "up to date" if skipped else f"rendered {summary['frames']} frames"
-        took = f"{summary['wall_s']:.1f}s ({summary['fps']:.2f} fps)"
-        click.echo(f"{did} in {took} → {summary['output']}")
+        click.echo(batch.said(summary))
 
 
 @main.command()
@@ -229,7 +237,7 @@ def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output,
 @click.option(
     "-o",
     "--output",
-    type=OUTPUT_PATH,
+    type=OUTPUTS_PATH,
     help="Check it for this output too, as render would; default out/<scene name>.mp4",
 )
 def validate(scene_path, overrides, seed, size, fps, frames, output):

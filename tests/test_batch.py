@@ -5,6 +5,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
+import shlex
 import shutil
 import signal
 from pathlib import Path
@@ -44,6 +46,37 @@ def test_shards_are_contiguous_cover_every_frame_once_and_are_balanced(total, n)
     chunks = [select_frames(total, None, (i, n)) for i in range(1, n + 1)]
     assert [k for c in chunks for k in c] == list(range(total))
     assert max(map(len, chunks)) - min(map(len, chunks)) <= 1
+
+
+@pytest.mark.parametrize(
+    "total,n", [(90, 3), (90, 4), (20, 2), (300, 4), (24, 8), (25, 8), (31, 8), (479, 8), (600, 8)]
+)
+def test_mp4_shards_work_for_any_ci_matrix_up_to_8_and_are_as_even_as_segments_allow(total, n):
+    """The segment follows the clip's length, never the split: 3 shards of 90 frames, 2 of 20
+    and 4 of 90 were refused ("only 2 segments of 60 frames"), 300 in 4 was 60/60/60/120."""
+    from renderer.scene.model import Output
+
+    align = Output(frames=total).segment_frames
+    shards = [select_frames(total, None, (i, n), align) for i in range(1, n + 1)]
+    assert [k for s in shards for k in s] == list(range(total))
+    assert max(map(len, shards)) - min(map(len, shards)) <= align + 2  # (+ a short last one)
+    assert all(s.start % align == 0 for s in shards)  # on the clip's own segment bounds
+    if total == 300:
+        assert [len(s) for s in shards] == [74, 74, 74, 78]
+
+
+@pytest.mark.cli
+def test_a_split_the_segments_cannot_make_names_the_segment_that_would(tmp_path):
+    common = [DEFAULT_SCENE, *SMALL, "-o", tmp_path / "v.mp4"]
+    result = cappa("render", *common, "--frames", 300, "--shard", "10/10")
+    assert result.returncode == 2 and len(result.stderr.splitlines()) == 1, result.stderr
+    assert "300 frames make only 9 MP4 segments of 37 frames" in result.stderr
+    assert "output.segment=30 would allow 10 shards" in result.stderr
+    fits = cappa("render", *common, "--frames", 300, "output.segment=30", "--shard", "10/10")
+    assert fits.returncode == 0, fits.stderr
+    short = cappa("render", *common, "--frames", 10, "--shard", "4/4")
+    assert "no segment of 3 frames or more allows 4 shards" in short.stderr, short.stderr
+    assert not (tmp_path / "v.part4of4.mp4").exists()
 
 
 def test_a_shard_splits_the_frame_range_when_one_is_given():
@@ -137,13 +170,24 @@ def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
     assert "warning" not in joined.stderr
     again = cappa("concat", *parts, "-o", tmp_path / "joined.mp4")  # the same frames: no word
     assert again.returncode == 0 and "warning" not in again.stderr, again.stderr
-    some = cappa("concat", parts[0], "-o", tmp_path / "joined.mp4")  # a shard left out
+    whole = (sha256(tmp_path / "joined.mp4"), (tmp_path / "joined.mp4.json").read_bytes())
+    some = cappa("concat", parts[0], "-o", tmp_path / "joined.mp4")  # a shard left out: refused
+    assert some.returncode == 2 and len(some.stderr.splitlines()) == 1, some.stderr
+    assert "frames 3-6 of the clip's frames 0-6 are missing" in some.stderr
+    assert whole == (sha256(tmp_path / "joined.mp4"), (tmp_path / "joined.mp4.json").read_bytes())
+    some = cappa("concat", parts[0], "--excerpt", "-o", tmp_path / "joined.mp4")  # as asked
     assert some.returncode == 0, some.stderr
     assert "joined.mp4: replacing its frames 0-6 with the join's frames 0-2" in some.stderr
+    assert "frames 0-2: an excerpt" in some.stdout
+    record = json.loads((tmp_path / "joined.mp4.json").read_text())
+    assert record["excerpt"] and record["done"] and not record["complete"]
     (tmp_path / "joined.mp4").unlink()
-    assert cappa("concat", parts[0], "-o", tmp_path / "joined.mp4").returncode == 0
-    later = cappa("concat", parts[1], "-o", tmp_path / "joined.mp4")  # as many frames, not these
-    assert "replacing its frames 0-2 with the join's frames 3-6" in later.stderr, later.stderr
+    assert cappa("concat", parts[0], "--excerpt", "-o", tmp_path / "joined.mp4").returncode == 0
+    later = cappa("concat", parts[1], "--excerpt", "-o", tmp_path / "joined.mp4")
+    assert "replacing its frames 0-2 with the join's frames 3-6" not in later.stderr  # no whole
+    for part in parts:  # a shard's manifest is done, never complete: it is not the clip
+        shard = json.loads(manifest.manifest_path(part).read_text())
+        assert shard["done"] and shard["excerpt"] and not shard["complete"], shard
 
     wrong_order = cappa("concat", parts[1], parts[0], "-o", tmp_path / "x.mp4")
     assert wrong_order.returncode == 2 and "frame order" in wrong_order.stderr
@@ -158,12 +202,55 @@ def test_two_mp4_shards_joined_by_concat_equal_the_full_run(tmp_path):
 
 
 @pytest.mark.cli
+def test_a_join_is_the_whole_clip_or_refused_naming_the_missing_frames(tmp_path):
+    """One missed artifact download must not become a short video with exit 0."""
+    common = [DEFAULT_SCENE, *SEGMENTS, "--frames", 9]
+    for i in (1, 2, 3):
+        result = cappa("render", *common, "--shard", f"{i}/3", "-o", tmp_path / "v.mp4")
+        assert result.returncode == 0, result.stderr
+    p1, p2, p3 = (tmp_path / f"v.part{i}of3.mp4" for i in (1, 2, 3))
+    out = tmp_path / "joined.mp4"
+    assert cappa("concat", p1, p2, p3, "-o", out).returncode == 0
+    before = (sha256(out), manifest.manifest_path(out).read_bytes())
+
+    def refused(*parts, says):
+        result = cappa("concat", *parts, "-o", out)
+        assert result.returncode == 2, result.stderr
+        assert says in result.stderr and len(result.stderr.splitlines()) == 1, result.stderr
+        assert "Traceback" not in result.stderr
+        assert (sha256(out), manifest.manifest_path(out).read_bytes()) == before  # untouched
+
+    refused(p2, p3, says="frames 0-2 of the clip's frames 0-8 are missing")
+    refused(p1, p2, says="frames 6-8 of the clip's frames 0-8 are missing")
+    refused(p1, p3, says="frames 3-5 of the clip are missing: no part between")
+    refused(p2, says="frames 0-2 and frames 6-8 of the clip's frames 0-8 are missing")
+    other = tmp_path / "o.mp4"  # the same settings, another clip: 12 frames
+    assert cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", 12, "--shard", "2/4", "-o",
+                 other).returncode == 0  # fmt: skip
+    refused(p1, tmp_path / "o.part2of4.mp4", says="scene (output.frames 12 vs 9)")
+    seed = cappa("render", DEFAULT_SCENE, *SEGMENTS, "--frames", 9, "--seed", 3, "--shard", "2/3",
+                 "-o", tmp_path / "s.mp4")  # fmt: skip
+    assert seed.returncode == 0, seed.stderr
+    refused(p1, tmp_path / "s.part2of3.mp4", p3, says="scene (seed 3 vs 7)")
+    bare = tmp_path / "bare.mp4"
+    shutil.copy(p3, bare)  # a part without its manifest: which frames it holds is unknown
+    refused(p1, p2, bare, says="bare.mp4: no manifest")
+    excerpt = cappa("concat", p1, p2, bare, "--excerpt", "-o", tmp_path / "e.mp4")
+    assert excerpt.returncode == 0, excerpt.stderr
+    record = json.loads((tmp_path / "e.mp4.json").read_text())
+    assert record["excerpt"] and not record["complete"]
+
+
+@pytest.mark.cli
 def test_chunked_render_in_two_processes_equals_the_single_process_run(tmp_path):
     common = [DEFAULT_SCENE, *SEGMENTS, "--frames", 6]
     assert cappa("render", *common, "-o", tmp_path / "one.mp4").returncode == 0
     result = cappa("render", *common, "--jobs", 2, "-o", tmp_path / "two.mp4", "--json")
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["chunks"] == 2
+    timings = json.loads((tmp_path / "two.mp4.json").read_text())["timings"]
+    assert timings["wall_s"] <= json.loads(result.stdout)["wall_s"]  # the run's, not the parts' sum
+    assert len(timings["parts"]) == 2 and timings["parts_wall_s"] > 0
     assert sha256(tmp_path / "two.mp4") == sha256(tmp_path / "one.mp4")
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "one.mp4", "one.mp4.json", "two.mp4", "two.mp4.json",  # the parts are gone
@@ -184,7 +271,7 @@ def test_manifest_says_what_was_rendered_and_resume_trusts_only_a_matching_whole
     assert record["scene"]["output"]["width"] == 96 and len(record["scene_hash"]) == 64
     assert record["gl"]["renderer"] and record["cappa"] and record["timings"]["wall_s"] > 0
     assert record["size_bytes"] == out.stat().st_size
-    assert record["segment_frames"] == 60 and record["sha256"] == sha256(out)
+    assert record["segment_frames"] == 3 and record["sha256"] == sha256(out)  # 4 frames: auto 3
 
     def status(*extra):
         result = cappa(*args, "--resume", *extra)
@@ -201,6 +288,72 @@ def test_manifest_says_what_was_rendered_and_resume_trusts_only_a_matching_whole
     out.write_bytes(bytes(data))
     assert status("--seed", 8) == "ok"
     assert json.loads((tmp_path / "v.mp4.json").read_text())["sha256"] == sha256(out)
+
+
+@pytest.mark.cli
+@pytest.mark.parametrize("resumed_jobs", [1, 2])
+def test_an_interrupted_mp4_resumes_keeping_every_finished_segment(tmp_path, resumed_jobs):
+    """Stopped part-way, a render's finished segments stay (hidden, beside the output): the
+    resume draws only the rest, in any number of processes, and the file is one run's bytes."""
+    out = tmp_path / "v.mp4"
+    parts = tmp_path / ".v.mp4.parts"
+    args = [DEFAULT_SCENE, *SMALL, "output.segment=10", "--frames", 400, "-o", out]
+    drawing = tmp_path.glob  # the sink's segments: the fourth begun, three have all their frames
+    process = long_cappa(
+        "render", *args, "--jobs", 1, started=lambda: len(list(drawing(".v.mp4.*.d/seg*"))) >= 4
+    )
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert not out.exists() and not manifest.manifest_path(out).exists()
+    kept = len(list(parts.glob("segment-*.mp4.json")))
+    assert kept >= 3 and len(list(parts.glob("segment-*.mp4"))) == kept
+    result = cappa("render", *args, "--jobs", resumed_jobs, "--resume", "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["kept"] >= 10 * kept and summary["kept"] % 10 == 0
+    assert summary["frames"] + summary["kept"] == 400
+    record = json.loads(manifest.manifest_path(out).read_text())
+    assert record["drawn"] == summary["frames"] and record["frames"]["count"] == 400
+    assert record["complete"] and not parts.exists()
+    one = tmp_path / "one.mp4"
+    assert cappa("render", *args[:-1], one, "--jobs", 1).returncode == 0
+    assert sha256(out) == sha256(one)
+
+
+@pytest.mark.cli
+def test_progress_counts_the_frames_this_run_draws(tmp_path):
+    """Shard 1/4 of 300 frames said "frame 1/75" and rendered 60; a resume counted the whole."""
+    out = tmp_path / "v.mp4"
+    common = [DEFAULT_SCENE, *SMALL, "--frames", 30, "--jobs", 1]  # segments of 3: 6/9/6/9
+    shard = cappa("render", *common, "--shard", "1/4", "-o", out, env={"CI": "1"})
+    assert shard.returncode == 0, shard.stderr
+    counts = re.findall(r"frame (\d+)/(\d+)", shard.stderr)
+    assert counts[-1] == ("6", "6"), shard.stderr
+    assert "rendered 6 frames" in shard.stdout
+    whole = tmp_path / "f" / "f_##.png"
+    assert cappa("render", *common, "-o", whole).returncode == 0
+    for k in (3, 4, 5):
+        (whole.parent / f"f_{k:02d}.png").unlink()
+    resumed = cappa("render", *common, "-o", whole, "--resume", env={"CI": "1"})
+    assert re.findall(r"frame (\d+)/(\d+)", resumed.stderr)[-1] == ("3", "3"), resumed.stderr
+    assert "rendered 3 frames (27 kept from an earlier run)" in resumed.stdout, resumed.stdout
+
+
+def test_the_summary_line_says_what_was_drawn_and_what_was_kept():
+    from cli.batch import said
+
+    line = {"status": "ok", "frames": 1, "kept": 0, "wall_s": 2.0, "fps": 0.5, "output": "v.mp4"}
+    assert said(line) == "rendered 1 frame in 2.0s (0.50 fps) → v.mp4"
+    line.update(frames=240, kept=360, fps=120.0)
+    assert (
+        said(line)
+        == "rendered 240 frames (360 kept from an earlier run) in 2.0s (120.00 fps) → v.mp4"
+    )
+    line.update(frames=0, kept=600)  # every segment was there: only the join
+    assert said(line) == "rendered 0 frames (600 kept from an earlier run) in 2.0s → v.mp4"
+    line.update(status="skipped", frames=0, kept=0)
+    assert said(line) == "up to date in 2.0s → v.mp4"
 
 
 @pytest.mark.cli
@@ -378,6 +531,34 @@ def test_list_json_renders_nothing_and_feeds_a_ci_matrix(tmp_path):
 
 
 @pytest.mark.cli
+def test_a_listed_variant_is_the_whole_job_and_renders_the_same_bytes(tmp_path):
+    """The shared overrides and shorthands were left out of each entry, so a CI job rendering the
+    listed variant rendered the default clip: each entry carries them, and a command line."""
+    shared = [DEFAULT_SCENE, "--frames", 3, *SMALL, "look.chimneys=false", "--pass", "albedo"]
+    template = f"{tmp_path}/v{{seed}}/"  # a folder: a PNG sequence
+    listing = cappa("variants", *shared, "--matrix", "seed=1,2", "-o", template, "--list", "--json")
+    assert listing.returncode == 0, listing.stderr
+    entries = json.loads(listing.stdout)
+    entry = entries[1]
+    assert entry["matrix"] == ["seed=2"] and entry["values"] == {"seed": "2"}
+    assert entry["overrides"] == [
+        "output.samples=1", "look.chimneys=false", "output.width=96", "output.height=54",
+        "output.frames=3", "seed=2",
+    ]  # fmt: skip
+    assert entry["resolved_output"] == str(tmp_path / "v2" / "frame_####.png")
+    assert entry["argv"][:2] == ["cappa", "render"] and entry["argv"][-2:] == ["--pass", "albedo"]
+    assert shlex.split(entry["command"]) == entry["argv"]
+    listed = cappa(*entry["argv"][1:])  # what a CI job runs
+    assert listed.returncode == 0, listed.stderr
+    frames = {p.name: p.read_bytes() for p in (tmp_path / "v2").glob("*.png")}
+    assert len(frames) == 3
+    shutil.rmtree(tmp_path / "v2")
+    swept = cappa("variants", *shared, "--matrix", "seed=1,2", "-o", template)
+    assert swept.returncode == 0, swept.stderr
+    assert {p.name: p.read_bytes() for p in (tmp_path / "v2").glob("*.png")} == frames
+
+
+@pytest.mark.cli
 def test_a_failing_variant_is_reported_and_keep_going_finishes_the_rest(tmp_path):
     common = [
         "variants", DEFAULT_SCENE, *SMALL, "--frames", 2, "--matrix", "output.width=97,96",
@@ -408,7 +589,11 @@ def test_interrupting_parallel_variants_leaves_no_partial_file(tmp_path, how):
         process.send_signal(signal.SIGTERM)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
-    assert "Traceback" not in stderr and list(sweep.iterdir()) == []
+    assert "Traceback" not in stderr
+    left = [p for p in sweep.iterdir() if not p.name.endswith(".mp4.parts")]
+    assert left == []  # only finished segments, hidden, kept for --resume
+    kept = [q.name for p in sweep.iterdir() for q in p.iterdir()]
+    assert all(name.startswith("segment-") and ".partial" not in name for name in kept)
 
 
 # --- Dask ----------------------------------------------------------------------------------------
@@ -467,7 +652,8 @@ def test_auto_jobs_splits_only_long_splittable_renders_on_a_cpu(monkeypatch, ren
 
     def auto(frames: int, output="v.mp4", executor="local", segment=32):
         scene = tiny(f"output.frames={frames}", f"output.segment={segment}")
-        return auto_jobs(scene, Job(SceneSource("", "test"), output), executor)
+        job = Job(SceneSource("", "test"), output)
+        return auto_jobs(scene, job, executor, None, None, FASTER)
 
     processes, threads = auto(300)
     if on_cpu:
@@ -672,6 +858,24 @@ def test_a_failed_chunk_is_the_renders_failure_and_nothing_is_joined(tmp_path):
     assert error.value.exit_code == 1 and not (tmp_path / "v.mp4").exists()
 
 
+FASTER = {cores: (1.2, 1.3) for cores in range(1, 17)}  # as if splits had measured faster
+
+
+@pytest.mark.parametrize("cores", [2, 3, 8, 64])
+def test_auto_jobs_splits_only_where_a_measurement_shows_it_faster(cores):
+    """On 2 cores, two processes measured 0.85-1.0x one at 720p: auto renders in one; and no
+    measurement for a core count is no reason to split either."""
+    source = SceneSource.from_path(DEFAULT_SCENE, ["output.frames=300"])
+    job = Job(source, "v.mp4")
+    assert auto_jobs(source.load(), job, "local", cores, lambda: "llvmpipe (LLVM 19)") == (1, None)
+    slower = {cores: (0.85, 1.0)}
+    assert auto_jobs(source.load(), job, "local", cores, lambda: "llvmpipe", slower) == (1, None)
+    mixed = {cores: (0.95, 1.3)}  # faster in some runs only: not shown faster
+    assert auto_jobs(source.load(), job, "local", cores, lambda: "llvmpipe", mixed) == (1, None)
+    faster = {cores: (1.2, 1.3)}
+    assert auto_jobs(source.load(), job, "local", cores, lambda: "llvmpipe", faster)[0] > 1
+
+
 @pytest.mark.parametrize(
     "renderer,cores,frames,output,expected",
     [
@@ -680,12 +884,13 @@ def test_a_failed_chunk_is_the_renders_failure_and_nothing_is_joined(tmp_path):
         ("llvmpipe (LLVM 15.0.6, 256 bits)", 1, 300, "v.mp4", (1, None)),  # one core
         ("llvmpipe (LLVM 15.0.6, 256 bits)", 2, 59, "v.mp4", (1, None)),  # too short
         ("llvmpipe (LLVM 15.0.6, 256 bits)", 2, 300, "v.gif", (1, None)),  # no lossless join
-        ("llvmpipe (LLVM 15.0.6, 256 bits)", 4, 90, "v.mp4", (2, 2)),  # 2 segments: 2 chunks
+        ("llvmpipe (LLVM 15.0.6, 256 bits)", 4, 90, "v.mp4", (3, 1)),  # 30 frames each at most
         ("llvmpipe (LLVM 15.0.6, 256 bits)", 4, 120, "f_###.png", (4, 1)),  # 30 frames each
         ("NVIDIA H100 80GB HBM3/PCIe/SSE2", 16, 300, "v.mp4", (1, None)),  # a GPU
     ],
 )
 def test_auto_jobs_by_renderer_cores_and_clip(renderer, cores, frames, output, expected):
+    """Where a measurement had shown a split faster (FASTER), what auto would choose."""
     source = SceneSource.from_path(DEFAULT_SCENE, [f"output.frames={frames}"])
     job = Job(source, output)
     asked = []
@@ -694,7 +899,7 @@ def test_auto_jobs_by_renderer_cores_and_clip(renderer, cores, frames, output, e
         asked.append(True)
         return renderer
 
-    assert auto_jobs(source.load(), job, "local", cores, gl_renderer) == expected
-    assert auto_jobs(source.load(), job, "dask", cores, gl_renderer) == (1, None)
+    assert auto_jobs(source.load(), job, "local", cores, gl_renderer, FASTER) == expected
+    assert auto_jobs(source.load(), job, "dask", cores, gl_renderer, FASTER) == (1, None)
     # the GL (a context to make) is asked only when nothing else has decided
     assert bool(asked) == (cores >= 2 and frames >= 60 and output != "v.gif")

@@ -9,6 +9,7 @@ function of (scene, k), so any split of the frames gives the same pixels as a fu
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
 import platform
 import signal
@@ -28,12 +29,14 @@ from renderer.errors import CappaError, Interrupted, SceneError, raise_interrupt
 from renderer.output import ffmpeg, manifest
 from renderer.output.commit import claim, commit, discard, remove_temporaries
 from renderer.output.formats import (
+    check_in_the_way,
     check_not_inputs,
     check_output,
     files_of,
     format_of,
     manifest_path,
 )
+from renderer.output.segments import SegmentStore, store_of
 from renderer.output.sinks import MIN_SEGMENT, PngSequence
 from renderer.scene.load import load_scene_text
 from renderer.scene.model import Scene
@@ -44,7 +47,7 @@ if TYPE_CHECKING:
 
     from renderer.gl.renderer import Renderer
 
-OnFrame = Callable[[int], None]  # called with each frame rendered
+OnFrame = Callable[[int], None]  # called with each frame rendered (`expect(n)`: n to render)
 
 
 @dataclass(frozen=True)
@@ -100,8 +103,18 @@ def select_frames(
             raise SceneError(f"--shard {i}/{n}: needs 1 <= i <= n")
         units = len(unit_bounds(frames, align)) - 1
         if n > units:
-            what = f"{units} frames" if align == 1 else f"{units} segments of {align} frames"
-            raise SceneError(f"--shard {i}/{n}: only {what} to split into {n} shards")
+            if align == 1:
+                raise SceneError(f"--shard {i}/{n}: only {units} frames to split into {n} shards")
+            fits = segment_for(frames, n)
+            allow = (
+                f"output.segment={fits} would allow {n}"
+                if fits
+                else f"no segment of {MIN_SEGMENT} frames or more allows {n}"
+            )
+            raise SceneError(
+                f"--shard {i}/{n}: {len(frames)} frames make only {units} MP4 segments of {align} "
+                f"frames (output.segment), and shards are whole segments; {allow} shards"
+            )
         frames = split(frames, n, align)[i - 1]
     return frames
 
@@ -119,6 +132,14 @@ def unit_bounds(frames: range, align: int) -> list[int]:
         while inner and stop - inner[-1] < MIN_SEGMENT:
             inner.pop()
     return [start, *inner, stop]
+
+
+def segment_for(frames: range, count: int) -> int | None:
+    """The longest MP4 segment that splits `frames` into `count` shards, if any does."""
+    for align in range(len(frames) // count, MIN_SEGMENT - 1, -1):
+        if len(unit_bounds(frames, align)) - 1 >= count:
+            return align
+    return None
 
 
 def split(frames: range, count: int, align: int = 1) -> list[range]:
@@ -143,6 +164,7 @@ class Job:
     resume: bool = False
     label: str = ""
     thumbnail: tuple[int, int] | None = None  # (frame, width): a small still for a contact sheet
+    segments: str | None = None  # where an MP4's finished segments wait (default: store_of)
 
 
 @dataclass
@@ -150,7 +172,8 @@ class Result:
     label: str
     output: str
     status: str  # "ok", "skipped" (resumed: already complete) or "failed"
-    frames: int = 0
+    frames: int = 0  # drawn by this run
+    kept: int = 0  # frames of the output that an earlier run drew (a resume)
     wall_s: float = 0.0
     first_frame_s: float = 0.0
     error: str | None = None
@@ -201,12 +224,14 @@ def execute(
         raise SceneError(f"-o {output}: a {kind.name.upper()} cannot be split into shards")
     if not kind.sequence:
         ffmpeg.exe()  # none to encode with is said now, not after the first frame
-    frames = select_frames(o.frames, job.frame_range, job.shard, kind.segment(o.segment))
+    frames = select_frames(o.frames, job.frame_range, job.shard, kind.segment(o.segment_frames))
     manifest_file = manifest_path(output, frames, o.frames)
     check_not_inputs(output, manifest_file, [job.scene.source, *manifest.input_files(scene)])
     # A sequence is claimed by its manifest (shards of one pattern run side by side), a file
     # by itself; either way the lock covers the files and the manifest.
     owned = files_of(output, frames) + [manifest_file]
+    store = [Path(job.segments) if job.segments else store_of(output)] if kind.joinable else []
+    check_in_the_way(output, owned if kind.sequence else [manifest_file], store)
     with claim(manifest_file if kind.sequence else output, stale=[p.name for p in owned]):
         return _render_claimed(job, scene, output, frames, manifest_file, on_frame, started)
 
@@ -226,32 +251,45 @@ def _render_claimed(
 
     o, kind = scene.output, format_of(output)
     expected = manifest.work(scene, frames, job.pass_name)
+    spans = segment_spans(frames, kind.segment(o.segment_frames))
+    store = SegmentStore(Path(job.segments) if job.segments else store_of(output), expected)
+    kept: dict[int, Path] = {}  # an MP4's segments that an earlier run of this work finished
     todo: Sequence[int] = frames
     if job.resume and not kind.sequence:
         if manifest.is_complete_output(manifest_file, expected, output):
             todo = range(0)
+        elif kind.joinable:
+            kept = {n: p for n, span in enumerate(spans) if (p := store.kept(span)) is not None}
+            todo = [k for n, span in enumerate(spans) if n not in kept for k in span]
     done: dict[int, str] = {}
     if job.resume and kind.sequence:
         done = manifest.frames_done(output, expected, lambda k: files_of(output, [k])[0])
         todo = [k for k in frames if k not in done]
 
+    expect = getattr(on_frame, "expect", None)  # a progress display: the frames to draw
+    if expect is not None and len(todo) != len(frames):
+        expect(len(todo))
     result = Result(job.label, str(output), "skipped", host=f"{platform.node()}:{os.getpid()}")
-    if not todo and job.thumbnail is None:
+    if not todo and not kept and job.thumbnail is None:
         result.wall_s = time.perf_counter() - started
         return result
     ctx = context_for(job.device)
     renderer = None
     try:
         renderer = Renderer(ctx, scene, job.pass_name)
-        if todo:
+        if todo or kept:
             record = manifest.new_manifest(
                 scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
             )
             record["used"] = renderer.used  # where the GL could not do what the scene asks
             if kind.joinable:  # parts join bit-exactly only on these bounds
-                record["segment_frames"] = o.segment
-            starts = unit_bounds(frames, kind.segment(o.segment))[:-1]
-            sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts)
+                record["segment_frames"] = o.segment_frames
+            starts = [span[0] for span in spans]
+            if kind.joinable:
+                sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts, kept,
+                                 lambda n, finished: store.keep(spans[n], finished))  # fmt: skip
+            else:
+                sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts)
             journal = None
             if isinstance(sink, PngSequence):  # PNGs land one by one: each recorded as it lands
                 journal = manifest.FrameJournal(manifest_file, record, done)
@@ -266,13 +304,18 @@ def _render_claimed(
                 raise
             content = stats.files[0][0] if stats.files else None
             try:
-                final = manifest.finish(record, output, stats.wall_s, stats.first_frame_s, content)
+                final = manifest.finish(
+                    record, output, stats.wall_s, stats.first_frame_s, content, stats.frames
+                )
                 manifest_temp = manifest.write_temporary(manifest_file, final)
             except BaseException:
                 discard(*(temp for temp, _ in stats.files))
                 raise
             commit([*stats.files, (manifest_temp, manifest_file)])
+            if kind.joinable:
+                store.drop(spans)  # in the output now
             result.status, result.frames = "ok", stats.frames
+            result.kept = len(frames) - stats.frames
             result.first_frame_s = stats.first_frame_s
         if job.thumbnail is not None:
             result.thumbnail = _thumbnail(scene, renderer, *job.thumbnail)
@@ -281,6 +324,12 @@ def _render_claimed(
     finally:
         del renderer
         ctx.gc()
+
+
+def segment_spans(frames: range, align: int) -> list[range]:
+    """The frames of each independently encoded unit of `frames` (an MP4's segments)."""
+    bounds = unit_bounds(frames, align)
+    return [range(a, b) for a, b in itertools.pairwise(bounds)]
 
 
 def _thumbnail(scene: Scene, renderer: Renderer, frame: int, width: int) -> np.ndarray:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import time
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,14 +22,16 @@ from pathlib import Path
 from renderer.batch.jobs import Job, Result, select_frames, split
 from renderer.errors import CappaError, SceneError
 from renderer.output import manifest
-from renderer.output.commit import claim, hidden_name, own_folder
+from renderer.output.commit import claim, own_folder
 from renderer.output.formats import (
     Format,
+    check_in_the_way,
     check_not_inputs,
     format_of,
     manifest_path,
     resolve_output,
 )
+from renderer.output.segments import store_of
 from renderer.scene.model import Scene
 
 if typing.TYPE_CHECKING:  # executors and the join: imported where a chunked render runs
@@ -54,7 +57,7 @@ class ChunkPlan:
 
     @property
     def parts_dir(self) -> Path:
-        return hidden_name(self.output, ".parts")
+        return store_of(self.output)
 
     def units(self, count: int) -> list[Job]:
         """`count` contiguous chunks of whole units (fewer if there are fewer units), in frame
@@ -62,7 +65,8 @@ class ChunkPlan:
         spans = split(self.frames, count, self.align)
         return [
             Job(self.job.scene, self._part(span), (span[0], span[-1]), None, self.job.pass_name,
-                self.job.device, self.job.resume, f"chunk {n}/{len(spans)}")
+                self.job.device, self.job.resume, f"chunk {n}/{len(spans)}",
+                segments=str(self.parts_dir))
             for n, span in enumerate(spans, start=1)
         ]  # fmt: skip
 
@@ -71,9 +75,10 @@ class ChunkPlan:
             return str(self.output)
         return str(self.parts_dir / f"part-{span[0]:07d}-{span[-1]:07d}{self.kind.suffix}")
 
-    def finish(self, units: list[Job], results: list[Result]) -> None:
+    def finish(self, units: list[Job], results: list[Result], wall_s: float | None = None) -> None:
         """After every unit ran: the first failure is the render's; else join the MP4 parts in
-        frame order (then drop the parts folder), or leave one manifest for a whole sequence."""
+        frame order (then drop the parts folder), or leave one manifest for a whole sequence.
+        `wall_s`: how long the units took, side by side (the manifest's time)."""
         failed = [r for r in results if r.status == "failed"]
         if failed:
             worst = failed[0]
@@ -83,12 +88,13 @@ class ChunkPlan:
         if self.kind.joinable:
             from renderer.output.concat import join_parts
 
-            join_parts([Path(u.output) for u in units], self.output)
+            run = None if wall_s is None else (wall_s, sum(r.frames for r in results))
+            join_parts([Path(u.output) for u in units], self.output, False, self.frames, run)
             shutil.rmtree(self.parts_dir, ignore_errors=True)
         else:
-            self._merge_manifests(units)
+            self._merge_manifests(units, wall_s, sum(r.frames for r in results))
 
-    def _merge_manifests(self, units: list[Job]) -> None:
+    def _merge_manifests(self, units: list[Job], wall_s: float | None, drawn: int) -> None:
         """Chunks of a sequence each wrote PATTERN.A-B.json; leave one manifest for the whole."""
         spans = [typing.cast(tuple[int, int], u.frame_range) for u in units]  # chunks: all set
         files = [manifest_path(self.output, range(a, b + 1), self.total) for a, b in spans]
@@ -96,7 +102,7 @@ class ChunkPlan:
         if len(records) < len(files):
             return
         target = self.record_file
-        manifest.write(target, manifest.merge(records, self.output))
+        manifest.write(target, manifest.merge(records, self.output, None, wall_s, drawn))
         for f in files:
             if f != target:
                 f.unlink(missing_ok=True)
@@ -109,12 +115,13 @@ def plan_render(scene: Scene, job: Job) -> ChunkPlan:
     kind = format_of(output)
     if not kind.splittable:
         raise SceneError(f"-o {output}: a {kind.name.upper()} cannot be split into chunks")
-    total, align = scene.output.frames, kind.segment(scene.output.segment)
+    total, align = scene.output.frames, kind.segment(scene.output.segment_frames)
     frames = select_frames(total, job.frame_range, job.shard, align)
     plan = ChunkPlan(
         job, output, kind, frames, total, align, manifest.work(scene, frames, job.pass_name)
     )
     check_not_inputs(output, plan.record_file, [job.scene.source, *manifest.input_files(scene)])
+    check_in_the_way(output, [plan.record_file], [plan.parts_dir] if kind.joinable else [])
     return plan
 
 
@@ -132,6 +139,7 @@ def run_chunks(
     processes or a Dask cluster's threads) and finish it. Returns the units and their results."""
     from renderer.batch.executors import dask_client, run_dask, run_local
 
+    started = time.perf_counter()
     output, record_file = plan.output, plan.record_file
     # The cluster first: one that cannot run anything is said before any file is touched.
     client = dask_client(scheduler) if executor == "dask" else None
@@ -166,11 +174,18 @@ def run_chunks(
                     plan.parts_dir.rmdir()  # only if no finished part is left for --resume
                 except OSError:
                     pass
-            plan.finish(units, results)
+            plan.finish(units, results, time.perf_counter() - started)
     finally:
         if client:
             client.close()
     return units, results
+
+
+# What splitting a render into single-threaded processes gave on llvmpipe, measured end to end
+# against one process (benchmarks/README.md), by core count: the least and the most of the runs.
+# `--jobs auto` splits only where even the least was faster; with no measurement, it does not.
+MEASURED_SPLIT_SPEEDUP = {2: (0.85, 1.0)}  # 2 cores, 150 and 300 frames at 1280x720
+MIN_SPEEDUP = 1.05  # below this a split is not worth its start-up, join and memory
 
 
 def auto_jobs(
@@ -179,20 +194,23 @@ def auto_jobs(
     executor: str,
     cores: int | None = None,
     gl_renderer: Callable[[], str] | None = None,
+    measured: dict[int, tuple[float, float]] | None = None,
 ) -> tuple[int, int | None]:
     """(processes, llvmpipe threads each) for `--jobs auto`. `cores`: default os.cpu_count();
-    `gl_renderer`: the GL's renderer string, asked only when it decides (it makes a context).
+    `gl_renderer`: the GL's renderer string, asked only when it decides (it makes a context);
+    `measured`: MEASURED_SPLIT_SPEEDUP.
 
     On a CPU, llvmpipe runs each frame's vertex work on one thread and only its rasterization on
-    all, so one process leaves cores idle: two single-threaded processes on 2 cores render about
-    1.2× as fast (benchmarks/README.md). A GPU, a GIF (no lossless join) or a short clip (each
-    process costs about a second to start) renders in this process.
+    all, so several single-threaded processes can beat one, where a measurement on as many cores
+    says so (on 2 cores it no longer does: 0.85-1.0x). A GPU, a GIF (no lossless join) or a short
+    clip (each process costs about a second to start) renders in this process.
     """
     cores = cores if cores is not None else os.cpu_count() or 1
+    least, _ = (MEASURED_SPLIT_SPEEDUP if measured is None else measured).get(cores, (0.0, 0.0))
     kind = format_of(resolve_output(Path(job.output)))
-    align = kind.segment(scene.output.segment)
+    align = kind.segment(scene.output.segment_frames)
     frames = select_frames(scene.output.frames, job.frame_range, job.shard, align)
-    if executor != "local" or cores < 2 or not kind.splittable:
+    if executor != "local" or cores < 2 or not kind.splittable or least < MIN_SPEEDUP:
         return 1, None
     if len(frames) < 2 * MIN_FRAMES_PER_PROCESS:
         return 1, None

@@ -105,6 +105,15 @@ def open_temporary(path: Path) -> BinaryIO:
     return os.fdopen(fd, "wb")
 
 
+def is_own_folder(path: Path) -> bool:
+    """Is `path` a real folder (not a link) of this user's?"""
+    try:
+        info = os.lstat(path)
+    except OSError:
+        return False
+    return stat.S_ISDIR(info.st_mode) and info.st_uid == os.geteuid()
+
+
 def own_folder(path: Path) -> None:
     """Make the hidden working folder `path` (a render's parts), or take the one there if it is
     a real folder of this user's: never a link planted in its place, nor another's folder."""

@@ -179,15 +179,22 @@ def run(args: list[str], what: str, cwd: Path | None = None) -> str:
     return stderr
 
 
-def join(parts: list[Path], output: Path, listing: Path) -> None:
-    """Stream-copy the video of `parts` into one MP4 at `output` (the concat demuxer; `listing`
-    is a scratch file for its list, beside `output`). Joining joins is bit-exact: the same packets
+def join(
+    parts: list[Path], output: Path, listing: Path, fps: float, target: Path | None = None
+) -> None:
+    """Stream-copy the video of `parts` (at `fps`) into one MP4 at `output` (the concat demuxer;
+    `listing` is a scratch file for its list, beside `output`; `target`: the path a failure
+    names, where `output` is its temporary file). Joining joins is bit-exact: the same packets
     make the same file however they were grouped into parts (nothing of the first part's own
-    header is carried over: no metadata, no bitrate box, which ffmpeg would take from it).
+    header is carried over: no metadata, no bitrate box, which ffmpeg would take from it), and
+    each packet's time is set from its number, frame n at n / fps (the demuxer would offset each
+    part by its container's duration, whose rounding differs between a part of parts and its
+    segments, and which shortened every segment's last frame).
 
     ffmpeg runs in the listing's folder and every name is given relative to it, as bytes, as a
     `file:` URL: a name of any bytes (not UTF-8, a `:`, a quote) is a file's, and a line break
     in the folders around it (the working folder's name) is no line of the list."""
+    named = target or output
     folder = Path(listing).parent
     try:
         lines = [b"file " + list_entry(part, folder) + b"\n" for part in parts]
@@ -196,12 +203,15 @@ def join(parts: list[Path], output: Path, listing: Path) -> None:
             f.writelines(lines)
     except OSError as exc:
         why = f"writing {listing}: {exc.strerror}"
-        raise EncoderError(f"cannot join into {output}: {why}") from None
+        raise EncoderError(f"cannot join into {named}: {why}") from None
+    dts = f"STARTDTS+round(N/({fps!r}*TB))"  # (PTS-DTS: the frame's reordering delay)
+    retime = f"setts=dts={dts}:pts=PTS-DTS+{dts}"
     run(
         ["-loglevel", "error", "-y", "-f", "concat", "-safe", "0", "-i", url(Path(listing).name),
-         "-map", "0:v", "-map_metadata", "-1", "-c", "copy", *BITEXACT, "-write_btrt", "0",
-         "-movflags", "+faststart", "-f", "mp4", url(os.path.relpath(output, folder))],
-        f"cannot join into {output}", cwd=folder,
+         "-map", "0:v", "-map_metadata", "-1", "-c", "copy", "-bsf:v", retime, *BITEXACT,
+         "-write_btrt", "0", "-movflags", "+faststart", "-f", "mp4",
+         url(os.path.relpath(output, folder))],
+        f"cannot join into {named}", cwd=folder,
     )  # fmt: skip
 
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from renderer.errors import SceneError
+from renderer.output.gif_timing import set_delays
 from renderer.output.sinks import (
     PNG_COMPRESSION,
     EncodedFile,
@@ -37,7 +38,8 @@ class Format:
     joinable: bool  # parts join losslessly into one file (stream copy, fixed segments)
     splittable: bool  # may be rendered in parts: shards, chunks in several processes
     encoder: str
-    open: Callable[..., FrameSink]  # (path, width, height, fps, crf, preset, segment starts)
+    # (path, width, height, fps, crf, preset, segment starts; an MP4's kept= and keep=: sinks.py)
+    open: Callable[..., FrameSink]
     even_sizes: bool = False  # its encoder takes even widths and heights only
 
     def segment(self, segment_frames: int) -> int:
@@ -48,13 +50,16 @@ class Format:
 MP4 = Format(
     "mp4", ".mp4", sequence=False, joinable=True, splittable=True, encoder="libx264",
     even_sizes=True,  # H.264 in yuv420p: chroma is sampled in 2x2 blocks
-    open=lambda path, w, h, fps, crf, preset, starts: Mp4Sink(path, w, h, fps, crf, preset, starts),
+    open=lambda path, w, h, fps, crf, preset, starts, kept=None, keep=None: Mp4Sink(
+        path, w, h, fps, crf, preset, starts, kept, keep
+    ),
 )  # fmt: skip
 GIF_PALETTE = "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer"
 GIF = Format(
     "gif", ".gif", sequence=False, joinable=False, splittable=False, encoder="gif",
     open=lambda path, w, h, fps, crf, preset, starts: EncodedFile(
-        path, w, h, fps, ["-vf", GIF_PALETTE, "-loop", "0"], "gif"  # one palette for the clip
+        path, w, h, fps, ["-vf", GIF_PALETTE, "-loop", "0"], "gif",  # one palette for the clip
+        lambda temp: set_delays(temp, fps),  # the clip's rate on average, in 1/100 s steps
     ),
 )  # fmt: skip
 PNG = Format(
@@ -73,7 +78,7 @@ def format_of(path: Path | str) -> Format:
         kinds = ", ".join(f"*{s}" for s in FORMATS)
         raise SceneError(
             f"-o {path}: unknown output type '{suffix}' (use {kinds}: "
-            "frames/frame_####.png or a folder for a PNG sequence)"
+            "frames/frame_####.png or a folder, ending in '/', for a PNG sequence)"
         )
     return FORMATS[suffix]
 
@@ -124,6 +129,25 @@ def manifest_path(output: Path, frames: range | None = None, total: int | None =
     if partial and frames is not None and format_of(output).sequence:
         return output.with_name(f"{output.name}.{frames[0]}-{frames[-1]}.json")
     return output.with_name(output.name + ".json")
+
+
+def check_in_the_way(output: Path, files: Iterable[Path], folders: Iterable[Path] = ()) -> None:
+    """Refuse, before anything renders, an output whose files (its manifest, a sequence's
+    frames) would land where a folder or a device is, or whose `folders` (where its parts wait)
+    are files: found at the end, the render failed after all its work, naming a temporary file."""
+    for path in files:
+        if path.is_dir() or (path.exists() and not path.is_file()):
+            what = "a folder" if path.is_dir() else "not a regular file"
+            raise SceneError(
+                f"-o {output}: {path} is {what}, where the render would write a file; move it "
+                "away or choose another output"
+            )
+    for folder in folders:
+        if folder.exists() and not folder.is_dir():
+            raise SceneError(
+                f"-o {output}: {folder} is a file, where the render would keep its parts in a "
+                "folder; move it away or choose another output"
+            )
 
 
 def files_of(output: Path, frames: Iterable[int]) -> list[Path]:

@@ -1,6 +1,6 @@
 """The manifest beside every output (OUT.json): what was rendered, from what, and is it done.
 
-`--resume` trusts an output only when its manifest says it is complete, for the same resolved scene
+`--resume` trusts an output only when its manifest says it is done, for the same resolved scene
 (hashed with the assets' contents, not their paths, so two checkouts agree), the same frames, the
 same pass and the same cappa version, and the file on disk has the sha256 the manifest recorded.
 A PNG sequence's manifest records each frame's sha256 as the frame lands (`FrameJournal`), so a
@@ -104,11 +104,13 @@ def new_manifest(
     key: Record,
     gl: Record,
 ) -> Record:
-    """An incomplete manifest for the work `key` (from `work`)."""
+    """An unfinished manifest for the work `key` (from `work`)."""
     now = time.time_ns()
     return {
         **key,
-        "complete": False,
+        "done": False,  # every frame of `frames` is there
+        "complete": False,  # done, and `frames` is the whole clip
+        "excerpt": not _whole_clip(key["frames"], scene.output.frames),
         "output": str(output),
         "scene_source": source,
         "overrides": list(overrides),
@@ -125,16 +127,34 @@ def new_manifest(
     }
 
 
+def _whole_clip(frames: Record, total: object) -> bool:
+    return bool(frames["first"] == 0 and frames["count"] == total)
+
+
+def is_done(manifest: Record) -> bool:
+    """Every frame the manifest names is there (a shard's or an excerpt's too; a manifest of
+    before `done` was kept said so by `complete`)."""
+    return manifest.get("done", manifest.get("complete")) is True
+
+
 def finish(
-    manifest: Record, output: Path, wall_s: float, first_frame_s: float, content: Path | None = None
+    manifest: Record,
+    output: Path,
+    wall_s: float,
+    first_frame_s: float,
+    content: Path | None = None,
+    drawn: int | None = None,
 ) -> Record:
-    """The complete manifest; `content`: the finished file of a single-file output (still under
-    its temporary name), whose size and sha256 it records."""
+    """The finished manifest: done, and complete only if it holds the whole clip; `content`: the
+    finished file of a single-file output (still under its temporary name), whose size and sha256
+    it records; `drawn`: the frames this run drew (fewer than `frames` where it resumed)."""
     frames = manifest["frames"]["count"]
-    manifest = dict(manifest, complete=True, finished=_now())
+    whole = _whole_clip(manifest["frames"], manifest.get("total_frames"))
+    manifest = dict(manifest, done=True, complete=whole, excerpt=not whole, finished=_now())
+    manifest["drawn"] = frames if drawn is None else drawn
     manifest["timings"] = {
         "wall_s": round(wall_s, 3),
-        "fps": round(frames / wall_s, 3) if wall_s > 0 else None,
+        "fps": round(manifest["drawn"] / wall_s, 3) if wall_s > 0 else None,
         "first_frame_s": round(first_frame_s, 3),
     }
     if content is not None:
@@ -146,21 +166,41 @@ def describe_content(content: Path) -> Record:
     return {"size_bytes": content.stat().st_size, "sha256": content_digest(content)}
 
 
-def merge(parts: list[Record], output: Path, content: Path | None = None) -> Record:
-    """One manifest for consecutive parts of the same work (a join, or a chunked render)."""
+def merge(
+    parts: list[Record],
+    output: Path,
+    content: Path | None = None,
+    wall_s: float | None = None,
+    drawn: int | None = None,
+) -> Record:
+    """One manifest for consecutive parts of the same work (a join, or a chunked render);
+    `wall_s` and `drawn`: the time the whole took and the frames it drew, where one run made it
+    (its parts may have run side by side, or been finished by an earlier run)."""
     head, tail = parts[0], parts[-1]
-    record = dict(head, output=str(output), complete=all(p.get("complete") for p in parts))
-    record["frames"] = {
+    frames = {
         "first": head["frames"]["first"],
         "last": tail["frames"]["last"],
         "count": sum(p["frames"]["count"] for p in parts),
     }
+    done = all(map(is_done, parts))
+    whole = done and _whole_clip(frames, head.get("total_frames"))
+    record: Record = dict(head, output=str(output), done=done, complete=whole, excerpt=not whole)
+    record["frames"] = frames
     record["finished"] = tail.get("finished")
+    if drawn is None:
+        drawn = sum(d for p in parts if isinstance(d := p.get("drawn"), int))
+    record["drawn"] = drawn
     starts = [p["started_ns"] for p in parts if isinstance(p.get("started_ns"), int)]
     record["started_ns"] = min(starts) if len(starts) == len(parts) else None
     record["runs_ns"] = sorted({r for p in parts for r in runs_began(p)})  # each part's own
-    wall = sum((p.get("timings") or {}).get("wall_s") or 0 for p in parts)
-    record["timings"] = {"wall_s": round(wall, 3), "parts": [p.get("timings") for p in parts]}
+    timings: Record = {
+        "parts_wall_s": round(sum((p.get("timings") or {}).get("wall_s") or 0 for p in parts), 3),
+        "parts": [p.get("timings") for p in parts],
+    }
+    if wall_s is not None:
+        fps = round(record["drawn"] / wall_s, 3) if wall_s > 0 else None
+        timings.update(wall_s=round(wall_s, 3), fps=fps)
+    record["timings"] = timings
     digests = {k: v for p in parts for k, v in (p.get("frame_sha256") or {}).items()}
     if digests:  # a sequence's chunks: every frame's
         record["frame_sha256"] = digests
@@ -224,7 +264,7 @@ def is_complete_output(manifest_file: Path, expected: Record, output: Path) -> b
     """Whether `manifest_file` records a finished video/GIF of exactly the expected work and
     frames, and `output` is that file, intact on disk."""
     manifest = read(manifest_file)
-    if not same_work(manifest, expected) or not manifest.get("complete"):
+    if not same_work(manifest, expected) or not is_done(manifest):
         return False
     if manifest.get("frames") != expected["frames"] or manifest.get("sha256") is None:
         return False
