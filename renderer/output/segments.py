@@ -15,6 +15,7 @@ from pathlib import Path
 
 from renderer.output import manifest
 from renderer.output.commit import commit, hidden_name, is_own_folder, own_folder
+from renderer.output.verify import mp4_video
 
 
 def store_of(output: Path) -> Path:
@@ -54,9 +55,10 @@ class SegmentStore:
         if not is_own_folder(self.folder):  # a link planted there holds no segment of ours
             return None
         expected = {**self.work, "frames": manifest.frames_entry(span)}
-        if manifest.is_complete_output(manifest.manifest_path(path), expected, path):
-            return path
-        return None
+        if not manifest.is_complete_output(manifest.manifest_path(path), expected, path):
+            return None
+        held = mp4_video(path)  # its own boxes hold its frames (a manifest can be written)
+        return path if held is not None and held[0] == len(span) else None
 
     def drop(self, spans: list[range]) -> None:
         """Remove these segments (their output is committed), and the folder if it is empty."""

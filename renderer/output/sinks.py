@@ -241,10 +241,10 @@ class EncodedFile(FrameSink):
     def finish(self) -> Pairs:
         try:
             self.encoder.wait()
+            check_video(self.temp, self.path, self.frames, *self.size)  # before it is read again
             if self.after is not None:
                 with writing(self.path):
                     self.after(self.temp)
-            check_video(self.temp, self.path, self.frames, *self.size)
         except BaseException:
             self.abort()
             raise
@@ -297,6 +297,7 @@ class Mp4Sink(FrameSink):
         self.keep = keep
         self.ended: set[int] = set()  # segments whose encoder has all its frames
         self.frames = 0  # written here (the kept segments hold the rest)
+        self.counts: dict[int, int] = {}  # frames written, by segment number
         self.temp: Path | None = None
 
     def segment_path(self, number: int) -> Path:
@@ -314,6 +315,7 @@ class Mp4Sink(FrameSink):
             )
         self.encoders[number].write(frame)
         self.frames += 1
+        self.counts[number] = self.counts.get(number, 0) + 1
 
     def finish(self) -> Pairs:
         try:
@@ -350,9 +352,12 @@ class Mp4Sink(FrameSink):
 
     def _keep_ended(self, keep: KeepSegment) -> None:
         """The segments before the one being drawn: finished and kept, where they can be."""
+        width, height = self.settings[:2]
         for number in sorted(self.ended):
             try:
                 self.encoders[number].wait()
-                keep(number, self.segment_path(number))
+                segment = self.segment_path(number)
+                check_video(segment, self.path, self.counts[number], width, height)  # never a lie
+                keep(number, segment)
             except Exception:
                 self.encoders[number].kill()
