@@ -291,6 +291,7 @@ def _snapshot(folder):
 
 
 @pytest.mark.slow
+@pytest.mark.gl
 @pytest.mark.parametrize(
     "step", ["fsync 1", "fsync 2", "fsync 3", "replace 1", "replace 2", "backup", "manifest"]
 )

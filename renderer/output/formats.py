@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from renderer.errors import SceneError
+from renderer.output.commit import check_name_length
 from renderer.output.gif_timing import set_delays
 from renderer.output.sinks import (
     PNG_COMPRESSION,
@@ -134,7 +135,11 @@ def manifest_path(output: Path, frames: range | None = None, total: int | None =
 def check_in_the_way(output: Path, files: Iterable[Path], folders: Iterable[Path] = ()) -> None:
     """Refuse, before anything renders, an output whose files (its manifest, a sequence's
     frames) would land where a folder or a device is, or whose `folders` (where its parts wait)
-    are files: found at the end, the render failed after all its work, naming a temporary file."""
+    are files: found at the end, the render failed after all its work, naming a temporary file.
+    A name longer than a file name may be is refused first (asking about it fails)."""
+    files, folders = list(files), list(folders)
+    for path in [*files, *folders]:
+        check_name_length(output, path.name)
     for path in files:
         if path.is_dir() or (path.exists() and not path.is_file()):
             what = "a folder" if path.is_dir() else "not a regular file"
