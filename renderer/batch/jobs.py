@@ -8,6 +8,7 @@ function of (scene, k), so any split of the frames gives the same pixels as a fu
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
 import platform
@@ -23,7 +24,7 @@ import numpy as np
 
 from renderer import interrupts
 from renderer.errors import CappaError, Interrupted, SceneError
-from renderer.output import manifest
+from renderer.output import ffmpeg, manifest
 from renderer.output.commit import claim, commit, discard, remove_temporaries
 from renderer.output.formats import (
     check_in_the_way,
@@ -34,7 +35,7 @@ from renderer.output.formats import (
     manifest_path,
 )
 from renderer.output.segments import SegmentStore, store_of
-from renderer.output.sinks import MIN_SEGMENT
+from renderer.output.sinks import MIN_SEGMENT, PngSequence
 from renderer.scene.load import load_scene_text
 from renderer.scene.model import Scene
 from renderer.scene.yaml_reader import read_scene_file
@@ -219,6 +220,8 @@ def execute(
     kind = format_of(output)
     if job.shard is not None and not kind.splittable:
         raise SceneError(f"-o {output}: a {kind.name.upper()} cannot be split into shards")
+    if not kind.sequence:
+        ffmpeg.exe()  # none to encode with is said now, not after the first frame
     frames = select_frames(o.frames, job.frame_range, job.shard, kind.segment(o.segment_frames))
     manifest_file = manifest_path(output, frames, o.frames)
     check_not_inputs(output, manifest_file, [job.scene.source, *manifest.input_files(scene)])
@@ -256,6 +259,7 @@ def _render_claimed(
         elif kind.joinable:
             kept = {n: p for n, span in enumerate(spans) if (p := store.kept(span)) is not None}
             todo = [k for n, span in enumerate(spans) if n not in kept for k in span]
+    done: dict[int, str] = {}
     if job.resume and kind.sequence:
         done = manifest.frames_done(output, expected, lambda k: files_of(output, [k])[0])
         todo = [k for k in frames if k not in done]
@@ -275,11 +279,6 @@ def _render_claimed(
             record = manifest.new_manifest(
                 scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
             )
-            resumed = job.resume and kind.sequence
-            earlier = manifest.work_runs(output, expected) if resumed else []
-            if earlier:  # resumed: the frames already done stay this work's
-                record["started_ns"] = min(record["started_ns"], earlier[0])
-                record["runs_ns"] = sorted({*earlier, *record["runs_ns"]})
             record["used"] = renderer.used  # where the GL could not do what the scene asks
             if kind.joinable:  # parts join bit-exactly only on these bounds
                 record["segment_frames"] = o.segment_frames
@@ -289,9 +288,18 @@ def _render_claimed(
                                  lambda n, finished: store.keep(spans[n], finished))  # fmt: skip
             else:
                 sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts)
-            if kind.sequence:  # PNGs land one by one: say what they belong to from the start
-                manifest.write(manifest_file, record)
-            stats = render_to_sink(scene, renderer, todo, sink, on_frame, started)
+            journal = None
+            if isinstance(sink, PngSequence):  # PNGs land one by one: each recorded as it lands
+                journal = manifest.FrameJournal(manifest_file, record, done)
+                journal.flush()
+                sink.on_written = journal.note
+            try:
+                stats = render_to_sink(scene, renderer, todo, sink, on_frame, started)
+            except BaseException:
+                if journal is not None:  # the frames it finished, for --resume
+                    with contextlib.suppress(Exception):
+                        journal.flush()
+                raise
             content = stats.files[0][0] if stats.files else None
             try:
                 final = manifest.finish(

@@ -22,7 +22,7 @@ from pathlib import Path
 from renderer.batch.jobs import Job, Result, select_frames, split
 from renderer.errors import CappaError, SceneError
 from renderer.output import manifest
-from renderer.output.commit import claim
+from renderer.output.commit import claim, own_folder
 from renderer.output.formats import (
     Format,
     check_in_the_way,
@@ -141,35 +141,43 @@ def run_chunks(
 
     started = time.perf_counter()
     output, record_file = plan.output, plan.record_file
-    with claim(
-        record_file if plan.kind.sequence else output, stale=[output.name, record_file.name]
-    ):
-        # --resume of a joined output that is already whole: nothing to do. (A sequence's chunks
-        # each skip the frames already on disk themselves.) Checked only on --resume: it hashes
-        # the whole output.
-        if (
-            plan.job.resume
-            and plan.kind.joinable
-            and manifest.is_complete_output(record_file, plan.work, output)
+    # The cluster first: one that cannot run anything is said before any file is touched.
+    client = dask_client(scheduler) if executor == "dask" else None
+    try:
+        with claim(
+            record_file if plan.kind.sequence else output, stale=[output.name, record_file.name]
         ):
-            return [], []
-        client = dask_client(scheduler) if executor == "dask" else None
-        try:
-            if client:
-                workers = sum(client.nthreads().values())
-            units = plan.units(chunks or workers)
-            if client:
-                results = run_dask(units, client, on_result=on_result)
-            else:
-                results = run_local(units, workers, False, on_result, on_frames, render_threads)
-        finally:
-            if client:
-                client.close()
+            # --resume of a joined output that is already whole: nothing to do. (A sequence's
+            # chunks each skip the frames already on disk themselves.) Checked only on
+            # --resume: it hashes the whole output.
+            if (
+                plan.job.resume
+                and plan.kind.joinable
+                and manifest.is_complete_output(record_file, plan.work, output)
+            ):
+                return [], []
+            if plan.kind.joinable:
+                own_folder(plan.parts_dir)  # never a link planted in its place
             try:
-                plan.parts_dir.rmdir()  # only if no finished part is left for --resume
-            except OSError:
-                pass
-        plan.finish(units, results, time.perf_counter() - started)
+                if client:
+                    workers = sum(client.nthreads().values())
+                    if not workers:  # gone since dask_client saw one
+                        where = client.scheduler.address if client.scheduler else scheduler
+                        raise CappaError(f"the Dask scheduler at {where} has no workers left")
+                units = plan.units(chunks or workers)
+                if client:
+                    results = run_dask(units, client, on_result=on_result)
+                else:
+                    results = run_local(units, workers, False, on_result, on_frames, render_threads)
+            finally:
+                try:
+                    plan.parts_dir.rmdir()  # only if no finished part is left for --resume
+                except OSError:
+                    pass
+            plan.finish(units, results, time.perf_counter() - started)
+    finally:
+        if client:
+            client.close()
     return units, results
 
 

@@ -14,12 +14,13 @@ import contextlib
 from pathlib import Path
 
 from renderer.output import manifest
-from renderer.output.commit import commit, writing
+from renderer.output.commit import commit, hidden_name, is_own_folder, own_folder
+from renderer.output.verify import mp4_video
 
 
 def store_of(output: Path) -> Path:
     """The folder where an MP4's finished segments and chunks wait: `.NAME.parts/` beside it."""
-    return output.with_name(f".{output.name}.parts")
+    return hidden_name(output, ".parts")
 
 
 class SegmentStore:
@@ -35,8 +36,7 @@ class SegmentStore:
     def keep(self, span: range, finished: Path) -> Path:
         """Move a finished segment's file into the store, with its manifest; returns its path."""
         target = self.path(span)
-        with writing(target):
-            self.folder.mkdir(parents=True, exist_ok=True)
+        own_folder(self.folder)  # never a link planted in its place
         record = {
             **self.work,
             "frames": manifest.frames_entry(span),
@@ -52,10 +52,13 @@ class SegmentStore:
     def kept(self, span: range) -> Path | None:
         """The segment of `span`, if a run of this work finished it and it is intact."""
         path = self.path(span)
+        if not is_own_folder(self.folder):  # a link planted there holds no segment of ours
+            return None
         expected = {**self.work, "frames": manifest.frames_entry(span)}
-        if manifest.is_complete_output(manifest.manifest_path(path), expected, path):
-            return path
-        return None
+        if not manifest.is_complete_output(manifest.manifest_path(path), expected, path):
+            return None
+        held = mp4_video(path)  # its own boxes hold its frames (a manifest can be written)
+        return path if held is not None and held[0] == len(span) else None
 
     def drop(self, spans: list[range]) -> None:
         """Remove these segments (their output is committed), and the folder if it is empty."""

@@ -15,6 +15,8 @@ bounds fall on segment bounds gives the same file, byte for byte.
 from __future__ import annotations
 
 import bisect
+import hashlib
+import io
 import os
 import re
 import select
@@ -30,7 +32,8 @@ from PIL import Image
 
 from renderer.errors import EncoderError, SceneError
 from renderer.output import ffmpeg
-from renderer.output.commit import commit, temporary_beside, writing
+from renderer.output.commit import commit, open_temporary, temporary_beside, writing
+from renderer.output.verify import check_video, mp4_video
 from renderer.scene.model import MIN_SEGMENT_FRAMES
 
 PNG_COMPRESSION = 1  # ~3× faster than Pillow's default 6 for ~20% larger files (benchmarks/)
@@ -40,23 +43,30 @@ _PADDING = re.compile(r"#+")
 Pairs = list[tuple[Path, Path]]
 
 
-def encode_png(path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESSION) -> Path:
-    """One RGB(A) frame to a complete, fsynced temporary PNG beside `path`; returns its name."""
+def encode_png(
+    path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESSION
+) -> tuple[Path, str]:
+    """One RGB(A) frame to a complete temporary PNG beside `path`: its name, and the sha256 of
+    what was written."""
+    data = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(frame[..., :3])).save(
+        data, format="PNG", compress_level=compress_level
+    )
     temp = temporary_beside(path)
     try:
-        with writing(path):
-            Image.fromarray(np.ascontiguousarray(frame[..., :3])).save(
-                temp, format="PNG", compress_level=compress_level
-            )
+        with writing(path), open_temporary(temp) as f:
+            f.write(data.getbuffer())
     except BaseException:
         temp.unlink(missing_ok=True)
         raise
-    return temp
+    return temp, hashlib.sha256(data.getbuffer()).hexdigest()
 
 
-def write_png(path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESSION) -> None:
-    """One RGB(A) frame to a PNG, atomically."""
-    commit([(encode_png(path, frame, compress_level), path)])
+def write_png(path: Path, frame: np.ndarray, compress_level: int = PNG_COMPRESSION) -> str:
+    """One RGB(A) frame to a PNG, atomically; the sha256 of the file."""
+    temp, digest = encode_png(path, frame, compress_level)
+    commit([(temp, path)])
+    return digest
 
 
 class FrameSink:
@@ -99,6 +109,8 @@ class PngSequence(FrameSink):
         require_frame_number(pattern)
         self.path = pattern
         self.compress_level = compress_level
+        # told each frame's number and digest once it is in place (from the writer threads)
+        self.on_written: typing.Callable[[int, str], None] | None = None
         with writing(pattern):
             pattern.parent.mkdir(parents=True, exist_ok=True)
 
@@ -106,7 +118,9 @@ class PngSequence(FrameSink):
         return self.path.parent / frame_name(self.path.name, index)
 
     def write(self, index: int, frame: np.ndarray) -> None:
-        write_png(self.frame_path(index), frame, self.compress_level)
+        digest = write_png(self.frame_path(index), frame, self.compress_level)
+        if self.on_written is not None:
+            self.on_written(index, digest)
 
 
 def frame_name(pattern: str, index: int) -> str:
@@ -139,7 +153,7 @@ class _Encoder:
         command = [
             ffmpeg.exe(), "-hide_banner", "-loglevel", "error", "-y",
             "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-r", f"{fps}",
-            "-i", "pipe:0", "-an", *codec_args, "-f", container, str(output),
+            "-i", "pipe:0", "-an", *codec_args, "-f", container, ffmpeg.url(output),
         ]  # fmt: skip
         try:
             # Its own session: a Ctrl-C in the terminal reaches cappa, which stops ffmpeg itself
@@ -176,7 +190,11 @@ class _Encoder:
             except BlockingIOError:
                 continue
             except OSError:  # it exited: its own message says why
-                self.process.wait()
+                if self.process.wait() == 0:
+                    raise EncoderError(
+                        f"ffmpeg failed writing {self.target}: it exited (status 0) before it "
+                        "took every frame; nothing replaced"
+                    ) from None
                 raise self._failure() from None
             self._watch.moved()
 
@@ -208,6 +226,7 @@ class EncodedFile(FrameSink):
     def __init__(self, path: Path, width: int, height: int, fps: float, codec_args: list[str],
                  container: str, after: typing.Callable[[Path], None] | None = None):  # fmt: skip
         self.path, self.after = path, after
+        self.size, self.frames = (width, height), 0
         self.temp = temporary_beside(path)
         try:
             self.encoder = _Encoder(self.temp, path, width, height, fps, codec_args, container)
@@ -217,10 +236,12 @@ class EncodedFile(FrameSink):
 
     def write(self, index: int, frame: np.ndarray) -> None:
         self.encoder.write(frame)
+        self.frames += 1
 
     def finish(self) -> Pairs:
         try:
             self.encoder.wait()
+            check_video(self.temp, self.path, self.frames, *self.size)  # before it is read again
             if self.after is not None:
                 with writing(self.path):
                     self.after(self.temp)
@@ -249,6 +270,14 @@ def h264_args(crf: int, preset: str) -> list[str]:
 KeepSegment = typing.Callable[[int, Path], object]  # (segment number, its finished file)
 
 
+def _frames_in(segment: Path, target: Path) -> int:
+    """The frames a kept segment holds, by its own boxes."""
+    found = mp4_video(segment)
+    if found is None:
+        raise EncoderError(f"cannot join into {target}: its kept segment {segment} is no video")
+    return found[0]
+
+
 class Mp4Sink(FrameSink):
     """H.264 in segments, the n-th starting at frame `starts[n]`, joined with the moov atom first
     (+faststart) so it plays while downloading. Frames must come in index order.
@@ -267,6 +296,8 @@ class Mp4Sink(FrameSink):
         self.kept = dict(kept or {})
         self.keep = keep
         self.ended: set[int] = set()  # segments whose encoder has all its frames
+        self.frames = 0  # written here (the kept segments hold the rest)
+        self.counts: dict[int, int] = {}  # frames written, by segment number
         self.temp: Path | None = None
 
     def segment_path(self, number: int) -> Path:
@@ -283,6 +314,8 @@ class Mp4Sink(FrameSink):
                 self.segment_path(number), self.path, width, height, fps, args, "mp4"
             )
         self.encoders[number].write(frame)
+        self.frames += 1
+        self.counts[number] = self.counts.get(number, 0) + 1
 
     def finish(self) -> Pairs:
         try:
@@ -298,6 +331,9 @@ class Mp4Sink(FrameSink):
             ffmpeg.join(
                 [segments[n] for n in sorted(segments)], self.temp, listing, self.settings[2]
             )
+            width, height = self.settings[:2]
+            frames = self.frames + sum(_frames_in(p, self.path) for p in self.kept.values())
+            check_video(self.temp, self.path, frames, width, height)
         except BaseException:
             self.abort()
             raise
@@ -316,9 +352,12 @@ class Mp4Sink(FrameSink):
 
     def _keep_ended(self, keep: KeepSegment) -> None:
         """The segments before the one being drawn: finished and kept, where they can be."""
+        width, height = self.settings[:2]
         for number in sorted(self.ended):
             try:
                 self.encoders[number].wait()
-                keep(number, self.segment_path(number))
+                segment = self.segment_path(number)
+                check_video(segment, self.path, self.counts[number], width, height)  # never a lie
+                keep(number, segment)
             except Exception:
                 self.encoders[number].kill()
