@@ -3,12 +3,15 @@ them."""
 
 from __future__ import annotations
 
+import colorsys
+
 import moderngl
 import numpy as np
 import pytest
 
 from renderer.frame import horizon
 from renderer.frame.camera import direction_from_angles
+from renderer.frame.sky_colours import DAWN_ELEVATION, DAY_ELEVATION, day_share
 from renderer.frame.state import frame_state
 from renderer.frame.terrain_data import height_field
 from renderer.gl.renderer import Renderer
@@ -169,3 +172,34 @@ def test_with_the_horizon_the_view_shows_land_up_to_it(ctx):
     )[int(y), :, :3].max(-1)
     assert (with_land > 0).mean() > 0.95  # land all across the frame below the horizon
     assert (without == 0).mean() > 0.5  # where the map's own land had ended
+
+
+def sky_hue(ctx, elevation):
+    """The mean hue (degrees) and colour of the sky in a frame: the pixels the albedo pass leaves
+    black (nothing drawn), away from the sun's glow."""
+    scene = tiny("output.width=320", "output.height=180", f"sun.elevation={elevation}")
+    state = frame_state(scene, 0.0)
+    sky = render(ctx, scene, "albedo", t=0.0)[..., :3].max(-1) == 0
+    x, y, _ = state.camera.project(state.sun.position[None], 320, 180)[0]
+    rows, cols = np.mgrid[0:180, 0:320]
+    sky &= np.hypot(cols - x, rows - y) > 60
+    mean = render(ctx, scene, t=0.0)[..., :3][sky].astype(float).mean(0) / 255
+    assert sky.mean() > 0.2
+    return 360 * colorsys.rgb_to_hsv(*mean)[0], mean
+
+
+def test_the_sky_turns_from_dawn_to_day_as_the_sun_climbs(ctx):
+    hues = {e: sky_hue(ctx, e) for e in (4.5, 45)}
+    blue = 215.0  # a clear day sky's hue
+    dawn, day = (abs(((hues[e][0] - blue) + 180) % 360 - 180) for e in (4.5, 45))
+    assert day < 25 < dawn  # bluer by hue at 45 degrees than at 4.5
+    r, g, b = hues[45][1]
+    assert b > g > r  # a day sky: blue over green over red
+
+
+def test_the_day_share_climbs_from_the_scenes_dawn_colours_to_a_day_sky():
+    shares = [day_share(e) for e in np.linspace(-5, 90, 200)]
+    assert day_share(DAWN_ELEVATION) == 0.0 and day_share(0) == 0.0
+    assert day_share(DAY_ELEVATION) == pytest.approx(1.0) and day_share(90) == 1.0
+    assert np.all(np.diff(shares) >= 0)
+    assert 0.2 < day_share(15) < day_share(45) < 1.0

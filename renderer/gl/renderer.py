@@ -21,6 +21,7 @@ from renderer.frame.camera import direction_from_angles
 from renderer.frame.lights import cluster_grid, lit_bounds, reaches_everything, table_order
 from renderer.frame.lod import draw_order, envelope_lod
 from renderer.frame.passes import PASS_LIST, PASSES, pass_index
+from renderer.frame.sky_colours import sky_colours
 from renderer.frame.state import FrameState
 from renderer.frame.sun import sun_angular_radius
 from renderer.frame.sun_view import terrain_corners
@@ -240,18 +241,19 @@ def _scene_textures(
 def _scene_uniforms(s: Scene, field: HeightField, pass_index: int) -> Uniforms:
     """What the lit programs read that stays the same all clip long."""
     t, sky, sun, light = s.terrain, s.sky, s.sun, s.balloons.light
+    colours = sky_colours(s)
     return {
         "u_pass": pass_index,
         "u_exposure": sky.exposure,
         "u_sun_color": tuple(srgb_to_linear(sun.color) * sun.intensity),
         "u_sun_display": tuple(sun.color),
         "u_sun_disc_gain": sun.disc_brightness,
-        "u_ambient": tuple(srgb_to_linear(sky.ambient) * sky.ambient_intensity),
+        "u_ambient": colours.ambient,
         "u_ground_bounce": tuple(srgb_to_linear(sky.ground) * sky.ambient_intensity),
         "u_terrain_size": t.size,
-        "u_sky_zenith": tuple(srgb_to_linear(sky.zenith)),
-        "u_sky_horizon": tuple(srgb_to_linear(sky.horizon)),
-        "u_sky_glow": tuple(srgb_to_linear(sky.glow) * sun.intensity),
+        "u_sky_zenith": colours.zenith,
+        "u_sky_horizon": colours.horizon,
+        "u_sky_glow": colours.glow,
         "u_haze": sky.haze,
         "u_valley_haze": sky.valley_haze,
         "u_haze_height": sky.haze_height,

@@ -442,7 +442,8 @@ class Sun:
 
 @scene_type
 class Sky:
-    """The sky gradient, the ambient light and the haze."""
+    """The sky gradient, the ambient light and the haze. Its colours are the dawn sky's (a sun at
+    the horizon): a higher sun turns them to a day sky by 60 degrees (frame/sky_colours.py)."""
 
     zenith: Color = (0.16, 0.20, 0.38)
     """Display colour straight up, each channel in [0, 1]."""
