@@ -8,6 +8,7 @@ import pytest
 from renderer.frame.camera import make_camera
 from renderer.frame.lights import ClusterGrid, _expand, bin_lights, cluster_grid, reaches_everything
 from renderer.frame.lod import ENVELOPE_LODS, draw_order, envelope_lod
+from renderer.frame.exposure import exposure
 from renderer.frame.state import frame_state
 from renderer.gl.renderer import Renderer
 from tests.conftest import tiny
@@ -67,14 +68,18 @@ def test_a_frame_with_clusters_is_within_a_step_of_the_exact_sum(ctx, pass_name)
     # Lights cut short (binned in clusters) and lights that reach the whole scene (the default:
     # one shared list, skipped where the land beyond is out of every light's range): each within
     # 1 step (float sums in another order) of every light summed everywhere.
-    for reach in (["balloons.light.range=14"], []):
-        scene = tiny("balloons.count=60", "output.width=192", "output.height=108", *reach)
+    # A crowd of 60 is metered down (frame/exposure.py), which shortens the lights' reach: the
+    # default case is shown at the exposure 1 where every light reaches the whole scene.
+    crowd = ("balloons.count=60", "output.width=192", "output.height=108")
+    unmetered = f"sky.exposure={1 / exposure(tiny(*crowd))}"
+    for reach, shared_lights in (("balloons.light.range=14", 0), (unmetered, 60)):
+        scene = tiny(*crowd, reach)
         state = frame_state(scene, 2.0)
         renderer = Renderer(ctx, scene, pass_name)
         culled = renderer.render(state).copy()
         grid = cluster_grid(state.camera, scene.output.width, scene.output.height)
         shared = np.frombuffer(renderer.lights.tiles.read(), np.uint32)[2 * grid.count + 1]
-        assert shared == (0 if reach else 60)
+        assert shared == shared_lights
         exact = Renderer(ctx, scene, pass_name, cull=False).render(state)
         assert np.abs(culled.astype(int) - exact).max() <= 1
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from renderer.frame.exposure import exposure
 from renderer.frame.tonemap import faintest_visible
 from renderer.scene.model import Scene
 
@@ -23,6 +24,6 @@ def light_reach(scene: Scene, intensity: np.ndarray) -> np.ndarray:
     intensity = np.asarray(intensity, dtype=np.float64)
     if light.range is not None:
         return np.full(intensity.shape, float(light.range))
-    faintest = faintest_visible(scene.sky.exposure)
+    faintest = faintest_visible(exposure(scene))
     ratio = np.maximum(intensity * MAX_RESPONSE / faintest - 1.0, 1e-6)
     return np.asarray(light.falloff * np.sqrt(ratio))

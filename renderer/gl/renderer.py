@@ -18,6 +18,7 @@ import numpy as np
 from renderer.errors import GpuError
 from renderer.frame.bakes import terrain_light
 from renderer.frame.camera import direction_from_angles
+from renderer.frame.exposure import exposure
 from renderer.frame.lights import cluster_grid, lit_bounds, reaches_everything, table_order
 from renderer.frame.lod import draw_order, envelope_lod
 from renderer.frame.passes import PASS_LIST, PASSES, pass_index
@@ -244,7 +245,7 @@ def _scene_uniforms(s: Scene, field: HeightField, pass_index: int) -> Uniforms:
     colours = sky_colours(s)
     return {
         "u_pass": pass_index,
-        "u_exposure": sky.exposure,
+        "u_exposure": exposure(s),
         "u_sun_color": tuple(srgb_to_linear(sun.color) * sun.intensity),
         "u_sun_display": tuple(sun.color),
         "u_sun_disc_gain": sun.disc_brightness,

@@ -464,7 +464,7 @@ class Sky:
     haze_height: Annotated[float, Bounds(ge=MIN_LENGTH, le=1e4)] = 4.0
     """Height where the valley's haze has thinned to 1/e, world units."""
     exposure: Annotated[float, Bounds(gt=0, le=100)] = 1.0
-    """Multiplier before tone mapping."""
+    """Multiplier before tone mapping (a crowd's burner light meters it down: frame/exposure.py)."""
 
 
 @scene_type
