@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from renderer.frame.camera import make_camera
+from renderer.frame.exposure import exposure
 from renderer.frame.lights import ClusterGrid, _expand, bin_lights, cluster_grid, reaches_everything
 from renderer.frame.lod import ENVELOPE_LODS, draw_order, envelope_lod
-from renderer.frame.exposure import exposure
 from renderer.frame.state import frame_state
 from renderer.gl.renderer import Renderer
 from tests.conftest import tiny
