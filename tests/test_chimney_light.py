@@ -88,7 +88,7 @@ def test_the_drawn_texture_is_the_closed_form(drawn):
     y = field.sample_uv(u, v) * field.y_offset * field.size
     rows_c = np.column_stack([columns.base[:, 0], columns.base[:, 2],
                               columns.base[:, 1] + TOP * columns.height,
-                              SILHOUETTE * columns.foot])  # fmt: skip
+                              SILHOUETTE[columns.kinds] * columns.foot])  # fmt: skip
     towards = direction_from_angles(scene.sun.azimuth, scene.sun.elevation)
     sun, sky = expected(rows_c, x, z, y, towards, sun_angular_radius(scene))
     assert np.abs(texels[rows, cols, 0] - sun).max() < 2e-3  # half floats

@@ -7,9 +7,11 @@ import numpy as np
 from renderer.frame.chimneys import (
     FOOT,
     HEIGHT,
+    KINDS,
     LOWER_SLOPES,
     SLOPE,
     SPACING,
+    Chimneys,
     _slope,
     chimney_mesh,
     place_chimneys,
@@ -77,3 +79,70 @@ def test_the_default_valley_shows_its_chimneys_and_a_draft_drops_them(ctx):
     assert np.mean(np.abs(up) < 0.5) > 0.5
     beauty = Renderer(ctx, scene, "beauty").render(state)
     assert beauty[chimney, :3].mean() > 40  # lit, not black
+
+
+def test_chimneys_stand_in_clusters_of_every_shape_from_short_to_over_four_times_taller():
+    for seed in (7, 8, 21):
+        scene = tiny(f"seed={seed}")
+        field = height_field(scene.terrain, seed)
+        c = place_chimneys(field, seed)
+        assert len(c.height) >= 40
+        assert c.height.max() >= 4 * c.height.min()  # a few units to several times that
+        shares = np.bincount(c.kinds, minlength=len(KINDS)) / len(c.height)
+        assert (shares > 0.1).all(), shares  # cones, capped columns and mushrooms
+        # Clustered: their nearest neighbours are much closer than those of as many points
+        # spread evenly at random over the same ground (Clark-Evans: R = 1 random, < 1 clumped).
+        x, z = c.base[:, 0], c.base[:, 2]
+        apart = np.hypot(x[:, None] - x[None], z[:, None] - z[None])
+        np.fill_diagonal(apart, np.inf)
+        nearest = apart.min(axis=1).mean()
+        rng = np.random.default_rng(seed)
+        u = rng.uniform(-0.46, 0.46, (2, 20000)) * field.size
+        world = field.heights * field.size * field.y_offset
+        low, high = np.quantile(world, LOWER_SLOPES)
+        g, s = field.world_height(*u), _slope(field, *u)
+        fits = (g >= low) & (g <= high) & (s >= SLOPE[0]) & (s <= SLOPE[1])
+        area = fits.mean() * (0.92 * field.size) ** 2  # the ground they may stand on
+        random_nearest = 0.5 * np.sqrt(area / len(x))
+        assert nearest < 0.7 * random_nearest, (nearest, random_nearest)
+
+
+def test_each_shape_is_drawn_as_its_kind(ctx):
+    # One chimney of each kind alone, seen level from the side: the cone narrows to a point, the
+    # mushroom's cap overhangs its stem wider than the column's does (the widths of its
+    # silhouette by rows, where the normals pass differs from the valley without it).
+    import renderer.gl.drawables as drawables
+
+    field = height_field(tiny().terrain, tiny().seed)
+    y = float(field.world_height(np.array([0.0]), np.array([0.0]))[0])
+    view = ("output.width=160", "output.height=160", "balloons.count=1", "look.horizon=false",
+            f"camera.position=[0,{y + 4},-24]", f"camera.target=[0,{y + 4},0]",
+            "camera.fov=40")  # fmt: skip
+    scene, bare = tiny(*view), tiny(*view, "look.chimneys=false")
+    without = Renderer(ctx, bare, "normals").render(frame_state(bare, 0.0))[..., :3].astype(int)
+    widths = {}
+    for kind, name in enumerate(KINDS):
+        one = Chimneys(np.array([[0.0, y, 0.0]]), np.array([8.0]), np.array([1.6]),
+                       np.zeros(1), np.array([kind]))  # fmt: skip
+        original = drawables.place_chimneys
+        drawables.place_chimneys = lambda *_args, one=one: one
+        try:
+            normals = Renderer(ctx, scene, "normals").render(frame_state(scene, 0.0))[..., :3]
+        finally:
+            drawables.place_chimneys = original
+        mask = np.abs(normals.astype(int) - without).max(-1) > 2
+        rows = np.flatnonzero(mask.any(1))
+        assert rows.min() > 0 and len(rows) > 40, name  # all of it in the frame
+        widths[name] = mask.sum(1)[rows]  # from its top down
+
+    def top(w):  # the widest of its top fifth
+        return w[: len(w) // 5].max()
+
+    def low(w):  # the middle of its lower half
+        return np.median(w[len(w) // 2 :])
+
+    cone, column, mushroom = widths["cone"], widths["column"], widths["mushroom"]
+    assert cone[0] <= 4 and top(cone) < 0.5 * low(cone)  # a point over a broad foot
+    assert top(mushroom) > 1.8 * low(mushroom)  # a broad cap on a slender stem
+    assert top(mushroom) / low(mushroom) > top(column) / low(column)
+    assert top(column) > 1.3 * column[len(column) // 5 : len(column) // 2].min()  # cap over neck

@@ -27,7 +27,9 @@ _SOURCES = ("chimney_light.vert", "chimney_light.frag", "heightmap.glsl", "commo
 SIDE = 1024  # texels a side: 0.17 units on the default valley
 LEVELS = SIDE.bit_length()  # its mip levels, 1024² to 1²
 SIDES = [SIDE >> k for k in range(LEVELS)]
-SILHOUETTE = 0.75  # the column's mean radius over its height, of the foot's (chimneys.COLUMN, CAP)
+# Each kind's mean radius over its height, of the foot's (chimneys.KINDS: the cone's taper, the
+# column's COLUMN and CAP, the mushroom's slender stem and broad cap; glsl/chimney.vert).
+SILHOUETTE = np.array([0.9, 0.75, 0.55])
 TOP = 1.0  # its top, of its height: the cap's rim is at 0.9, its dome at 1.13
 SKY_CUT = 1e-3  # a chimney's reach ends where it hides less of the sky than this
 BLOCK = 8  # texels a side of the blocks `reach` finds the lowest ground in
@@ -94,7 +96,7 @@ class ChimneyLight:
                 chimneys.base[:, 0],
                 chimneys.base[:, 2],
                 chimneys.base[:, 1] + TOP * chimneys.height,
-                SILHOUETTE * chimneys.foot,
+                SILHOUETTE[chimneys.kinds] * chimneys.foot,
             ]
         ).astype(np.float32)
 

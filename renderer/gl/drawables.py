@@ -220,7 +220,8 @@ class Chimneys:
         self.placed, self.count = c, len(c.height)
         rows = np.zeros(row_bytes(CHIMNEY), np.uint8)  # a buffer is never empty
         if self.count:
-            base, shape = np.column_stack([c.base, c.height]), np.column_stack([c.foot, c.yaw])
+            base = np.column_stack([c.base, c.height])
+            shape = np.column_stack([c.foot, c.yaw, c.kinds])
             rows = pack(CHIMNEY, in_base=base, in_shape=shape)
         instances = ctx.buffer(rows.tobytes())
         self.vao = mesh_array(ctx, self.program, chimney_mesh(), instances, True, CHIMNEY)

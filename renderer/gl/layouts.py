@@ -24,7 +24,7 @@ INSTANCE: Layout = ("in_placement:4", "in_look:3")
 # Per burner flame: its foot (xyz) and height (w); its width, how far into its burst.
 FLAME: Layout = ("in_flame:4", "in_shape:2")
 # Per fairy chimney: its foot's centre (xyz) and height (w); the foot's radius, yaw (radians).
-CHIMNEY: Layout = ("in_base:4", "in_shape:2")
+CHIMNEY: Layout = ("in_base:4", "in_shape:3")
 # Per point light: position (xyz), 1 / range² (w); linear colour times intensity (rgb),
 # 1 / falloff² (w). std430 with vec4 members: no padding between rows.
 POINT_LIGHT: Layout = ("position_inv_range2:4", "color_inv_falloff2:4")
