@@ -68,41 +68,73 @@ def heightmap(size: int = 256) -> np.ndarray:
 # --- terrain textures ----------------------------------------------------------------------------
 
 
-def fields(size: int = 512) -> np.ndarray:
-    """Valley floor: a patchwork of fields, orchards and vineyards (tiles seamlessly)."""
+def _hash(*keys: np.ndarray) -> np.ndarray:
+    """A float in [0, 1) per element from integer keys (a fixed integer hash, no generator)."""
+    h = np.uint64(0x9E3779B97F4A7C15)
+    for k in keys:
+        h = (h ^ np.asarray(k).astype(np.uint64)) * np.uint64(0xBF58476D1CE4E5B9)
+        h ^= h >> np.uint64(31)
+    return (h >> np.uint64(11)).astype(np.float64) / float(1 << 53)
+
+
+def fields(size: int = 1024) -> np.ndarray:
+    """Valley floor: small irregular plots in strips, as the valleys' smallholdings lie: ploughed
+    and stubble fields, green crops, apricot orchards (rows of dark trees), vineyards (rows of
+    vines), pale dusty tracks between blocks of plots. Tiles seamlessly (wrapped distances and
+    periodic noise), muted so that it reads as land, not as a pattern."""
     g = rng(10)
     y, x = (np.mgrid[0:size, 0:size] + 0.5) / size
-    sites = g.uniform(0, 1, (34, 2))
-    palette = np.array(
-        [
-            (0.42, 0.47, 0.20),
-            (0.55, 0.52, 0.25),
-            (0.66, 0.55, 0.30),
-            (0.35, 0.42, 0.18),
-            (0.60, 0.46, 0.28),
-            (0.48, 0.50, 0.26),
-            (0.72, 0.62, 0.38),
-        ]
-    )
+    wobble = 0.012
+    x = x + wobble * fbm(size, 6, 3, g, periodic=True)
+    y = y + wobble * fbm(size, 6, 3, g, periodic=True)
+    # Blocks of plots between tracks: a wrapped Voronoi of a few sites, each its own direction.
+    sites = g.uniform(0, 1, (9, 2))
     best = np.full((size, size), np.inf)
     second = np.full((size, size), np.inf)
     owner = np.zeros((size, size), int)
+    rel = np.zeros((size, size, 2))
     for i, (sx, sy) in enumerate(sites):
-        dx = np.abs(x - sx)
-        dy = np.abs(y - sy)
-        d = np.hypot(np.minimum(dx, 1 - dx), np.minimum(dy, 1 - dy))  # wrapped: tiles
+        dx = (x - sx + 0.5) % 1.0 - 0.5
+        dy = (y - sy + 0.5) % 1.0 - 0.5
+        d = np.hypot(dx, dy)
         closer = d < best
         second = np.where(closer, best, np.minimum(second, d))
         owner = np.where(closer, i, owner)
+        rel = np.where(closer[..., None], np.stack([dx, dy], -1), rel)
         best = np.minimum(best, d)
-    colour = palette[g.integers(0, len(palette), len(sites))][owner]
-    angle = g.uniform(0, np.pi, len(sites))[owner]
-    freq = g.choice([24, 32, 48], len(sites))[owner]
-    furrows = 0.5 + 0.5 * np.sin(2 * np.pi * freq * (x * np.cos(angle) + y * np.sin(angle)))
-    detail = fbm(size, 16, 4, g, periodic=True)
-    colour = colour * (0.88 + 0.12 * furrows[..., None]) * (1 + 0.10 * detail[..., None])
-    hedge = smoothstep(0.0, 0.012, second - best)  # dark hedgerows between parcels
-    return colour * (0.55 + 0.45 * hedge[..., None])
+    angle = (g.uniform(-0.5, 0.5, len(sites)) + g.integers(0, 2, len(sites)) * np.pi / 2)[owner]
+    u = rel[..., 0] * np.cos(angle) + rel[..., 1] * np.sin(angle)
+    v = -rel[..., 0] * np.sin(angle) + rel[..., 1] * np.cos(angle)
+    width = 0.018 + 0.02 * _hash(owner, 1)  # a block's strips
+    strip = np.floor(u / width).astype(np.int64)
+    length = 0.03 + 0.07 * _hash(owner, strip, 2)  # each strip its own plots' length
+    along = v + _hash(owner, strip, 3)
+    plot = np.floor(along / length).astype(np.int64)
+    kind = _hash(owner, strip, plot, 4)
+    shade = _hash(owner, strip, plot, 5)[..., None]
+    earth = mix((0.66, 0.55, 0.40), (0.74, 0.62, 0.46), shade[..., 0])  # ploughed, dry
+    stubble = mix((0.76, 0.68, 0.48), (0.82, 0.74, 0.54), shade[..., 0])
+    crop = mix((0.50, 0.52, 0.30), (0.58, 0.58, 0.34), shade[..., 0])  # green, dusty
+    su, sv = (u / width) % 1.0, (along / length) % 1.0  # within the plot
+    furrows = 0.5 + 0.5 * np.sin(2 * np.pi * u * 260)
+    rows_ = np.abs(((u * 140) % 1.0) - 0.5)  # orchard and vine rows
+    trees = np.hypot(rows_, np.abs(((v * 140) % 1.0) - 0.5)) < 0.26
+    vines = rows_ < 0.16
+    colour = np.where((kind < 0.3)[..., None], earth * (0.93 + 0.07 * furrows[..., None]), stubble)
+    colour = np.where(((kind >= 0.55) & (kind < 0.7))[..., None], crop, colour)
+    orchard = (kind >= 0.7) & (kind < 0.85)
+    orchard_colour = mix((0.64, 0.58, 0.42), (0.30, 0.36, 0.20), trees)
+    colour = np.where(orchard[..., None], orchard_colour, colour)
+    vineyard = kind >= 0.85
+    vineyard_colour = mix((0.70, 0.62, 0.46), (0.40, 0.44, 0.24), vines)
+    colour = np.where(vineyard[..., None], vineyard_colour, colour)
+    # Plot edges: a faint balk; tracks: pale dust along the blocks' edges.
+    edge = np.minimum(np.minimum(su, 1 - su) * width, np.minimum(sv, 1 - sv) * length)
+    colour = colour * (0.9 + 0.1 * smoothstep(0.0, 0.0025, edge)[..., None])
+    track = 1.0 - smoothstep(0.002, 0.005, second - best)
+    colour = mix(colour, (0.80, 0.72, 0.60), track)
+    grain = fbm(size, 64, 3, g, periodic=True)
+    return colour * (1 + 0.06 * grain[..., None])
 
 
 def tuff(size: int = 512) -> np.ndarray:

@@ -15,20 +15,51 @@ float blend_factor(float height) {
     return clamp((height - u_low_limit) / (u_high_limit - u_low_limit), 0.0, 1.0);
 }
 
+// The fields seen through a second, turned and rescaled copy where broad noise says: two tilings
+// at incommensurate scales and angles, switched between (not blended: two plots half over each
+// other would read as a double exposure), so no repeat of the texture lines up at any distance.
+vec3 fields(vec2 uv, float pick) {
+    vec3 first = texture(u_texture_low, uv).rgb;
+#ifdef DETAIL
+    vec2 turned = mat2(0.8, -0.6, 0.6, 0.8) * uv * 0.73 + vec2(0.37, 0.61);
+    vec3 second = texture(u_texture_low, turned).rgb;
+    return mix(first, second, smoothstep(0.47, 0.53, pick));
+#else
+    return first;
+#endif
+}
+
+// The tuff's soft strata: the rock texture's own colours read along one of its columns by world
+// height (level across the land, as the ash beds were laid), blurred (a coarse mip level) and
+// wavering with broad noise, against its mean: a ratio about 1 that bands the rock, exactly 1 for
+// a plain texture.
+vec3 strata(float y, float waver) {
+    vec3 band = textureLod(u_texture_high, vec2(0.31, y * 0.045 + 0.08 * waver), 3.0).rgb;
+    return clamp(band / max(u_rock_mean, vec3(1e-3)), 0.7, 1.3);
+}
+
 void main() {
     float f = blend_factor(v_height);
     vec3 N = normalize(v_normal);
     if (drew_debug_view(N, f)) return;
     vec2 uv = v_uv * u_texture_repeat;
-    vec3 low = texture(u_texture_low, uv).rgb;
-    vec3 high = texture(u_texture_high, uv).rgb;
-    vec3 albedo_display = mix(low, high, f);
 #ifdef DETAIL  // look.detail
-    // Rock wherever the land is too steep for fields, at any height.
-    albedo_display = mix(albedo_display, high, smoothstep(0.85, 0.6, N.y) * (1.0 - f));
+    vec3 broad = texture(u_texture_high, v_uv * 1.7).rgb;  // a few fields wide
+    float noise = dot(texture(u_texture_high, v_uv * 0.9 + 0.21).rgb, vec3(1.0))
+                / dot(u_rock_mean, vec3(1.0));  // about 1, varying over tens of units
+    vec3 low = fields(uv, fract(noise * 3.7));
+#else
+    vec3 low = texture(u_texture_low, uv).rgb;
+#endif
+    vec3 high = texture(u_texture_high, uv).rgb;
+    vec3 albedo_display = mix(low, high, f);  // the assignment's blend: the base
+#ifdef DETAIL
+    // Tuff wherever the land is too steep for fields, at any height; strata on slopes and rock.
+    float steep = smoothstep(0.85, 0.6, N.y);
+    albedo_display = mix(albedo_display, high, steep * (1.0 - f));
+    albedo_display *= mix(vec3(1.0), strata(v_world.y, noise - 1.0), max(f, steep));
     // Patches a few fields wide, lighter and darker as the rock texture is at that scale against
     // its mean: the fields' tiling no longer repeats unchanged. A plain texture gives exactly 1.
-    vec3 broad = texture(u_texture_high, v_uv * 1.7).rgb;
     albedo_display *= clamp(dot(broad, vec3(1.0)) / dot(u_rock_mean, vec3(1.0)), 0.75, 1.25);
 #endif
     finish_surface(SURFACE_TERRAIN, v_world, N, albedo_display, 0.0, 0);

@@ -10,6 +10,7 @@ import pytest
 from PIL import Image
 
 from renderer.frame import geometry
+from renderer.frame.exposure import exposure
 from renderer.frame.passes import PASSES
 from renderer.frame.state import frame_state
 from renderer.frame.terrain_data import grid_quads, height_field
@@ -311,9 +312,12 @@ balloons:
     assert near[0] > near[1] * 2 and near[0] > near[2] * 2  # the light's red-orange colour
     assert near[0] > mid[0] > far[0]
     assert far.max() <= 2  # beyond its range: nothing
-    more = tiny(
-        "output.width=128", "output.height=128", "balloons.count=2", text=text, base_dir=tmp_path
-    )
+    size = ("output.width=128", "output.height=128", "balloons.count=2")
+    more = tiny(*size, text=text, base_dir=tmp_path)
+    # At the same exposure: a second light meters the frame down (frame/exposure.py).
+    same = f"sky.exposure={exposure(scene) / exposure(more)}"
+    more = tiny(*size, same, text=text, base_dir=tmp_path)
+    assert exposure(more) == pytest.approx(exposure(scene))
     assert render(ctx, more, "points-only", t=0.0)[..., :3].sum() > pixels.sum() * 1.2
 
 
