@@ -16,16 +16,17 @@ float blend_factor(float height) {
 }
 
 // The fields seen through a second, turned and rescaled copy where broad noise says: two tilings
-// at incommensurate scales and angles, switched between (not blended: two plots half over each
-// other would read as a double exposure), so no repeat of the texture lines up at any distance.
+// at incommensurate scales and angles, switched between along the noise's wavering edge (not
+// blended: two plots half over each other would read as a double exposure), so no repeat of the
+// texture lines up at any distance. One fetch, its gradients the chosen copy's.
 vec3 fields(vec2 uv, float pick) {
-    vec3 first = texture(u_texture_low, uv).rgb;
 #ifdef DETAIL
-    vec2 turned = mat2(0.8, -0.6, 0.6, 0.8) * uv * 0.73 + vec2(0.37, 0.61);
-    vec3 second = texture(u_texture_low, turned).rgb;
-    return mix(first, second, smoothstep(0.47, 0.53, pick));
+    bool turned = pick > 0.5;
+    mat2 turn = turned ? 0.73 * mat2(0.8, -0.6, 0.6, 0.8) : mat2(1.0);
+    vec2 at = turn * uv + (turned ? vec2(0.37, 0.61) : vec2(0.0));
+    return textureGrad(u_texture_low, at, turn * dFdx(uv), turn * dFdy(uv)).rgb;
 #else
-    return first;
+    return texture(u_texture_low, uv).rgb;
 #endif
 }
 
@@ -45,8 +46,7 @@ void main() {
     vec2 uv = v_uv * u_texture_repeat;
 #ifdef DETAIL  // look.detail
     vec3 broad = texture(u_texture_high, v_uv * 1.7).rgb;  // a few fields wide
-    float noise = dot(texture(u_texture_high, v_uv * 0.9 + 0.21).rgb, vec3(1.0))
-                / dot(u_rock_mean, vec3(1.0));  // about 1, varying over tens of units
+    float noise = dot(broad, vec3(1.0)) / dot(u_rock_mean, vec3(1.0));  // about 1
     vec3 low = fields(uv, fract(noise * 3.7));
 #else
     vec3 low = texture(u_texture_low, uv).rgb;
@@ -60,7 +60,7 @@ void main() {
     albedo_display *= mix(vec3(1.0), strata(v_world.y, noise - 1.0), max(f, steep));
     // Patches a few fields wide, lighter and darker as the rock texture is at that scale against
     // its mean: the fields' tiling no longer repeats unchanged. A plain texture gives exactly 1.
-    albedo_display *= clamp(dot(broad, vec3(1.0)) / dot(u_rock_mean, vec3(1.0)), 0.75, 1.25);
+    albedo_display *= clamp(noise, 0.75, 1.25);
 #endif
     finish_surface(SURFACE_TERRAIN, v_world, N, albedo_display, 0.0, 0);
 }
