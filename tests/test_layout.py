@@ -1,5 +1,5 @@
 """The package layout is the architecture: each room of renderer/ imports only the rooms above it
-in this list (the README's Layout section), so scene state, the frame's maths, GPU code, output
+in this list (docs/layout.md), so scene state, the frame's maths, GPU code, output
 encoding and batch work stay in separate rooms."""
 
 import ast
@@ -7,7 +7,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1] / "renderer"
 ROOMS = ["scene", "frame", "gl", "output", "pipeline", "batch"]
-SHARED = {"errors", "notices", "resources", "__version__"}  # used by every room, import no room
+# Used by every room, importing no room:
+SHARED = {"errors", "interrupts", "notices", "resources", "__version__"}
 
 
 def room_of(module: str) -> str | None:
