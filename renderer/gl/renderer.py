@@ -165,6 +165,10 @@ class Renderer:
         if self.shadows:
             set_uniforms(self.programs, self.shadow_map.draw(frame, self.balloons, _FLIP_Y))
         self.canvas.begin()
+        # A sampler object bound to a unit overrides the filtering of whatever texture is there,
+        # and stays bound: the shadow map's raw sampler, left by another renderer on this
+        # context at a unit that is a mipmapped texture's here, would read that one unfiltered.
+        self.ctx.clear_samplers()
         for name, texture in self.textures.items():
             texture.use(location=self.units[name])
         self.shadow_map.bind(*(self.units[name] for name in SHADOW_SAMPLERS))
