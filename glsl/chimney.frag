@@ -1,11 +1,14 @@
-// Fairy chimneys shaded as the land is (the sun past the ridges and the balloons, the sky's
-// hemisphere, every burner light, the haze): tuff columns, each its own shade, under darker caps.
+// Fairy chimneys shaded as the land is (the sun past the ridges, the balloons and the other
+// chimneys, the sky's
+// hemisphere, every burner light, the haze): tuff columns, each its own shade, under darker
+// caps.
 #include "surface_output.glsl"
 uniform sampler2D u_texture_high;  // the terrain's rock
 in vec3 v_world;
 in vec3 v_normal;
 in float v_cap;
 flat in float v_tuff;
+flat in int v_chimney;
 
 void main() {
     vec3 N = normalize(v_normal);
@@ -16,5 +19,5 @@ void main() {
     // Tuff from cream to rose and ochre, one shade a chimney; the caps darker, harder rock.
     vec3 tuff = mix(vec3(1.0, 0.93, 0.86), vec3(0.9, 0.72, 0.6), v_tuff);
     vec3 albedo_display = rock * mix(tuff, vec3(0.45, 0.4, 0.37), v_cap);
-    finish_surface(SURFACE_CHIMNEY, v_world, N, albedo_display, 0.0, 0);
+    finish_surface(SURFACE_CHIMNEY, v_world, N, albedo_display, 0.0, v_chimney);
 }

@@ -12,6 +12,7 @@ out vec3 v_world;
 out vec3 v_normal;
 out float v_cap;
 flat out float v_tuff;  // 0..1: which of the tuff's shades this chimney is, from its yaw
+flat out int v_chimney;  // which chimney: its casters' list (chimney_shadows.glsl)
 const float FOOT_Y = -0.25, TOP_Y = 1.13;  // the mesh's sunk foot and its dome's top
 const float CONE_FOOT = 1.8;               // a cone's radius at the sunk foot: broad, as tuff cones are
 
@@ -39,6 +40,7 @@ void main() {
     v_world = in_base.xyz + yaw * (p * scale);
     v_normal = yaw * (n / scale);  // a scale's inverse transpose
     v_cap = cap;
+    v_chimney = gl_InstanceID;
     v_tuff = fract(in_shape.y * 7.31);  // the yaw is uniform over the circle (chimneys.py)
     gl_Position = u_view_projection * vec4(v_world, 1.0);
 }

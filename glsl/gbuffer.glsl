@@ -13,10 +13,11 @@
 layout(location = 0) out vec4 g_position;  // xyz world, w the SURFACE_* kind
 layout(location = 1) out vec4 g_normal;    // xyz the unit normal shaded with, w the burner glow
 layout(location = 2) out vec4 g_albedo;    // rgb linear albedo, w the balloon's light index
+                                           // (the chimney's index on a chimney)
 
-void write_surface(int kind, vec3 P, vec3 N, vec3 albedo, float mouth, int balloon) {
+void write_surface(int kind, vec3 P, vec3 N, vec3 albedo, float mouth, int index) {
     g_position = vec4(P, float(kind));
     g_normal = vec4(N, mouth);
-    g_albedo = vec4(albedo, float(balloon));
+    g_albedo = vec4(albedo, float(index));
 }
 #endif

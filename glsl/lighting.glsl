@@ -70,13 +70,14 @@ vec3 point_lights(vec3 P, vec3 N, vec3 V, Material m) {
     return m.albedo * diffuse + m.specular * specular;
 }
 
-// The whole lighting of a surface point, as the current pass wants it (linear HDR).
-vec3 shade(vec3 P, vec3 N, Material m) {
+// The whole lighting of a surface point, as the current pass wants it (linear HDR); `chimney`:
+// which chimney P is on, for the other chimneys' shadows (unread on other surfaces).
+vec3 shade(vec3 P, vec3 N, Material m, int chimney) {
     vec3 V = normalize(u_camera_position - P);
     vec3 color = vec3(0.0);
     if (u_pass == PASS_BEAUTY) color += sky_light(P, N) * m.albedo;
     if (u_pass == PASS_BEAUTY || u_pass == PASS_SUN_ONLY)
-        color += sun_visibility(P, N) * phong(N, V, u_sun_direction, u_sun_color, m);
+        color += sun_visibility(P, N, chimney) * phong(N, V, u_sun_direction, u_sun_color, m);
     if (u_pass == PASS_BEAUTY || u_pass == PASS_POINTS_ONLY) color += point_lights(P, N, V, m);
     return color;
 }

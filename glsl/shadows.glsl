@@ -11,6 +11,9 @@ uniform float u_shadow_texel;          // a texel of the map, world units
 uniform float u_shadow_depth;          // world units from depth 0 to depth 1
 uniform float u_sun_spread;            // tan of the sun's angular radius
 #include "terrain_light.glsl"
+#if defined(CHIMNEY_SURFACE) && defined(CHIMNEY_LIGHT)
+#include "chimney_shadows.glsl"
+#endif
 
 #define SHADOW_TAPS 12
 // MAX_PENUMBRA (texels, shared with renderer/frame/sun_view.py): the widest filter, for a caster
@@ -57,8 +60,9 @@ float balloon_shadow(vec3 P, vec3 N) {
     return taps == 0 ? 1.0 : lit / float(SHADOW_TAPS);
 }
 
-// How much of the sun reaches P: the ridges' shadow times the balloons'.
-float sun_visibility(vec3 P, vec3 N) {
+// How much of the sun reaches P: the ridges' shadow times the balloons', and on a chimney (its
+// index `chimney`) the other chimneys'.
+float sun_visibility(vec3 P, vec3 N, int chimney) {
     float v = 1.0;
 #ifdef BALLOON_SHADOWS  // look.balloon_shadows, in the passes that show the sun
     v = balloon_shadow(P, N);
@@ -67,6 +71,9 @@ float sun_visibility(vec3 P, vec3 N) {
     v *= baked_terrain_light(P, N).x;
 #else
     v *= ridges_shadow(P);  // balloons low in the valley lose the sun behind the ridges
+#endif
+#if defined(CHIMNEY_SURFACE) && defined(CHIMNEY_LIGHT)
+    v *= other_chimneys_sun(P, chimney);
 #endif
     return v;
 }

@@ -17,12 +17,13 @@ bool drew_debug_view(vec3 N, float height) {
 }
 
 // A surface of `kind` (SURFACE_*) at P: its albedo as the textures give it (display values),
-// `mouth` and `balloon` for the balloons' own burner (0 elsewhere).
-void finish_surface(int kind, vec3 P, vec3 N, vec3 albedo_display, float mouth, int balloon) {
+// `mouth` for the balloons' own burner (0 elsewhere), `index` the balloon's light or the
+// chimney's index (0 on the ground).
+void finish_surface(int kind, vec3 P, vec3 N, vec3 albedo_display, float mouth, int index) {
 #ifdef DEFERRED
-    write_surface(kind, P, N, srgb_to_linear(albedo_display), mouth, balloon);
+    write_surface(kind, P, N, srgb_to_linear(albedo_display), mouth, index);
 #else
     if (u_pass == PASS_ALBEDO) { f_color = vec4(albedo_display, 1.0); return; }
-    f_color = lit_surface(kind, P, N, srgb_to_linear(albedo_display), mouth, balloon);
+    f_color = lit_surface(kind, P, N, srgb_to_linear(albedo_display), mouth, index);
 #endif
 }

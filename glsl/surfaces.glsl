@@ -8,13 +8,14 @@
 #include "gbuffer.glsl"
 
 // The land (the terrain, the land beyond it, the chimneys): dull, dithered in the picture.
-vec4 lit_land(vec3 P, vec3 N, vec3 albedo) {
+// `chimney`: which chimney P is on (a chimney's fragment).
+vec4 lit_land(vec3 P, vec3 N, vec3 albedo, int chimney) {
 #ifdef CHIMNEY_SURFACE
     Material m = Material(albedo, SURFACE_CHIMNEY_SPECULAR, SURFACE_CHIMNEY_SHININESS);
 #else
     Material m = Material(albedo, SURFACE_TERRAIN_SPECULAR, SURFACE_TERRAIN_SHININESS);
 #endif
-    vec3 color = shade(P, N, m);
+    vec3 color = shade(P, N, m, chimney);
     if (u_pass == PASS_BEAUTY) return dithered(display(apply_haze(color, P)));
     return display(color);
 }
@@ -31,7 +32,7 @@ vec4 lit_balloon(vec3 P, vec3 N, vec3 albedo, float mouth, int balloon) {
 #else
     Material m = Material(albedo, SURFACE_BASKET_SPECULAR, SURFACE_BASKET_SHININESS);
 #endif
-    vec3 color = shade(P, N, m);
+    vec3 color = shade(P, N, m, 0);
 #ifdef ENVELOPE
     // The burner's light through the fabric: strongest near the mouth, in the fabric's colour.
     if (u_pass == PASS_BEAUTY || u_pass == PASS_POINTS_ONLY)
@@ -41,8 +42,9 @@ vec4 lit_balloon(vec3 P, vec3 N, vec3 albedo, float mouth, int balloon) {
     return display(color);
 }
 
-// Any kind of surface (SURFACE_*): the land's shading or the balloons'.
-vec4 lit_surface(int kind, vec3 P, vec3 N, vec3 albedo, float mouth, int balloon) {
-    if (kind == SURFACE_TERRAIN || kind == SURFACE_CHIMNEY) return lit_land(P, N, albedo);
-    return lit_balloon(P, N, albedo, mouth, balloon);
+// Any kind of surface (SURFACE_*): the land's shading or the balloons'. `index`: the balloon's
+// light on a balloon, the chimney's index on a chimney.
+vec4 lit_surface(int kind, vec3 P, vec3 N, vec3 albedo, float mouth, int index) {
+    if (kind == SURFACE_TERRAIN || kind == SURFACE_CHIMNEY) return lit_land(P, N, albedo, index);
+    return lit_balloon(P, N, albedo, mouth, index);
 }

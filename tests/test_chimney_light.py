@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from renderer.frame.camera import direction_from_angles
+from renderer.frame.chimney_casters import SILHOUETTE, TOP
 from renderer.frame.chimneys import Chimneys
 from renderer.frame.sun import sun_angular_radius
 from renderer.frame.terrain_data import HeightField
-from renderer.gl.chimney_light import SIDE, SILHOUETTE, TOP, ChimneyLight
+from renderer.gl.chimney_light import SIDE, ChimneyLight
 from renderer.gl.renderer import _scene_uniforms
 from renderer.gl.textures import TextureUnits, height_texture
 from tests.conftest import tiny
@@ -134,3 +135,88 @@ def test_the_land_behind_the_chimneys_loses_the_sun(ctx):
     change = (lit - without).sum(axis=2)[land]
     assert (change > 3).mean() < 0.001  # nothing brighter
     assert (change < -6).mean() > 0.01  # their shadows
+
+
+@pytest.mark.parametrize("deferred", [True, False])
+def test_a_chimney_in_anothers_shadow_loses_the_sun(ctx, tmp_path, monkeypatch, deferred):
+    # Flat ground, a low sun from +x: chimney B stands 5 units behind a taller one (A), C is B's
+    # twin 12 units aside, out of A's shadow. Seen from the side, sun-only: B's face towards the
+    # sun is in A's shadow, C's is lit, at the same distance from the camera.
+    from PIL import Image
+
+    from renderer.frame.state import frame_state
+    from renderer.gl import drawables
+    from renderer.gl.renderer import Renderer
+
+    Image.fromarray(np.full((64, 64), 40, np.uint8)).save(tmp_path / "flat.png")
+    w, h = 320, 180
+    flat = [
+        f"terrain.heightmap={tmp_path / 'flat.png'}",
+        "terrain.noise.amplitude=0",
+        f"output.width={w}",
+        f"output.height={h}",
+        "sun.elevation=6",
+        "sun.azimuth=90",
+        "balloons.count=1",
+        "balloons.height=[60,61]",
+        "look.balloon_shadows=false",
+    ]
+    t = tiny(*flat).terrain
+    ground = 40 / 255 * t.y_offset * t.size
+    x = np.array([0.0, -5.0, -5.0])  # A, B, C
+    z = np.array([0.0, 0.0, 12.0])
+    placed = Chimneys(
+        np.column_stack([x, np.full(3, ground - 0.5), z]),
+        np.array([7.0, 4.0, 4.0]),
+        np.array([1.0, 0.8, 0.8]),
+        np.zeros(3),
+        np.ones(3, int),  # capped columns
+    )
+    monkeypatch.setattr(drawables, "place_chimneys", lambda field, seed: placed)
+    # From the sun's side and across, past A: B's and C's sunward faces in view.
+    camera = [f"camera.position=[12,{ground + 3},26]", f"camera.target=[-5,{ground + 2},6]",
+              "camera.fov=35"]  # fmt: skip
+    scene = tiny(*flat, *camera)
+    state = frame_state(scene, 2.0)
+    gbuffer = Renderer(ctx, scene, "sun-only")
+    gbuffer.render(state)
+    g = [np.frombuffer(t.read(), "f4").reshape(h, w, 4) for t in gbuffer.canvas.gbuffer.textures]
+    lit = Renderer(ctx, scene, "sun-only", deferred=deferred).render(state)
+    lit = lit[..., :3].astype(float).mean(axis=2)
+    on_chimney = g[0][..., 3] == 2
+    nearest = np.argmin(np.hypot(g[0][..., :1] - x, g[0][..., 2:3] - z), axis=-1)
+    facing = g[1][..., 0] > 0.5  # towards the sun (+x)
+    b = lit[on_chimney & facing & (nearest == 1)]
+    c = lit[on_chimney & facing & (nearest == 2)]
+    assert len(b) > 30 and len(c) > 30  # both in view, their sunward faces seen
+    assert c.mean() > 60  # C is in the sun
+    assert b.mean() < 0.3 * c.mean()  # B, in A's shadow, is not
+
+
+@pytest.mark.parametrize(
+    "elevation, azimuth", [(2.0, 0.0), (6.0, 90.0), (25.0, 200.0), (60.0, 300.0)]
+)
+def test_each_chimneys_casters_are_all_that_hide_the_sun_from_it_and_few(elevation, azimuth):
+    # Points all over each chimney (within its widest radius, from its sunk foot to its top):
+    # every other chimney that hides any of the disc from one of them is in its list.
+    from renderer.frame.chimney_casters import WIDEST, casters, columns
+    from renderer.frame.chimneys import place_chimneys
+    from renderer.frame.terrain_data import height_field
+
+    scene = tiny(f"sun.elevation={elevation}", f"sun.azimuth={azimuth}")
+    placed = place_chimneys(height_field(scene.terrain, scene.seed), scene.seed)
+    towards = direction_from_angles(azimuth, elevation)
+    radius = sun_angular_radius(scene)
+    found, cols = casters(placed, towards, radius), columns(placed)
+    n, rng = len(cols), np.random.default_rng(5)
+    for i in range(n):
+        angle, out = rng.uniform(0, 2 * np.pi, 300), WIDEST[placed.kinds[i]] * placed.foot[i]
+        x = cols[i, 0] + out * np.sqrt(rng.uniform(0, 1, 300)) * np.cos(angle)
+        z = cols[i, 1] + out * np.sqrt(rng.uniform(0, 1, 300)) * np.sin(angle)
+        y = rng.uniform(placed.base[i, 1], cols[i, 2] + 0.13 * placed.height[i], 300)
+        first, count = found.spans[i].astype(int)
+        listed = {tuple(row) for row in found.rows[first : first + count]}
+        for j in set(range(n)) - {i}:
+            hides = 1 - expected(cols[j : j + 1], x, z, y, towards, radius)[0]
+            assert hides.max() < 1e-4 or tuple(cols[j]) in listed, (i, j, hides.max())
+    assert len(found.rows) < 0.1 * n * (n - 1)  # a short list each, not every other chimney

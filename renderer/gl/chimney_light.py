@@ -1,6 +1,8 @@
 """What the fairy chimneys take from the light of the ground around them: their shadows and the
 sky they hide, drawn once per scene into a texture over the terrain (glsl/chimney_light.frag says
-how) and read by the terrain's fragments with the ridges' bake (glsl/terrain_light.glsl).
+how) and read by the terrain's fragments with the ridges' bake (glsl/terrain_light.glsl); and
+what they take of the sun from each other: each chimney's casters (frame/chimney_casters.py) in
+a small texture its fragments read (glsl/chimney_shadows.glsl).
 
 Drawn on the GPU at a few times the height map's resolution: a chimney's shadow is a streak one
 to three units wide and, at a low sun, a hundred long, which the map's 0.66-unit texels would
@@ -16,21 +18,24 @@ import moderngl
 import numpy as np
 
 from renderer.frame.bakes import cached
+from renderer.frame.chimney_casters import casters, columns
 from renderer.frame.chimneys import Chimneys
 from renderer.frame.terrain_data import HeightField
 from renderer.gl.shaders import Uniforms, build_program, set_uniforms
-from renderer.gl.textures import upload_levels
+from renderer.gl.textures import data_texture, upload_levels
 from renderer.resources import GLSL_DIR
 
-_SOURCES = ("chimney_light.vert", "chimney_light.frag", "heightmap.glsl", "common.glsl")
+_SOURCES = (
+    "chimney_light.vert",
+    "chimney_light.frag",
+    "column_shadow.glsl",
+    "heightmap.glsl",
+    "common.glsl",
+)
 
 SIDE = 1024  # texels a side: 0.17 units on the default valley
 LEVELS = SIDE.bit_length()  # its mip levels, 1024² to 1²
 SIDES = [SIDE >> k for k in range(LEVELS)]
-# Each kind's mean radius over its height, of the foot's (chimneys.KINDS: the cone's taper, the
-# column's COLUMN and CAP, the mushroom's slender stem and broad cap; glsl/chimney.vert).
-SILHOUETTE = np.array([0.9, 0.75, 0.55])
-TOP = 1.0  # its top, of its height: the cap's rim is at 0.9, its dome at 1.13
 SKY_CUT = 1e-3  # a chimney's reach ends where it hides less of the sky than this
 BLOCK = 8  # texels a side of the blocks `reach` finds the lowest ground in
 # What drawing it reads of the renderer's scene uniforms: the terrain's placement and height map.
@@ -91,14 +96,7 @@ class ChimneyLight:
         them, the terrain's placement (TERRAIN_UNIFORMS) as the renderer gives its programs."""
         self.texture = ctx.texture((SIDE, SIDE), 2, dtype="f2")  # r the sun, g the sky
         self.texture.repeat_x = self.texture.repeat_y = False
-        rows = np.column_stack(
-            [
-                chimneys.base[:, 0],
-                chimneys.base[:, 2],
-                chimneys.base[:, 1] + TOP * chimneys.height,
-                SILHOUETTE[chimneys.kinds] * chimneys.foot,
-            ]
-        ).astype(np.float32)
+        rows = columns(chimneys)
 
         uniforms = {name: scene_uniforms[name] for name in TERRAIN_UNIFORMS} | {
             "u_chimney_count": len(rows),
@@ -149,3 +147,16 @@ class ChimneyLight:
             [level.reshape(n, n, 2) for level, n in zip(levels[1:], SIDES[1:], strict=True)],
         )
         self.texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+
+
+def casters_texture(
+    ctx: moderngl.Context, chimneys: Chimneys, towards_sun: np.ndarray, radius: float
+) -> moderngl.Texture:
+    """Each chimney's casters (frame/chimney_casters.py) as glsl/chimney_shadows.glsl fetches
+    them: row 0, per chimney, its list's first row and length; row 1, the lists' columns."""
+    found = casters(chimneys, towards_sun, radius)
+    width = max(len(found.spans), len(found.rows), 1)
+    texels = np.zeros((2, width, 4), np.float32)
+    texels[0, : len(found.spans), :2] = found.spans
+    texels[1, : len(found.rows)] = found.rows
+    return data_texture(ctx, texels)

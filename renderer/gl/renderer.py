@@ -29,7 +29,7 @@ from renderer.frame.sun_view import terrain_corners
 from renderer.frame.terrain_data import HeightField, height_field
 from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.canvas import Canvas
-from renderer.gl.chimney_light import ChimneyLight
+from renderer.gl.chimney_light import ChimneyLight, casters_texture
 from renderer.gl.drawables import (
     DEFERRED,
     NO_FLAMES,
@@ -108,6 +108,7 @@ class Renderer:
         # Front to back: see the module's docstring.
         self.surfaces: list[Drawable] = [self.balloons]
         uniforms = _scene_uniforms(scene, field, self.pass_index) | units.of(*self.textures)
+        towards_sun = direction_from_angles(scene.sun.azimuth, scene.sun.elevation)
         if scene.look.chimneys:
             chimneys = Chimneys(ctx, scene, field, surface)
             self.surfaces.append(chimneys)
@@ -116,10 +117,13 @@ class Renderer:
                 chimneys.placed,
                 field,
                 typing.cast(moderngl.Texture, self.textures["u_height_map"]),
-                direction_from_angles(scene.sun.azimuth, scene.sun.elevation),
+                towards_sun,
                 sun_angular_radius(scene),
                 uniforms,
             ).texture
+            self.textures["u_chimney_casters"] = casters_texture(
+                ctx, chimneys.placed, towards_sun, sun_angular_radius(scene)
+            )
         self.surfaces.append(terrain(ctx, scene, field, surface))
         if scene.look.horizon:
             self.surfaces.append(horizon_land(ctx, scene, field, surface))
@@ -150,7 +154,8 @@ class Renderer:
             rock = typing.cast(moderngl.Texture, self.textures["u_texture_high"])
             uniforms["u_rock_mean"] = last_mip_level(rock)[:3]
         if scene.look.chimneys:
-            uniforms |= units.of("u_chimney_light")
+            uniforms |= units.of("u_chimney_light", "u_chimney_casters")
+            uniforms["u_sun_angular_radius"] = sun_angular_radius(scene)
         set_uniforms(self.programs, uniforms)
 
     def draw(self, state: FrameState) -> None:
