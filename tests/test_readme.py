@@ -180,3 +180,18 @@ def test_make_setup_installs_what_the_package_imports_and_no_more():
     assert imported - runtime <= extras["dask"], "imported but not a runtime dependency"
     assert runtime - imported == set(), "a runtime dependency nothing imports (belongs in dev?)"
     assert {"pytest", "ruff", "imageio"} <= extras["dev"] and not {"pytest", "ruff"} & runtime
+
+
+def test_every_look_key_is_described_in_the_schema_and_named_in_the_docs():
+    # A look.* key is how a draft drops a feature with a cost: one line in `cappa schema`, and
+    # named in docs/ where what it turns off is said.
+    import dataclasses
+
+    from renderer.scene.model import Look
+    from renderer.scene.schema import json_schema
+
+    described = json_schema()["$defs"]["Look"]["properties"]
+    for field in dataclasses.fields(Look):
+        text = described[field.name].get("description", "")
+        assert text and "\n" not in text.split(" Range:")[0], field.name
+        assert any(f"`look.{field.name}`" in page for page in PAGES), field.name

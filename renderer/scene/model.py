@@ -473,7 +473,7 @@ class Look:
     (what each costs: benchmarks/README.md)."""
 
     terrain_shadows: bool = True
-    """Ridges and chimneys shadow the land (baked once per scene)."""
+    """Ridges shadow the land, and the balloons and chimneys low in it (baked once per scene)."""
     balloon_shadows: bool = True
     """Balloons shadow the land and each other (a shadow map each frame)."""
     shadow_map: Annotated[int, Bounds(ge=256, le=8192)] = 2048
@@ -483,9 +483,9 @@ class Look:
     horizon: bool = True
     """The land goes on beyond the height map to the horizon, under the haze."""
     detail: bool = True
-    """Rock on cliffs, broad light and dark patches across the fields."""
+    """Rock on cliffs, strata on slopes, the fields' second turned copy and broad patches."""
     chimneys: bool = True
-    """Fairy chimneys on the valley's lower slopes: tuff columns with darker caps."""
+    """Fairy chimneys in clusters (cones, capped columns, mushrooms), and their shadows."""
 
 
 @scene_type
