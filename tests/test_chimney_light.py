@@ -216,7 +216,11 @@ def test_each_chimneys_casters_are_all_that_hide_the_sun_from_it_and_few(elevati
         y = rng.uniform(placed.base[i, 1], cols[i, 2] + 0.13 * placed.height[i], 300)
         first, count = found.spans[i].astype(int)
         listed = {tuple(row) for row in found.rows[first : first + count]}
-        for j in set(range(n)) - {i}:
-            hides = 1 - expected(cols[j : j + 1], x, z, y, towards, radius)[0]
-            assert hides.max() < 1e-4 or tuple(cols[j]) in listed, (i, j, hides.max())
+        others = np.delete(np.arange(n), i)
+        # Each other chimney alone: one row of the closed form per chimney (broadcast).
+        one_each = [tuple(cols[others].T[:, :, None])]
+        at = [np.broadcast_to(v, (len(others), len(v))).copy() for v in (x, z, y)]
+        hides = 1 - expected(one_each, *at, towards, radius)[0]
+        for j, most in zip(others, hides.max(axis=1), strict=True):
+            assert most < 1e-4 or tuple(cols[j]) in listed, (i, j, most)
     assert len(found.rows) < 0.1 * n * (n - 1)  # a short list each, not every other chimney
