@@ -18,16 +18,18 @@ import numpy as np
 from renderer.errors import GpuError
 from renderer.frame.bakes import terrain_light
 from renderer.frame.camera import direction_from_angles
+from renderer.frame.exposure import exposure
 from renderer.frame.lights import cluster_grid, lit_bounds, reaches_everything, table_order
 from renderer.frame.lod import draw_order, envelope_lod
 from renderer.frame.passes import PASS_LIST, PASSES, pass_index
+from renderer.frame.sky_colours import sky_colours
 from renderer.frame.state import FrameState
 from renderer.frame.sun import sun_angular_radius
 from renderer.frame.sun_view import terrain_corners
 from renderer.frame.terrain_data import HeightField, height_field
 from renderer.frame.tonemap import srgb_to_linear
 from renderer.gl.canvas import Canvas
-from renderer.gl.chimney_light import ChimneyLight
+from renderer.gl.chimney_light import ChimneyLight, casters_texture
 from renderer.gl.drawables import (
     DEFERRED,
     NO_FLAMES,
@@ -106,6 +108,7 @@ class Renderer:
         # Front to back: see the module's docstring.
         self.surfaces: list[Drawable] = [self.balloons]
         uniforms = _scene_uniforms(scene, field, self.pass_index) | units.of(*self.textures)
+        towards_sun = direction_from_angles(scene.sun.azimuth, scene.sun.elevation)
         if scene.look.chimneys:
             chimneys = Chimneys(ctx, scene, field, surface)
             self.surfaces.append(chimneys)
@@ -114,10 +117,13 @@ class Renderer:
                 chimneys.placed,
                 field,
                 typing.cast(moderngl.Texture, self.textures["u_height_map"]),
-                direction_from_angles(scene.sun.azimuth, scene.sun.elevation),
+                towards_sun,
                 sun_angular_radius(scene),
                 uniforms,
             ).texture
+            self.textures["u_chimney_casters"] = casters_texture(
+                ctx, chimneys.placed, towards_sun, sun_angular_radius(scene)
+            )
         self.surfaces.append(terrain(ctx, scene, field, surface))
         if scene.look.horizon:
             self.surfaces.append(horizon_land(ctx, scene, field, surface))
@@ -148,7 +154,8 @@ class Renderer:
             rock = typing.cast(moderngl.Texture, self.textures["u_texture_high"])
             uniforms["u_rock_mean"] = last_mip_level(rock)[:3]
         if scene.look.chimneys:
-            uniforms |= units.of("u_chimney_light")
+            uniforms |= units.of("u_chimney_light", "u_chimney_casters")
+            uniforms["u_sun_angular_radius"] = sun_angular_radius(scene)
         set_uniforms(self.programs, uniforms)
 
     def draw(self, state: FrameState) -> None:
@@ -163,6 +170,10 @@ class Renderer:
         if self.shadows:
             set_uniforms(self.programs, self.shadow_map.draw(frame, self.balloons, _FLIP_Y))
         self.canvas.begin()
+        # A sampler object bound to a unit overrides the filtering of whatever texture is there,
+        # and stays bound: the shadow map's raw sampler, left by another renderer on this
+        # context at a unit that is a mipmapped texture's here, would read that one unfiltered.
+        self.ctx.clear_samplers()
         for name, texture in self.textures.items():
             texture.use(location=self.units[name])
         self.shadow_map.bind(*(self.units[name] for name in SHADOW_SAMPLERS))
@@ -240,18 +251,19 @@ def _scene_textures(
 def _scene_uniforms(s: Scene, field: HeightField, pass_index: int) -> Uniforms:
     """What the lit programs read that stays the same all clip long."""
     t, sky, sun, light = s.terrain, s.sky, s.sun, s.balloons.light
+    colours = sky_colours(s)
     return {
         "u_pass": pass_index,
-        "u_exposure": sky.exposure,
+        "u_exposure": exposure(s),
         "u_sun_color": tuple(srgb_to_linear(sun.color) * sun.intensity),
         "u_sun_display": tuple(sun.color),
         "u_sun_disc_gain": sun.disc_brightness,
-        "u_ambient": tuple(srgb_to_linear(sky.ambient) * sky.ambient_intensity),
+        "u_ambient": colours.ambient,
         "u_ground_bounce": tuple(srgb_to_linear(sky.ground) * sky.ambient_intensity),
         "u_terrain_size": t.size,
-        "u_sky_zenith": tuple(srgb_to_linear(sky.zenith)),
-        "u_sky_horizon": tuple(srgb_to_linear(sky.horizon)),
-        "u_sky_glow": tuple(srgb_to_linear(sky.glow) * sun.intensity),
+        "u_sky_zenith": colours.zenith,
+        "u_sky_horizon": colours.horizon,
+        "u_sky_glow": colours.glow,
         "u_haze": sky.haze,
         "u_valley_haze": sky.valley_haze,
         "u_haze_height": sky.haze_height,

@@ -442,7 +442,8 @@ class Sun:
 
 @scene_type
 class Sky:
-    """The sky gradient, the ambient light and the haze."""
+    """The sky gradient, the ambient light and the haze. Its colours are the dawn sky's (a sun at
+    the horizon): a higher sun turns them to a day sky by 60 degrees (frame/sky_colours.py)."""
 
     zenith: Color = (0.16, 0.20, 0.38)
     """Display colour straight up, each channel in [0, 1]."""
@@ -463,7 +464,7 @@ class Sky:
     haze_height: Annotated[float, Bounds(ge=MIN_LENGTH, le=1e4)] = 4.0
     """Height where the valley's haze has thinned to 1/e, world units."""
     exposure: Annotated[float, Bounds(gt=0, le=100)] = 1.0
-    """Multiplier before tone mapping."""
+    """Multiplier before tone mapping (a crowd's burner light meters it down: frame/exposure.py)."""
 
 
 @scene_type
@@ -472,7 +473,7 @@ class Look:
     (what each costs: benchmarks/README.md)."""
 
     terrain_shadows: bool = True
-    """Ridges and chimneys shadow the land (baked once per scene)."""
+    """Ridges shadow the land, and the balloons and chimneys low in it (baked once per scene)."""
     balloon_shadows: bool = True
     """Balloons shadow the land and each other (a shadow map each frame)."""
     shadow_map: Annotated[int, Bounds(ge=256, le=8192)] = 2048
@@ -482,9 +483,9 @@ class Look:
     horizon: bool = True
     """The land goes on beyond the height map to the horizon, under the haze."""
     detail: bool = True
-    """Rock on cliffs, broad light and dark patches across the fields."""
+    """Rock on cliffs, strata on slopes, the fields' second turned copy and broad patches."""
     chimneys: bool = True
-    """Fairy chimneys on the valley's lower slopes: tuff columns with darker caps."""
+    """Fairy chimneys in clusters (cones, capped columns, mushrooms), and their shadows."""
 
 
 @scene_type
