@@ -1,6 +1,6 @@
 """cappa's speed and memory benchmark: medians over repetitions, ratios measured in one run.
 
-    python benchmarks/run.py [--quick] [--json] [--size WxH]
+    python benchmarks/run.py [--quick] [--json] [--size WxH] [--frames N] [--reps N]
 
 Keys: gl_renderer, render_fps, encode (per preset: fps, MB, PSNR), encode_fps, e2e_fps,
 e2e_fps_one_process, e2e_efficiency, e2e_over_render, e2e_over_encode (the GPU criterion),
@@ -12,7 +12,8 @@ frame as rendered and one summing every light at every fragment, 100/1000 balloo
 own poses, interleaved). Everything at the
 default scene's settings (1280×720, its 300 frames, its encoder) unless a key says otherwise.
 Render-only and end-to-end runs are interleaved so that a slow minute of a shared machine hits
-both alike. --quick: 320×180 and fewer frames, a smoke test of the benchmark itself.
+both alike. --quick: 320×180 and fewer frames, a smoke test of the benchmark itself. --frames and
+--reps shorten the clip and the repetitions where a slow machine would take an hour.
 """
 
 from __future__ import annotations
@@ -205,13 +206,15 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--size", help="WxH (default 1280x720; --quick: 320x180)")
+    parser.add_argument("--frames", type=int, help="the clip's length (default the scene's)")
+    parser.add_argument("--reps", type=int, help="repetitions of each timing (default 5 and 3)")
     args = parser.parse_args()
     size = tuple(map(int, args.size.split("x"))) if args.size else None
     size = size or ((320, 180) if args.quick else (1280, 720))
-    reps = 3
+    reps = args.reps or 3
     ctx = create_context()
     scene = scene_at(size)
-    frames = 60 if args.quick else scene.output.frames
+    frames = args.frames or (60 if args.quick else scene.output.frames)
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, file=sys.stderr, flush=True))
     results: dict = {
         "gl_renderer": context_info(ctx)["renderer"],
@@ -226,7 +229,7 @@ def main() -> None:
     render_s, e2e_s, e2e_one_s = [], [], []
     # Interleaved, so drifts of a shared machine hit all three alike; five repetitions, as a
     # single one of these swings by ±10% on a shared VM.
-    for rep in range(5 if not args.quick else reps):
+    for rep in range(args.reps or (5 if not args.quick else reps)):
         render_s.append(render_seconds(ctx, scene, frames)[0])
         e2e_s.append(e2e_seconds(size, frames))
         e2e_one_s.append(e2e_seconds(size, frames, "--jobs", "1"))

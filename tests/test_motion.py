@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from renderer.frame.exposure import exposure
 from renderer.frame.light_reach import MAX_RESPONSE
 from renderer.frame.motion import (
     CIRCLE,
@@ -113,7 +114,9 @@ def test_physics_balloon_stays_in_a_sensible_volume():
 
 
 PER_BALLOON = ("positions", "yaw", "size", "texture", "light_position", "light_color")
-PER_BALLOON += ("light_intensity", "light_range")
+# (light_range is not one: it is where all the fleet's lights together stop showing, so it
+# follows the count; test_a_light_reaches_as_far_as_the_picture_can_show_it holds it)
+PER_BALLOON += ("light_intensity", "burst")
 
 
 def test_adding_a_balloon_reshuffles_no_other():
@@ -190,11 +193,13 @@ def test_a_light_reaches_as_far_as_the_picture_can_show_it():
     scene = tiny("balloons.count=40")
     light = scene.balloons.light
     s = frame_state(scene, 0.0)
-    # At its range, the brightest surface there is gets half an 8-bit step from it after tone
-    # mapping: everything nearer shows, nothing further would.
+    # At its range, the brightest surface there is gets 1/n of half an 8-bit step from each of
+    # the n lights, tone mapped at the scene's (metered) exposure: all the tails that the ranges
+    # leave out, together, change no pixel by half a step.
     f2 = light.falloff**2
     at_range = s.light_intensity * MAX_RESPONSE * f2 / (f2 + s.light_range**2)
-    assert np.allclose(display(at_range) * 255, 0.5, atol=1e-6)
+    n = len(s.light_intensity)
+    assert np.allclose(display(at_range * n, exposure(scene)) * 255, 0.5, atol=1e-6)
     # Far beyond the balloons' height above the ground (they fly 20-36 units up).
     assert np.all(s.light_range > 2 * scene.balloons.height[1])
     fixed = frame_state(tiny("balloons.count=5", "balloons.light.range=30"), 0.0)
