@@ -43,9 +43,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.run import scene_at  # noqa: E402
+from renderer.frame.exposure import exposure as metered_exposure  # noqa: E402
 from renderer.frame.state import frame_state  # noqa: E402
 from renderer.frame.surfaces import SURFACE_LIST, surface_index  # noqa: E402
-from renderer.frame.tonemap import STEP, display, srgb_to_linear  # noqa: E402
+from renderer.frame.tonemap import STEP, display, srgb_to_linear, steepest_slope  # noqa: E402
 from renderer.gl.context import create_context  # noqa: E402
 from renderer.gl.renderer import _FLIP_Y, Renderer  # noqa: E402
 
@@ -83,13 +84,6 @@ def display_slope(shown: np.ndarray, exposure: float) -> np.ndarray:
     x = (lo + hi) / 2
     dx = 0.01 * x + 1e-5
     return (display(x + dx, exposure) - display(x, exposure)) / dx
-
-
-def steepest_slope(exposure: float) -> float:
-    """The display curve's largest slope, anywhere (6.4 per unit radiance near 0.009 at
-    exposure 1): half a step over that holds whatever a pixel shows."""
-    x = np.geomspace(1e-5, 20, 20000)
-    return float(np.max(np.diff(display(x, exposure)) / np.diff(x)))
 
 
 def build_tree(positions: np.ndarray):
@@ -130,7 +124,7 @@ def cut_sizes(ctx, count: int, size, pixels: int, t: float = 4.0) -> dict[str, n
     sums += [prefix(color * inv_r2[:, None] ** 2), prefix(color * inv_r2[:, None] ** 4)]
     rng = np.random.default_rng(1)
     sample = rng.choice(np.flatnonzero(covered), pixels, replace=False)
-    exposure = scene.sky.exposure
+    exposure = metered_exposure(scene)
     pixel = 0.5 * STEP / display_slope(shown[sample], exposure)
     budgets = {"pixel": pixel, "dark": np.full_like(pixel, 0.5 * STEP / steepest_slope(exposure))}
     result = {name: [] for name in budgets}
@@ -213,7 +207,7 @@ def cell_cuts(ctx, count: int, size, thetas=(0.05, 0.1, 0.2, 0.3), cells=(4.0, 8
     pos = state.light_position.astype(np.float64)
     color = srgb_to_linear(state.light_color) * state.light_intensity[:, None]
     inv_r2, inv_f2 = 1 / state.light_range**2, 1 / scene.balloons.light.falloff**2
-    slope = display_slope(shown, scene.sky.exposure)
+    slope = display_slope(shown, metered_exposure(scene))
 
     def sums(px, lights):
         return shaded(P[px], N[px], V[px], A[px], ks[px], shininess[px], (*lights, inv_f2))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from renderer.frame.exposure import exposure
-from renderer.frame.light_reach import MAX_RESPONSE
+from renderer.frame.light_reach import MAX_RESPONSE, WINDOW_LOSS
 from renderer.frame.motion import (
     CIRCLE,
     PHYSICS,
@@ -193,13 +193,19 @@ def test_a_light_reaches_as_far_as_the_picture_can_show_it():
     scene = tiny("balloons.count=40")
     light = scene.balloons.light
     s = frame_state(scene, 0.0)
-    # At its range, the brightest surface there is gets 1/n of half an 8-bit step from each of
-    # the n lights, tone mapped at the scene's (metered) exposure: all the tails that the ranges
-    # leave out, together, change no pixel by half a step.
+    # At its range, each of the n lights gives the brightest surface there is a radiance a; the
+    # windows leave out at most WINDOW_LOSS a of each. All n together, added to any pixel (a
+    # grid of backgrounds from black to white, at the scene's metered exposure), move it by at
+    # most half an 8-bit step, and by very nearly that where the display curve is steepest.
     f2 = light.falloff**2
     at_range = s.light_intensity * MAX_RESPONSE * f2 / (f2 + s.light_range**2)
-    n = len(s.light_intensity)
-    assert np.allclose(display(at_range * n, exposure(scene)) * 255, 0.5, atol=1e-6)
+    left_out = len(at_range) * WINDOW_LOSS * at_range.max()
+    shown = exposure(scene)
+    background = np.geomspace(1e-6, 50.0, 200_000) / shown
+    moved = (display(background + left_out, shown) - display(background, shown)) * 255
+    assert moved.max() <= 0.5 + 1e-6
+    assert moved.max() > 0.49
+    assert np.allclose(at_range, at_range[0])  # every light's range is its own intensity's
     # Far beyond the balloons' height above the ground (they fly 20-36 units up).
     assert np.all(s.light_range > 2 * scene.balloons.height[1])
     fixed = frame_state(tiny("balloons.count=5", "balloons.light.range=30"), 0.0)

@@ -1,10 +1,12 @@
 """The display curve in numpy, as glsl/common.glsl applies it: exposure, ACES, sRGB encoding.
 
-The lights use it to decide what the picture can show: a light's range ends where it adds less
-than half an 8-bit step, and the many-light approximation keeps its error below one step.
+The lights use it to decide what the picture can show: the lights' ranges end where all that
+they leave out moves no pixel by half an 8-bit step, whatever the pixel shows (steepest_slope).
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -36,11 +38,11 @@ def display(hdr: ArrayLike, exposure: float = 1.0) -> NDArray[np.float64]:
     return linear_to_srgb(aces(np.asarray(hdr, dtype=np.float64) * exposure))
 
 
-def faintest_visible(exposure: float = 1.0, steps: float = 0.5) -> float:
-    """The linear radiance that, alone on black, displays as `steps` 8-bit steps (bisection: the
-    curve is increasing)."""
-    lo, hi = 0.0, 1.0
-    for _ in range(60):
-        mid = (lo + hi) / 2
-        lo, hi = (mid, hi) if display(mid, exposure) < steps * STEP else (lo, mid)
-    return hi
+@functools.lru_cache(maxsize=64)
+def steepest_slope(exposure: float = 1.0) -> float:
+    """The display curve's largest slope, displayed value per unit of linear radiance, anywhere:
+    ACES's toe makes it steeper a little above black than at black (6.4 near 0.009 at exposure
+    1), so a radiance of half a step over it moves no pixel by more than half a step, dark or
+    bright. Cached: every frame's state asks for it."""
+    x = np.geomspace(1e-5, 20.0, 20000) / exposure
+    return float(np.max(np.diff(display(x, exposure)) / np.diff(x)))

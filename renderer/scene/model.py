@@ -522,11 +522,11 @@ class Light:
     intensity: PositiveRange = (1.5, 4.0)
     """[low, high] light intensity, each balloon a seeded value between."""
     # How far a light reaches (its falloff is windowed to exactly 0 there). None (the default):
-    # each light's own range from the picture, where even on a white surface it adds less than
-    # half an 8-bit step after tone mapping (renderer/frame/light_reach.py). A number: every
-    # light's range.
+    # from the picture, where all that the fleet's ranges leave out moves no pixel, even a white
+    # one, by half an 8-bit step after tone mapping (renderer/frame/light_reach.py). A number:
+    # every light's range.
     range: Annotated[float, Bounds(ge=MIN_LENGTH, le=1e4)] | None = None
-    """null (default): each light's own, where it adds under 1/2 an 8-bit step; a number: all's."""
+    """null (default): as far as the picture can show the lights (8-bit exact); a number: all's."""
     falloff: Annotated[float, Bounds(ge=MIN_LENGTH, le=1e4)] = 6.0
     """Distance where a light has fallen to 1/2, world units."""
     glow: Annotated[float, Bounds(ge=0, le=10)] = 0.12
