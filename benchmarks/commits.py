@@ -1,8 +1,9 @@
 """A frame's price against another commit's: the same scene rendered by this checkout and by REV
-(exported from git into a temporary folder), one process each, alternated ROUNDS times so that
-the machine's drift falls on both alike. Each process renders a warm-up frame, then FRAMES frames
-of the clip (render + readback, as benchmarks/run.py's render_fps); the figure is the median of
-every frame's seconds over all rounds, and the ratio is this checkout's over REV's.
+(exported from git into a temporary folder), one process each, alternated ROUNDS times (each
+goes first in half of them) so that the machine's drift falls on both alike. Each process
+renders a warm-up frame, then FRAMES frames of the clip (render + readback, as
+benchmarks/run.py's render_fps); the figure is the median of every frame's seconds over all
+rounds, and the ratio is this checkout's over REV's.
 
     python benchmarks/commits.py REV [--size WxH] [--frames N] [--rounds N] [KEY=VALUE ...]
 
@@ -61,13 +62,14 @@ def export(rev: str, into: Path) -> Path:
 
 
 def frame_seconds(root: Path, frames: int, overrides: list[str]) -> list[float]:
-    out = subprocess.run(
+    done = subprocess.run(
         [sys.executable, "-c", _FRAMES, str(root), str(frames), *overrides],
-        check=True,
         capture_output=True,
         text=True,
-    ).stdout
-    return json.loads(out.strip().splitlines()[-1])
+    )
+    if done.returncode != 0:
+        sys.exit(f"{root}: {done.stderr.strip()}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
@@ -75,7 +77,7 @@ def main() -> None:
     parser.add_argument("rev", help="the commit to compare with (any git revision)")
     parser.add_argument("--size", default="1280x720")
     parser.add_argument("--frames", type=int, default=20)
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=4, help="even: each goes first as often")
     parser.add_argument("overrides", nargs="*", metavar="KEY=VALUE")
     args = parser.parse_args()
     width, height = args.size.split("x")
