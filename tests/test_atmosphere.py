@@ -188,6 +188,7 @@ def sky_hue(ctx, elevation):
     return 360 * colorsys.rgb_to_hsv(*mean)[0], mean
 
 
+@pytest.mark.slow
 def test_the_sky_turns_from_dawn_to_day_as_the_sun_climbs(ctx):
     hues = {e: sky_hue(ctx, e) for e in (4.5, 45)}
     blue = 215.0  # a clear day sky's hue

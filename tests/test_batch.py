@@ -728,6 +728,7 @@ def test_a_plan_refuses_a_gif_and_an_output_that_is_an_input(tmp_path):
         chunk_plan(tmp_path / "t_#.png", f"terrain.textures=[{texture},{texture}]")
 
 
+@pytest.mark.slow
 def test_chunks_of_a_sequence_leave_one_merged_manifest_and_every_frame(ctx, tmp_path):
     pattern = tmp_path / "f_##.png"
     plan = chunk_plan(pattern, "output.frames=6")
@@ -763,6 +764,7 @@ def test_resume_never_takes_an_earlier_sequences_frames_for_its_own(tmp_path):
     assert json.loads(again.stdout)["frames"] == 0
 
 
+@pytest.mark.slow
 def test_chunks_of_an_mp4_join_into_the_one_process_bytes_and_drop_the_parts(ctx, tmp_path):
     plan = chunk_plan(tmp_path / "v.mp4", "output.frames=9", "output.segment=3")
     units, results = run_chunks(plan, workers=1, chunks=3)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from renderer.frame.chimneys import (
     FOOT,
@@ -66,6 +67,7 @@ def test_chimneys_stand_on_the_lower_slopes_apart_and_seeded():
     assert np.array_equal(again.base, c.base) and not np.array_equal(other.base, c.base)
 
 
+@pytest.mark.slow
 def test_the_default_valley_shows_its_chimneys_and_a_draft_drops_them(ctx):
     scene = tiny("output.width=320", "output.height=180")
     state = frame_state(scene, 4.5, 0)

@@ -42,6 +42,7 @@ def test_the_land_and_balloons_fill_the_frame_below_a_horizon_kept_40_percent_up
         assert coverage(ctx, scene, state) > 0.38, elevation
 
 
+@pytest.mark.slow
 def test_a_scene_camera_looking_straight_down_or_up_sees_the_land(ctx):
     """look_at's up vector was parallel to such a view: the view matrix was NaN and the frame
     black, with exit 0. A camera whose target is its position looks nowhere: refused."""

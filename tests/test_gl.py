@@ -186,6 +186,7 @@ def test_beauty_frame_is_a_picture(ctx):
     assert np.all(pixels[..., 3] == 255)
 
 
+@pytest.mark.slow
 def test_same_seed_same_bytes_other_seed_other_terrain(ctx):
     a = render(ctx, tiny("seed=11"), "height")
     b = render(ctx, tiny("seed=11"), "height")
@@ -405,6 +406,7 @@ def test_a_cached_context_is_current_whenever_it_is_handed_out(ctx):
     mine.gc()  # freed in mine (its objects are freed by gc(), in the thread it is current in)
 
 
+@pytest.mark.slow
 def test_a_1024_map_is_displaced_and_lit_texel_by_texel(ctx, tmp_path):
     """The finest map the terrain is meant for: its grid follows the map (terrain.quads null),
     one vertex per texel, displaced and given the spec's normals in the vertex shader."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from renderer.frame.exposure import exposure
 from renderer.frame.light_reach import MAX_RESPONSE, WINDOW_LOSS
@@ -251,6 +252,7 @@ def test_auto_camera_frames_balloons_and_sun():
         assert 0 < sun[0] < w and 0 < sun[1] < h and sun[2] > 0
 
 
+@pytest.mark.slow
 def test_sun_disc_is_drawn_where_its_light_comes_from_for_any_sun():
     # From `cappa state`'s data: the disc's centre seen from the camera within a quarter of its
     # angular radius of the direction the light arrives from, wherever the camera is.

@@ -111,6 +111,7 @@ def test_states_equal_the_original_integrator_bit_for_bit(name):
             assert np.array_equal(fresh.state(t), expected), (name, t)  # from checkpoints
 
 
+@pytest.mark.slow
 def test_seeking_costs_steps_from_the_nearest_checkpoint_only():
     track = tracks([])[0]
     far = 3000.0
@@ -124,6 +125,7 @@ def test_seeking_costs_steps_from_the_nearest_checkpoint_only():
     assert len(track.checkpoints) == int(far / PHYSICS_DT) // CHECKPOINT_STEPS + 1
 
 
+@pytest.mark.slow
 def test_memory_stays_flat_however_far_the_time():
     def peak(t: float) -> int:
         track = tracks([])[0]

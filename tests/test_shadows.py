@@ -251,6 +251,7 @@ def sun_facing_share_in_shadow(ctx, *overrides):
     return (sun[facing] < 8).mean()
 
 
+@pytest.mark.slow
 def test_ridges_shadow_sun_facing_slopes_at_the_default_low_sun(ctx):
     assert sun_facing_share_in_shadow(ctx) > 0.08
     assert sun_facing_share_in_shadow(ctx, "look.terrain_shadows=false") < 0.01

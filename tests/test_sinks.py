@@ -155,6 +155,7 @@ def test_a_stopped_ffmpeg_is_killed_and_said_not_waited_on_for_ever(tmp_path, mo
     assert path.read_bytes() == b"an earlier good render"
 
 
+@pytest.mark.slow
 def test_a_wrapper_scripts_ffmpeg_is_counted_as_working_and_dies_with_it(tmp_path, monkeypatch):
     """IMAGEIO_FFMPEG_EXE may be a script that runs ffmpeg without exec: the script uses no CPU
     while its ffmpeg encodes, and killing the script alone would orphan the ffmpeg."""

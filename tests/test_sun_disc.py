@@ -35,6 +35,7 @@ CASES = [(e, a) for e in (1, 4.5, 15, 25, 45, 60) for a in (0, 70, -70)] + [(25,
 
 
 @pytest.mark.parametrize(("elevation", "azimuth"), CASES)
+@pytest.mark.slow
 def test_the_disc_is_round_anywhere_in_the_frame(ctx, elevation, azimuth):
     # framing.azimuth turns the camera across the sun, which the framing widens the view to keep
     # (to 140 degrees): there the disc is near the frame's edge, where a world sphere was an

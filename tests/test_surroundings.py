@@ -424,6 +424,7 @@ LOOKALIKES = ["1e3", "2e-3", "0o17", "0x1F", "017", "1:30", "1_0", "2024-06-01",
               "é", "v1.0", ""]  # fmt: skip
 
 
+@pytest.mark.slow
 def test_config_quotes_every_string_its_own_loader_would_read_as_something_else(tmp_path):
     from renderer.batch.jobs import SceneSource
     from renderer.output.manifest import scene_hash
