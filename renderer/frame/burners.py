@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from renderer.frame.motion import fleet
-from renderer.scene.model import Scene
+from renderer.scene.model import Bursts, Scene
 
 RISE_S = 0.3  # seconds a burst takes to flare up (at most a third of the burst)
 FADE_S = 0.8  # seconds it takes to die down (at most half of it)
@@ -27,8 +27,12 @@ def light_intensity(scene: Scene, t: float) -> np.ndarray:
     bursts = scene.balloons.light.bursts
     if not bursts.enabled:
         return base
-    scale = bursts.pilot + (bursts.strength - bursts.pilot) * burst_levels(scene, t)
-    return np.asarray(base * scale)
+    return np.asarray(base * burst_scale(bursts, burst_levels(scene, t)))
+
+
+def burst_scale(bursts: Bursts, level: np.ndarray | float) -> np.ndarray | float:
+    """What a burner's base intensity is multiplied by at a burst level (0: pilot, 1: height)."""
+    return bursts.pilot + (bursts.strength - bursts.pilot) * level
 
 
 def burst_levels(scene: Scene, t: float) -> np.ndarray:

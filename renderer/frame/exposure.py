@@ -18,6 +18,7 @@ import functools
 
 import numpy as np
 
+from renderer.frame.burners import burst_scale
 from renderer.frame.motion import fleet
 from renderer.frame.sky_colours import sky_colours
 from renderer.frame.terrain_data import height_field
@@ -46,7 +47,7 @@ def burner_light(scene: Scene) -> float:
     mean_scale = 1.0
     if bursts.enabled:
         duty = min(float(np.mean(bursts.length)) / float(np.mean(bursts.every)), 1.0)
-        mean_scale = bursts.pilot + (bursts.strength - bursts.pilot) * duty
+        mean_scale = float(burst_scale(bursts, duty))
     power = f.light_intensity * (srgb_to_linear(f.light_color) @ LUMINANCE) * mean_scale
     lights = f.positions(0.0)
     picked = lights[:: max(1, len(lights) // SAMPLES)]
