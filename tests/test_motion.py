@@ -206,7 +206,7 @@ def test_a_light_reaches_as_far_as_the_picture_can_show_it():
     moved = (display(background + left_out, shown) - display(background, shown)) * 255
     assert moved.max() <= 0.5 + 1e-6
     assert moved.max() > 0.49
-    assert np.allclose(at_range, at_range[0])  # every light's range is its own intensity's
+    assert np.allclose(at_range, at_range[0])  # each light gives the same radiance a at its range
     # Far beyond the balloons' height above the ground (they fly 20-36 units up).
     assert np.all(s.light_range > 2 * scene.balloons.height[1])
     fixed = frame_state(tiny("balloons.count=5", "balloons.light.range=30"), 0.0)
