@@ -134,6 +134,20 @@ def test_a_truncated_image_of_any_format_is_refused_at_load(tmp_path, kind):
     assert message.startswith("override ") and "cannot read" in message, message
 
 
+def test_a_file_damaged_in_place_after_a_good_load_is_refused_at_the_next(tmp_path):
+    """A process remembers the files it has checked whole (a sweep loads the same assets for
+    every variant): a file rewritten since, even to the same size, is checked again."""
+    pixels = np.random.default_rng(3).integers(0, 255, (64, 64, 3), np.uint8)
+    path = tmp_path / "texture.png"
+    Image.fromarray(pixels).save(path)
+    data = bytearray(path.read_bytes())
+    assert load_scene_text("", [f"terrain.textures=[terrain_low.png, {path}]"], "s.yaml")
+    data[len(data) // 2] ^= 0xFF  # same size, a byte of the image data flipped
+    path.write_bytes(bytes(data))
+    message = _load_error("terrain.textures[1]", path)
+    assert message.startswith("override ") and "cannot read" in message, message
+
+
 def test_what_is_not_a_file_is_said_to_be_so_not_missing(tmp_path):
     fifo = tmp_path / "fifo.png"
     os.mkfifo(fifo)

@@ -3,6 +3,7 @@ line naming the key that points nowhere or at an image that cannot be one."""
 
 from __future__ import annotations
 
+import os
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -15,6 +16,15 @@ from renderer.scene.origins import dotted, given_by_override, origin_of
 from renderer.scene.yaml_reader import Where, one_line
 
 MAX_ARRAY_PIXELS = 64 << 20  # the envelopes' texture array: 256 MB as RGBA
+
+# Files this process has checked whole, by what identifies their content on disk: a sweep of
+# variants loads the same assets for every variant. Any write to a file changes its ctime.
+_VERIFIED: set[tuple[str, int, int, int, int, int]] = set()
+
+
+def _identity(path: str) -> tuple[str, int, int, int, int, int]:
+    info = os.stat(path)
+    return (path, info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns, info.st_ctime_ns)
 
 
 def resolve_assets(
@@ -65,6 +75,12 @@ def resolve_assets(
     # inflating is most of it and zlib lets go of the GIL. The first failure in order is said.
     def check(at: str, field: str, found: str) -> None:
         try:
+            identity = _identity(found)
+        except OSError:
+            identity = None  # open_image says why
+        if identity in _VERIFIED:
+            return
+        try:
             with open_image(found, field) as image:
                 verify_image(image, found, field)
                 # The values' range of a float or 32-bit map: decoded just now (verify_image
@@ -73,6 +89,8 @@ def resolve_assets(
                     check_heights(image, found, field)
         except SceneError as exc:
             raise SceneError(f"{at}: {exc}") from None
+        if identity is not None:
+            _VERIFIED.add(identity)
 
     with ThreadPoolExecutor(min(4, len(to_check) or 1)) as pool:
         for done in [pool.submit(check, *item) for item in to_check]:
