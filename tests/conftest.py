@@ -6,8 +6,9 @@ Tiers are markers, checked as the tests run so that none is forgotten:
   test that makes a context (an in-process render) must say so, or fails saying it must.
 - `cli`: starts a Python process (the command line, as a user runs it): seconds a test. A test
   that starts one unmarked fails saying so.
-`make test-fast` runs `-m "not cli"` (in-process tests, GL included): under a minute, the tier to
-run while working. `make test` runs everything. Without EGL the `gl` and `cli` tests are skipped
+- `slow`: an in-process test of a second or more (big renders, many frames, sweeps).
+`make test-fast` runs `-m "not cli and not slow"` (in-process tests, GL included): the tier to run
+while working, under a minute. `make test` runs everything. Without EGL the `gl` and `cli` tests are skipped
 with the reason, unless CAPPA_REQUIRE_GL=1 (make test and CI set it): then they fail.
 """
 

@@ -101,6 +101,7 @@ def render(ctx, scene, pass_name="beauty", t=4.5):
     return Renderer(ctx, scene, pass_name).render(frame_state(scene, t, 0)).copy()
 
 
+@pytest.mark.slow
 def test_the_sun_disc_is_brighter_than_its_glow(ctx):
     scene = tiny("output.width=320", "output.height=180")
     pixels = render(ctx, scene)[..., :3].astype(float).sum(-1)

@@ -186,6 +186,7 @@ def test_bad_paths_are_refused_on_their_line(text, says):
     assert says.replace("Value error, ", "") in message and "\n" not in message, message
 
 
+@pytest.mark.slow
 @pytest.mark.gl
 @pytest.mark.parametrize("name", ["orbit", "dolly", "follow", "keyframes"])
 def test_each_camera_scene_renders_its_path_and_the_camera_moves(ctx, name):

@@ -115,6 +115,7 @@ def test_a_column_shades_a_long_soft_streak_away_from_the_sun(drawn):
     assert 0.8 < at(1.5, 0.0)[1] < 0.99 and at(60.0, 50.0)[1] > 0.999
 
 
+@pytest.mark.slow
 def test_the_land_behind_the_chimneys_loses_the_sun(ctx):
     # Sun-only, the chimneys on against off: off the chimneys themselves, the land only darkens,
     # along their shadows.
@@ -137,6 +138,7 @@ def test_the_land_behind_the_chimneys_loses_the_sun(ctx):
     assert (change < -6).mean() > 0.01  # their shadows
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("deferred", [True, False])
 def test_a_chimney_in_anothers_shadow_loses_the_sun(ctx, tmp_path, monkeypatch, deferred):
     # Flat ground, a low sun from +x: chimney B stands 5 units behind a taller one (A), C is B's
@@ -193,6 +195,7 @@ def test_a_chimney_in_anothers_shadow_loses_the_sun(ctx, tmp_path, monkeypatch, 
     assert b.mean() < 0.3 * c.mean()  # B, in A's shadow, is not
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "elevation, azimuth", [(2.0, 0.0), (6.0, 90.0), (25.0, 200.0), (60.0, 300.0)]
 )

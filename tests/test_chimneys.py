@@ -109,6 +109,7 @@ def test_chimneys_stand_in_clusters_of_every_shape_from_short_to_over_four_times
         assert nearest < 0.7 * random_nearest, (nearest, random_nearest)
 
 
+@pytest.mark.slow
 def test_each_shape_is_drawn_as_its_kind(ctx):
     # One chimney of each kind alone, seen level from the side: the cone narrows to a point, the
     # mushroom's cap overhangs its stem wider than the column's does (the widths of its

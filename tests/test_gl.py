@@ -322,6 +322,7 @@ balloons:
     assert render(ctx, more, "points-only", t=0.0)[..., :3].sum() > pixels.sum() * 1.2
 
 
+@pytest.mark.slow
 def test_msaa_smooths_edges(ctx):
     hard = render(ctx, tiny(), "albedo")
     smooth = render(ctx, tiny("output.samples=4"), "albedo")
@@ -331,6 +332,7 @@ def test_msaa_smooths_edges(ctx):
     )
 
 
+@pytest.mark.slow
 def test_fxaa_blends_only_across_contrasty_edges(ctx):
     scene = tiny("output.width=192", "output.height=108")
     plain = render(ctx, scene)[..., :3].astype(int)
@@ -349,6 +351,7 @@ def test_fxaa_blends_only_across_contrasty_edges(ctx):
     assert np.array_equal(render(ctx, albedo, "albedo"), render(ctx, scene, "albedo"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pass_name", PASSES)
 def test_every_pass_renders(ctx, pass_name):
     pixels = render(ctx, tiny(), pass_name)
@@ -364,6 +367,7 @@ def test_normals_pass_shows_world_normals(ctx):
     assert np.allclose(np.linalg.norm(bottom, axis=1), 1, atol=0.08)
 
 
+@pytest.mark.slow
 def test_basket_and_connectors_share_one_texture_and_envelopes_their_own(ctx, tmp_path):
     Image.new("RGB", (8, 8), (255, 0, 255)).save(tmp_path / "magenta.png")
     text = """

@@ -282,6 +282,7 @@ def _alias_bomb(levels: int, fan: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "text, says",
     [

@@ -180,6 +180,7 @@ def test_a_mesh_layout_skips_what_a_program_does_not_read_and_refuses_a_wrong_wi
 _SAMPLER_TYPES = {0x8B5E, 0x8B62, 0x8DC1, 0x8DC4, 0x8DCA, 0x8DD2, 0x9108, 0x8DCC, 0x8DCF}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("overrides", [(), ("look.chimneys=false",), ("output.samples=4",)])
 def test_every_sampler_has_a_unit_of_its_own(ctx, overrides):
     """Texture units are handed out by sampler name (gl/textures.py's TextureUnits): every sampler

@@ -99,6 +99,7 @@ def brute_shadow_height(field, towards_sun, elevation, rows, cols, step=0.05):
     return best
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("azimuth, elevation", [(0.0, 4.5), (35.0, 8.0), (200.0, 15.0)])
 def test_the_shadow_height_matches_a_ray_march_above_the_terrain(azimuth, elevation):
     scene = tiny("terrain.noise.amplitude=0.06")
@@ -190,6 +191,7 @@ def test_the_casters_grid_holds_the_nearest_sphere_within_the_filters_reach():
     assert np.isfinite(brute).sum() > 0.2 * np.isfinite(cells).sum()  # a tight cover
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("crowd", [(), ("balloons.count=60", "sun.elevation=25")])
 def test_skipping_the_filter_where_no_caster_is_near_changes_no_pixel(ctx, crowd, monkeypatch):
     scene = tiny(*crowd, "output.width=320", "output.height=180")

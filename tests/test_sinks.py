@@ -132,6 +132,7 @@ def test_ffmpeg_failure_reports_ffmpeg_own_words(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("when", ["writing", "finishing"])
 def test_a_stopped_ffmpeg_is_killed_and_said_not_waited_on_for_ever(tmp_path, monkeypatch, when):
     monkeypatch.setattr(ffmpeg, "STALL_S", 1.0)
