@@ -297,7 +297,8 @@ def test_an_interrupted_mp4_resumes_keeping_every_finished_segment(tmp_path, res
     resume draws only the rest, in any number of processes, and the file is one run's bytes."""
     out = tmp_path / "v.mp4"
     parts = tmp_path / ".v.mp4.parts"
-    args = [DEFAULT_SCENE, *SMALL, "output.segment=10", "--frames", 400, "-o", out]
+    # 12 segments: the stop lands in the fourth, what is left is the resume's (and a reference's)
+    args = [DEFAULT_SCENE, *SMALL, "output.segment=10", "--frames", 120, "-o", out]
     drawing = tmp_path.glob  # the sink's segments: the fourth begun, three have all their frames
     process = long_cappa(
         "render", *args, "--jobs", 1, started=lambda: len(list(drawing(".v.mp4.*.d/seg*"))) >= 4
@@ -312,9 +313,9 @@ def test_an_interrupted_mp4_resumes_keeping_every_finished_segment(tmp_path, res
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
     assert summary["kept"] >= 10 * kept and summary["kept"] % 10 == 0
-    assert summary["frames"] + summary["kept"] == 400
+    assert summary["frames"] + summary["kept"] == 120 and summary["frames"] > 0
     record = json.loads(manifest.manifest_path(out).read_text())
-    assert record["drawn"] == summary["frames"] and record["frames"]["count"] == 400
+    assert record["drawn"] == summary["frames"] and record["frames"]["count"] == 120
     assert record["complete"] and not parts.exists()
     one = tmp_path / "one.mp4"
     assert cappa("render", *args[:-1], one, "--jobs", 1).returncode == 0

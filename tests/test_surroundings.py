@@ -276,7 +276,7 @@ def test_a_sequence_stopped_part_way_names_its_finished_frames_for_resume(tmp_pa
         except (OSError, ValueError):
             return {}
 
-    args = ["render", DEFAULT_SCENE, *SMALL, "--frames", 600, "--jobs", 1, "-o", pattern]
+    args = ["render", DEFAULT_SCENE, *SMALL, "--frames", 60, "--jobs", 1, "-o", pattern]
     process = long_cappa(*args, started=lambda: len(recorded()) >= 3)
     process.send_signal(signal.SIGINT)
     assert process.wait(60) == 130
@@ -287,7 +287,7 @@ def test_a_sequence_stopped_part_way_names_its_finished_frames_for_resume(tmp_pa
     )
     resumed = cappa(*args, "--resume", "--json")
     assert resumed.returncode == 0, resumed.stderr
-    assert json.loads(resumed.stdout)["frames"] <= 600 - len(done)
+    assert 0 < json.loads(resumed.stdout)["frames"] <= 60 - len(done)
 
 
 # --- every number has a bound, options too -------------------------------------------------------
