@@ -142,8 +142,27 @@ def _detail(result: Result) -> str:
     "axes",
     metavar="KEY=V1,V2,…",
     multiple=True,
-    required=True,
     help="One axis of the sweep; repeat for the cartesian product.",
+)
+@click.option(
+    "--sample",
+    "samples",
+    type=click.IntRange(1, 10_000),
+    help="Draw N variants from the --range keys (with --matrix: N for each of its combinations).",
+)
+@click.option(
+    "--range",
+    "ranges",
+    metavar="KEY=LOW:HIGH[:log]|V1,V2,…",
+    multiple=True,
+    help="A key --sample draws: between two numbers (log-uniform with :log), or from a list.",
+)
+@click.option(
+    "--sample-seed",
+    type=click.IntRange(0, 2**32 - 1),
+    default=0,
+    show_default=True,
+    help="The seed of the --sample design (not the scene's seed).",
 )
 @click.option(
     "-o",
@@ -162,18 +181,29 @@ def _detail(result: Result) -> str:
 @pass_option
 @device_option
 @click.option("--quiet", is_flag=True, help="Only failures and the table.")
-def variants(scene_path, overrides, seed, size, fps, frames, axes, template, list_only, as_json,
-             keep_going, contact_sheet, sheet_frame, jobs, executor, scheduler, resume, pass_name,
-             device, quiet):  # fmt: skip
-    """Render the cartesian product of --matrix axes, one output per variant."""
+def variants(scene_path, overrides, seed, size, fps, frames, axes, samples, ranges, sample_seed,
+             template, list_only, as_json, keep_going, contact_sheet, sheet_frame, jobs, executor,
+             scheduler, resume, pass_name, device, quiet):  # fmt: skip
+    """Render the cartesian product of --matrix axes, or --sample N draws from --range keys (or
+    both: N draws for each combination), one output per variant."""
     from renderer.batch.executors import run_jobs
+    from renderer.batch.sampling import parse_range, sample, typed
     from renderer.batch.variants import check_outputs, parse_axis, plan, total_frames
     from renderer.output.formats import FORMATS, PNG
 
+    if not axes and not samples:
+        raise SceneError("variants: give --matrix KEY=V1,V2,… or --sample N with --range")
+    if bool(samples) != bool(ranges):
+        raise SceneError("--sample N and --range KEY=… go together: one draws from the other")
     if contact_sheet and FORMATS.get(Path(contact_sheet).suffix.lower()) is not PNG:
         raise SceneError(f"--contact-sheet {contact_sheet}: the sheet is a .png file")
     source, scene = load_scene_args(scene_path, overrides, seed, size, fps, frames)
-    planned = plan(source, [parse_axis(a) for a in axes], template)
+    drawn = (
+        sample(typed(source, [parse_range(r) for r in ranges]), samples, sample_seed)
+        if samples
+        else []
+    )
+    planned = plan(source, [parse_axis(a) for a in axes], template, drawn)
     check_outputs(planned, template, contact_sheet)
     if list_only:
         if as_json:
@@ -195,7 +225,7 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
     ]  # fmt: skip
     count = len(work)
     warn_unused_scheduler(executor, scheduler)
-    progress = Progress(total_frames(scene, planned, axes), quiet or as_json)
+    progress = Progress(total_frames(scene, planned), quiet or as_json)
 
     def report(i: int, result: Result) -> None:
         if not quiet or result.status == "failed":

@@ -7,9 +7,10 @@ Tiers are markers, checked as the tests run so that none is forgotten:
 - `cli`: starts a Python process (the command line, as a user runs it): seconds a test. A test
   that starts one unmarked fails saying so.
 - `slow`: an in-process test of a second or more (big renders, many frames, sweeps).
-`make test-fast` runs `-m "not cli and not slow"` (in-process tests, GL included): the tier to run
-while working, under a minute. `make test` runs everything. Without EGL the `gl` and `cli` tests are skipped
-with the reason, unless CAPPA_REQUIRE_GL=1 (make test and CI set it): then they fail.
+`make test-fast` runs `-m "not cli and not slow"` (in-process tests, GL included): the tier to
+run while working, under a minute. `make test` runs everything. Without EGL the `gl` and `cli`
+tests are skipped with the reason, unless CAPPA_REQUIRE_GL=1 (make test and CI set it): then they
+fail.
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ from __future__ import annotations
 import itertools
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -72,7 +73,7 @@ def parse_axis(text: str) -> Axis:
     key = key.strip()
     if not sep or not key or not rest.strip():
         raise SceneError(f"--matrix {text}: expected key.path=v1,v2,… (e.g. seed=1,2,3)")
-    values = tuple(v.strip() for v in _split_top_level(rest))
+    values = tuple(v.strip() for v in split_top_level(rest))
     if any(not v for v in values):
         raise SceneError(f"--matrix {text}: empty value in the list")
     if len(set(values)) != len(values):
@@ -80,7 +81,7 @@ def parse_axis(text: str) -> Axis:
     return Axis(key, values)
 
 
-def _split_top_level(text: str) -> list[str]:
+def split_top_level(text: str) -> list[str]:
     """Split on commas outside brackets and quotes, so `sun.color=[1,0.5,0],[1,1,1]` is two."""
     parts, depth, quote, current = [], 0, "", ""
     for ch in text:
@@ -101,18 +102,30 @@ def _split_top_level(text: str) -> list[str]:
     return parts
 
 
-def plan(source: SceneSource, axes: list[Axis], template: str) -> list[Variant]:
+def plan(
+    source: SceneSource, axes: list[Axis], template: str, drawn: Sequence[dict[str, str]] = ()
+) -> list[Variant]:
+    """The variants: every combination of the axes' values, each with every set of `drawn`
+    values (a sampled sweep's, renderer/batch/sampling.py) where there are some."""
     keys = [a.key for a in axes]
     repeated = {k for k in keys if keys.count(k) > 1}
     if repeated:
         raise SceneError(f"--matrix: key '{sorted(repeated)[0]}' is given twice")
-    count = math.prod(len(a.values) for a in axes)
+    both = sorted(set(keys) & set(drawn[0] if drawn else ()))
+    if both:
+        raise SceneError(f"--range {both[0]}: the key is a --matrix axis too")
+    count = math.prod(len(a.values) for a in axes) * (len(drawn) or 1)
     if count > MAX_VARIANTS:  # each is loaded (validated) before anything renders
-        sizes = " x ".join(str(len(a.values)) for a in axes)
+        sizes = " x ".join([str(len(a.values)) for a in axes] + ([str(len(drawn))] * bool(drawn)))
         raise SceneError(f"--matrix: {sizes} = {count} variants; at most {MAX_VARIANTS}")
+    combos = [
+        {**dict(zip(keys, combo, strict=True)), **values}
+        for combo in itertools.product(*(a.values for a in axes))
+        for values in (drawn or [{}])
+    ]
+    keys += list(drawn[0]) if drawn else []
     variants = []
-    for index, combo in enumerate(itertools.product(*(a.values for a in axes)), start=1):
-        values = dict(zip(keys, combo, strict=True))
+    for index, values in enumerate(combos, start=1):
         variant_source = source.with_overrides(_overrides(values))
         try:
             scene = variant_source.load()
@@ -188,6 +201,18 @@ def _lookup(name: str, values: dict[str, str], scene: Scene, index: int, templat
         return index
     if name in values:
         return load_yaml(values[name], CommandLine(f"--matrix {name}"))[0]
+    try:
+        return scene_field(scene, name)
+    except KeyError:
+        shown = "{" + _short(name) + "}"
+        raise SceneError(
+            f"-o {_short(template)}: '{shown}' is neither a --matrix key nor a scene field"
+        ) from None
+
+
+def scene_field(scene: Scene, name: str) -> Any:
+    """The resolved scene's value at a dotted key (`sun.color`, `balloons.light.colors.0`), or
+    KeyError."""
     node: Any = scene
     for part in name.split("."):
         if part.isdigit() and isinstance(node, (tuple, list)) and int(part) < len(node):
@@ -195,10 +220,7 @@ def _lookup(name: str, values: dict[str, str], scene: Scene, index: int, templat
         elif hasattr(node, "__dataclass_fields__") and part in node.__dataclass_fields__:
             node = getattr(node, part)
         else:
-            shown = "{" + _short(name) + "}"
-            raise SceneError(
-                f"-o {_short(template)}: '{shown}' is neither a --matrix key nor a scene field"
-            )
+            raise KeyError(name)
     return node
 
 
@@ -212,9 +234,9 @@ def _plain(value: Any) -> str:
     return str(value)
 
 
-def total_frames(scene: Scene, planned: list[Variant], axes: tuple[str, ...]) -> int:
+def total_frames(scene: Scene, planned: list[Variant]) -> int:
     """Frames all variants render together (each loads again only if the sweep varies them)."""
-    if any(axis.partition("=")[0].strip() == "output.frames" for axis in axes):
+    if any("output.frames" in v.values for v in planned):
         return sum(v.source.load().output.frames for v in planned)
     return scene.output.frames * len(planned)
 
