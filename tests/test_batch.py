@@ -481,6 +481,24 @@ def test_no_variant_output_nor_the_sheet_replaces_what_a_variant_reads_or_writes
 
 
 @pytest.mark.cli
+@pytest.mark.parametrize(
+    "axis, template, says",
+    [
+        ("seed=1,2", "s{seed}.png", "a PNG sequence needs '#'"),  # a still's name, not a pattern
+        ("output.width=320,321", "w{output.width}.mp4", "needs even dimensions"),
+    ],
+)
+def test_a_sweep_whose_variant_a_render_would_refuse_is_refused_before_any_renders(
+    tmp_path, axis, template, says
+):
+    done = cappa("variants", DEFAULT_SCENE, *SMALL, "--frames", 2, "--matrix", axis,
+                 "-o", tmp_path / template)  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    assert says in done.stderr and "variant " in done.stderr and "Traceback" not in done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.cli
 def test_a_2x2_matrix_gives_4_outputs_4_manifests_and_a_contact_sheet(tmp_path):
     sheet = tmp_path / "sheet.png"
     result = cappa(

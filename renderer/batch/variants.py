@@ -20,6 +20,7 @@ from renderer.errors import CappaError, SceneError
 from renderer.output.formats import (
     check_distinct,
     check_not_inputs,
+    check_output,
     inside,
     manifest_path,
     resolve_output,
@@ -132,6 +133,10 @@ def plan(
         except CappaError as exc:
             raise SceneError(f"variant {index} ({_label(values)}): {exc}") from None
         output = format_template(template, values, scene, index)
+        try:  # what its render would refuse before drawing, refused before any variant draws
+            check_output(output, scene.output.width, scene.output.height)
+        except CappaError as exc:
+            raise SceneError(f"variant {index} ({_label(values)}): {exc}") from None
         inputs = (variant_source.source, *input_files(scene))
         variants.append(Variant(index, values, variant_source, output, inputs))
     seen: dict[str, Variant] = {}
