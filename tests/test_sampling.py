@@ -107,7 +107,7 @@ def test_a_sampled_sweep_lists_the_same_variants_for_its_seed_and_renders_and_re
         done = cappa(
             "variants", DEFAULT_SCENE, "--sample", 20, "--range", "sun.elevation=2:30",
             "--range", "balloons.count=1:50:log", "--sample-seed", seed,
-            "-o", tmp_path / "s" / "e{sun.elevation}-n{balloons.count}.png", "--list", "--json",
+            "-o", tmp_path / "s" / "e{sun.elevation}-n{balloons.count}.mp4", "--list", "--json",
         )  # fmt: skip
         assert done.returncode == 0, done.stderr
         return json.loads(done.stdout)
@@ -116,7 +116,7 @@ def test_a_sampled_sweep_lists_the_same_variants_for_its_seed_and_renders_and_re
     assert len(first) == 20 and first == listing(1) and first != listing(2)
     entry = first[4]
     assert entry["output"].endswith(
-        f"e{entry['values']['sun.elevation']}-n{entry['values']['balloons.count']}.png"
+        f"e{entry['values']['sun.elevation']}-n{entry['values']['balloons.count']}.mp4"
     )
     # a small sweep renders, says its drawn values in each manifest, and resumes
     out = tmp_path / "r" / "e{sun.elevation}.mp4"
