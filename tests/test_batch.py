@@ -579,16 +579,18 @@ def test_a_listed_variant_is_the_whole_job_and_renders_the_same_bytes(tmp_path):
 
 @pytest.mark.cli
 def test_a_failing_variant_is_reported_and_keep_going_finishes_the_rest(tmp_path):
+    # variant 1 fails as its render starts (a file where its folder would be), not at planning
+    (tmp_path / "s1").write_text("in the way")
     common = [
-        "variants", DEFAULT_SCENE, *SMALL, "--frames", 2, "--matrix", "output.width=97,96",
-        "-o", tmp_path / "w{output.width}.mp4",
+        "variants", DEFAULT_SCENE, *SMALL, "--frames", 2, "--matrix", "seed=1,2",
+        "-o", tmp_path / "s{seed}" / "v.mp4",
     ]  # fmt: skip
     stop = cappa(*common)
-    assert stop.returncode == 2 and "even dimensions" in stop.stderr
-    assert "cancelled" in stop.stdout and not (tmp_path / "w96.mp4").exists()
+    assert stop.returncode == 2 and "is a file, not a folder" in stop.stderr
+    assert "cancelled" in stop.stdout and not (tmp_path / "s2").exists()
     going = cappa(*common, "--keep-going")
     assert going.returncode == 2 and "failed" in going.stdout
-    assert (tmp_path / "w96.mp4").is_file() and not (tmp_path / "w97.mp4").exists()
+    assert (tmp_path / "s2" / "v.mp4").is_file() and (tmp_path / "s1").read_text() == "in the way"
     assert "Traceback" not in going.stderr
 
 
