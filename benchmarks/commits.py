@@ -3,7 +3,9 @@
 goes first in half of them) so that the machine's drift falls on both alike. Each process
 renders a warm-up frame, then FRAMES frames of the clip (render + readback, as
 benchmarks/run.py's render_fps); the figure is the median of every frame's seconds over all
-rounds, and the ratio is this checkout's over REV's.
+rounds, and the ratio is this checkout's over REV's. With --whole, each round runs `cappa render` to
+an MP4 in each version instead, process start to exit (the user's end-to-end time), and says
+whether the two MP4s are the same bytes.
 
     python benchmarks/commits.py REV [--size WxH] [--frames N] [--rounds N] [KEY=VALUE ...]
 
@@ -14,11 +16,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
 import tarfile
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,12 +76,30 @@ def frame_seconds(root: Path, frames: int, overrides: list[str]) -> list[float]:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def whole_process(root: Path, frames: int, overrides: list[str], out: Path) -> float:
+    """Seconds of `cappa render` to an MP4, process start to exit, as a user runs it."""
+    start = time.perf_counter()
+    done = subprocess.run(
+        [sys.executable, "-m", "cli.main", "render", "scenes/cappadocia.yaml", "--frames",
+         str(frames), *overrides, "-o", str(out), "--quiet"],
+        cwd=root, env={**os.environ, "PYTHONPATH": str(root)}, capture_output=True, text=True,
+    )  # fmt: skip
+    if done.returncode != 0:
+        sys.exit(f"{root}: {done.stderr.strip()}")
+    return time.perf_counter() - start
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("rev", help="the commit to compare with (any git revision)")
     parser.add_argument("--size", default="1280x720")
     parser.add_argument("--frames", type=int, default=20)
     parser.add_argument("--rounds", type=int, default=4, help="even: each goes first as often")
+    parser.add_argument(
+        "--whole",
+        action="store_true",
+        help="time whole `cappa render` processes to MP4 (FRAMES frames each), and compare bytes",
+    )
     parser.add_argument("overrides", nargs="*", metavar="KEY=VALUE")
     args = parser.parse_args()
     width, height = args.size.split("x")
@@ -85,15 +107,25 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         versions = {"this": ROOT, args.rev: export(args.rev, Path(tmp) / "rev")}
         seconds: dict[str, list[float]] = {name: [] for name in versions}
+        videos = {name: Path(tmp) / f"{i}.mp4" for i, name in enumerate(versions)}
         for round_ in range(args.rounds):
             # Alternate which goes first: the first of a pair tends to run a little faster.
             order = list(versions) if round_ % 2 == 0 else list(versions)[::-1]
             for name in order:
-                seconds[name] += frame_seconds(versions[name], args.frames, overrides)
+                if args.whole:
+                    took = whole_process(versions[name], args.frames, overrides, videos[name])
+                    seconds[name].append(took)
+                else:
+                    seconds[name] += frame_seconds(versions[name], args.frames, overrides)
+        same = args.whole and len({v.read_bytes() for v in videos.values()}) == 1
     medians = {name: statistics.median(s) for name, s in seconds.items()}
+    unit = f"s a process of {args.frames} frames" if args.whole else "ms a frame"
     for name, median in medians.items():
-        print(f"{name:>12}: {median * 1000:7.1f} ms a frame (median of {len(seconds[name])})")
+        shown = median if args.whole else median * 1000
+        print(f"{name:>12}: {shown:7.2f} {unit} (median of {len(seconds[name])})")
     print(f"{'ratio':>12}: {medians['this'] / medians[args.rev]:.3f}x")
+    if args.whole:
+        print(f"{'same bytes':>12}: {'yes' if same else 'NO: the MP4s differ'}")
 
 
 if __name__ == "__main__":
