@@ -158,6 +158,7 @@ def test_the_land_runs_on_to_the_horizon_without_a_seam(ctx):
         thing.release()
 
 
+@pytest.mark.slow
 def test_with_the_horizon_the_view_shows_land_up_to_it(ctx):
     scene = tiny("output.width=320", "output.height=180")
     state = frame_state(scene, 4.5)

@@ -161,6 +161,7 @@ def test_light_boxes_expand_to_every_cluster_they_cover_in_order():
     assert list(zip(light.tolist(), *(c.tolist() for c in coords), strict=True)) == expected
 
 
+@pytest.mark.slow
 def test_the_light_table_reads_the_same_from_storage_as_from_a_uniform_block(ctx, monkeypatch):
     # Scenes with more lights than a uniform block holds (2,048 on llvmpipe) read storage.
     import renderer.gl.light_table as light_table

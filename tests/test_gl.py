@@ -255,6 +255,7 @@ def test_sun_is_drawn_where_its_projection_says_in_its_colour(ctx):
     assert abs(xs.mean() - x) < 2 and abs(ys.mean() - y) < 2
 
 
+@pytest.mark.slow
 def test_sun_only_is_black_without_the_sun(ctx):
     dark = render(ctx, tiny("sun.intensity=0"), "sun-only")
     assert dark[..., :3].max() <= 3

@@ -5,6 +5,7 @@ from __future__ import annotations
 import colorsys
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from renderer.frame.motion import fleet
@@ -89,6 +90,7 @@ def assert_ground_lit_under_balloons(ctx, scene, t=4.0, lit_fraction=0.5):
     assert np.min(distance / radius) < 1.0, (x, y, centre[:, :2].round(), radius.round())
 
 
+@pytest.mark.slow
 def test_points_only_lights_the_ground_under_the_balloons_in_the_default_scene(ctx):
     assert_ground_lit_under_balloons(ctx, tiny("output.width=320", "output.height=180"))
 
@@ -107,6 +109,7 @@ def test_points_only_lights_a_flat_ground_under_the_balloons(ctx, tmp_path):
     assert_ground_lit_under_balloons(ctx, scene)
 
 
+@pytest.mark.slow
 def test_flat_normals_leave_every_terrain_normal_straight_up(ctx):
     view = "camera={position: [0, 70, 90], target: [0, 0, 0], fov: 50}"
     flat = tiny("terrain.normals=flat", "look.chimneys=false", view)  # the terrain alone

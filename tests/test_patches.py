@@ -69,6 +69,7 @@ def test_no_triangle_in_view_is_left_out(overrides):
         assert 0.05 < drawn < 0.75
 
 
+@pytest.mark.slow
 def test_the_culled_frame_is_the_frame_with_everything_drawn(ctx, monkeypatch):
     scene = tiny("output.width=320", "output.height=180", "balloons.count=20")
     state = frame_state(scene, 3.0)

@@ -127,6 +127,7 @@ def test_a_misspelt_uniform_is_an_error_naming_it(ctx):
     sky.release()
 
 
+@pytest.mark.slow
 def test_a_uniform_python_sets_but_no_shader_declares_fails_at_renderer_construction(ctx, glsl):
     Renderer(ctx, tiny())  # every name the renderer sets today is used by some program
     haze = shaders.GLSL_DIR / "atmosphere.glsl"

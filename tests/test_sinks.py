@@ -198,6 +198,7 @@ def _alive(pid: int) -> bool:
         return False
 
 
+@pytest.mark.slow
 def test_a_stopped_ffmpeg_is_killed_in_a_join_and_a_count_too(tmp_path, monkeypatch):
     stops = tmp_path / "ffmpeg-stops"
     stops.write_text("#!/bin/sh\nkill -STOP $$\n")  # an ffmpeg that hangs before it starts
