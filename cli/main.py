@@ -32,7 +32,7 @@ from cli.options import (
 )
 from renderer import __version__, interrupts
 from renderer.batch.plan import auto_jobs, shard_output
-from renderer.errors import CappaError, OutputError
+from renderer.errors import CappaError, OutputError, SceneError
 from renderer.output.formats import FORMATS, GIF, MP4, check_output, default_output, format_of
 from renderer.output.gif_timing import MAX_PLAYED_FPS
 from renderer.scene.model import MAX_FRAMES, Output
@@ -217,7 +217,13 @@ def render(scene_path, overrides, seed, size, fps, frames, output, frame_range, 
 def still(scene_path, overrides, seed, size, fps, frames, time_s, frame, output, pass_name, device):
     """Render one frame to a PNG."""
     from renderer.batch.still import write_still
+    from renderer.frame.passes import is_truth
 
+    if is_truth(pass_name):
+        raise SceneError(
+            f"--pass {pass_name}: ground truth is rendered by `cappa render -o FOLDER/` "
+            "(lossless PNGs, one folder a pass); a still is a picture pass"
+        )
     source, scene = load(scene_path, overrides, seed, size, fps, frames)
     t, k = pick_frame(scene, time_s, frame)
     path = Path(output)

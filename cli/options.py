@@ -93,16 +93,28 @@ def pick_frame(scene, time_s: float | None, frame: int | None) -> tuple[float, i
 
 
 def pass_option(func):
-    from renderer.frame.passes import PASS_LIST, PASSES
+    from renderer.frame.passes import PASS_LIST, TRUTH_LIST
 
     return click.option(
         "--pass",
         "pass_name",
-        type=click.Choice(PASSES),
         default="beauty",
         show_default=True,
-        help="What to draw: " + "; ".join(f"{p.name}, {p.shows}" for p in PASS_LIST) + ".",
+        callback=_passes,
+        help="What to draw: " + "; ".join(f"{p.name}, {p.shows}" for p in PASS_LIST) + ". "
+        "Or ground truth, lossless PNGs in a folder a pass (-o frames/), several joined by commas "
+        "(drawn once a frame): " + "; ".join(f"{p.name}, {p.shows}" for p in TRUTH_LIST) + ".",
     )(func)
+
+
+def _passes(ctx, param, value: str) -> str:
+    """--pass as given, checked (frame/passes.parse_passes): the names joined by commas."""
+    from renderer.frame.passes import parse_passes
+
+    try:
+        return ",".join(parse_passes(value))
+    except SceneError as exc:
+        raise click.BadParameter(str(exc).removeprefix("--pass: ")) from None
 
 
 MAX_DEVICE = 1023  # EGL device indices: a bound, where the driver crashed on -2147483648

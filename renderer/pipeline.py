@@ -25,6 +25,7 @@ from renderer.scene.model import Scene
 
 if TYPE_CHECKING:  # the renderer is handed in; its module is not needed at run time
     from renderer.gl.renderer import Renderer
+    from renderer.gl.truth import TruthRenderer
 
 _STOP = None
 
@@ -90,7 +91,7 @@ class _Writers:
 
 def render_to_sink(
     scene: Scene,
-    renderer: Renderer,
+    renderer: Renderer | TruthRenderer,
     frames: Iterable[int],
     sink: FrameSink,
     on_frame: Callable[[int], None] | None = None,
@@ -103,7 +104,7 @@ def render_to_sink(
     depth = 2 * sink.workers + 1
     pool: queue.Queue[np.ndarray] = queue.Queue()
     for _ in range(depth + sink.workers + 1):
-        pool.put(np.empty((renderer.height, renderer.width, 4), dtype=np.uint8))
+        pool.put(renderer.buffer())
     # SIGTERM stops the render like Ctrl-C, unless the process already says what it means.
     with interrupts.during("working", only_if_default=True):
         writers = _Writers(sink, pool, depth)

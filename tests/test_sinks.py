@@ -411,7 +411,12 @@ def test_a_malformed_manifest_is_no_manifest(tmp_path, text):
     expected = {"cappa": "x", "scene_hash": "h", "pass": "beauty",
                 "frames": {"first": 0, "last": 3, "count": 4}}  # fmt: skip
     started = time.perf_counter()
-    assert manifest.frames_done(tmp_path / "f_##.png", expected, lambda k: tmp_path / "x") == {}
+    assert (
+        manifest.frames_done(
+            tmp_path / "f_##.png", expected, lambda k: manifest.frame_digest(tmp_path / "x")
+        )
+        == {}
+    )
     assert time.perf_counter() - started < 5  # never walks a range the manifest claims
     assert not manifest.is_complete_output(path, expected, tmp_path / "v.mp4")
 

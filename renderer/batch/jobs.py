@@ -24,6 +24,7 @@ import numpy as np
 
 from renderer import interrupts
 from renderer.errors import CappaError, Interrupted, SceneError
+from renderer.frame.passes import is_truth, parse_passes
 from renderer.output import ffmpeg, manifest
 from renderer.output.commit import claim, commit, discard, remove_temporaries
 from renderer.output.formats import (
@@ -34,8 +35,9 @@ from renderer.output.formats import (
     format_of,
     manifest_path,
 )
+from renderer.output.pass_folders import PassFolders, frame_digest, pass_files
 from renderer.output.segments import SegmentStore, store_of
-from renderer.output.sinks import MIN_SEGMENT, PngSequence
+from renderer.output.sinks import MIN_SEGMENT, FrameSink, PngSequence
 from renderer.scene.load import load_scene_text
 from renderer.scene.model import Scene
 from renderer.scene.yaml_reader import read_scene_file
@@ -44,6 +46,7 @@ if TYPE_CHECKING:
     import moderngl
 
     from renderer.gl.renderer import Renderer
+    from renderer.gl.truth import TruthRenderer
 
 OnFrame = Callable[[int], None]  # called with each frame rendered (`expect(n)`: n to render)
 
@@ -227,7 +230,14 @@ def execute(
     check_not_inputs(output, manifest_file, [job.scene.source, *manifest.input_files(scene)])
     # A sequence is claimed by its manifest (shards of one pattern run side by side), a file
     # by itself; either way the lock covers the files and the manifest.
-    owned = files_of(output, frames) + [manifest_file]
+    passes = parse_passes(job.pass_name)
+    if is_truth(job.pass_name) and not kind.sequence:
+        raise SceneError(
+            f"-o {output}: ground-truth passes ({job.pass_name}) are PNG sequences, one folder "
+            "each: give a folder or a frame pattern (frames/f_####.png)"
+        )
+    frame_files = pass_files(output, passes, frames) if is_truth(job.pass_name) else None
+    owned = (frame_files or files_of(output, frames)) + [manifest_file]
     store = [Path(job.segments) if job.segments else store_of(output)] if kind.joinable else []
     check_in_the_way(output, owned if kind.sequence else [manifest_file], store)
     with claim(manifest_file if kind.sequence else output, stale=[p.name for p in owned]):
@@ -245,6 +255,7 @@ def _render_claimed(
 ) -> Result:
     from renderer.gl.context import context_info
     from renderer.gl.renderer import Renderer
+    from renderer.gl.truth import TruthRenderer
     from renderer.pipeline import render_to_sink
 
     o, kind = scene.output, format_of(output)
@@ -261,7 +272,13 @@ def _render_claimed(
             todo = [k for n, span in enumerate(spans) if n not in kept for k in span]
     done: dict[int, str] = {}
     if job.resume and kind.sequence:
-        done = manifest.frames_done(output, expected, lambda k: files_of(output, [k])[0])
+        if is_truth(job.pass_name):
+            passes = parse_passes(job.pass_name)
+            done = manifest.frames_done(output, expected, lambda k: frame_digest(output, passes, k))
+        else:
+            done = manifest.frames_done(
+                output, expected, lambda k: manifest.frame_digest(files_of(output, [k])[0])
+            )
         todo = [k for k in frames if k not in done]
 
     expect = getattr(on_frame, "expect", None)  # a progress display: the frames to draw
@@ -272,18 +289,27 @@ def _render_claimed(
         result.wall_s = time.perf_counter() - started
         return result
     ctx = context_for(job.device)
-    renderer = None
+    renderer: Renderer | TruthRenderer | None = None
+    truth = is_truth(job.pass_name)
     try:
-        renderer = Renderer(ctx, scene, job.pass_name)
+        if truth:
+            renderer = TruthRenderer(ctx, scene, parse_passes(job.pass_name))
+        else:
+            renderer = Renderer(ctx, scene, job.pass_name)
         if todo or kept:
             record = manifest.new_manifest(
                 scene, job.scene.source, job.scene.overrides, output, expected, context_info(ctx)
             )
             record["used"] = renderer.used  # where the GL could not do what the scene asks
+            if isinstance(renderer, TruthRenderer):
+                record["ground_truth"] = renderer.describe()
             if kind.joinable:  # parts join bit-exactly only on these bounds
                 record["segment_frames"] = o.segment_frames
             starts = [span[0] for span in spans]
-            if kind.joinable:
+            sink: FrameSink
+            if truth:
+                sink = PassFolders(output, parse_passes(job.pass_name))
+            elif kind.joinable:
                 sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts, kept,
                                  lambda n, finished: store.keep(spans[n], finished))  # fmt: skip
             else:
@@ -315,7 +341,7 @@ def _render_claimed(
             result.status, result.frames = "ok", stats.frames
             result.kept = len(frames) - stats.frames
             result.first_frame_s = stats.first_frame_s
-        if job.thumbnail is not None:
+        if job.thumbnail is not None and isinstance(renderer, Renderer):
             result.thumbnail = _thumbnail(scene, renderer, *job.thumbnail)
         result.wall_s = time.perf_counter() - started
         return result

@@ -1,4 +1,5 @@
-"""What a frame can show: the picture or a debug view, listed once.
+"""What a frame can show: the picture or a debug view, listed once; and the ground truth a
+dataset takes beside it.
 
 The list is read by the shaders (each pass is a generated `#define PASS_<NAME> <index>` that GLSL
 compares `u_pass` with), by the renderer (which extra work a pass needs), by `--pass`, by the
@@ -37,6 +38,69 @@ PASS_LIST = (
     Pass("height", "the terrain's texture blend factor as grey"),
 )
 PASSES = tuple(p.name for p in PASS_LIST)  # the names --pass accepts, in the docs' order
+
+
+@dataclass(frozen=True)
+class TruthPass:
+    """A ground-truth pass: a lossless file per frame, worked out from one G-buffer readback
+    (gl/truth.py: every surface's world position, kind, normal and index; frame/ground_truth.py)
+    rather than drawn by a branch of its own, so any set of them draws the scene once a frame."""
+
+    name: str
+    shows: str
+    encoding: str  # what its PNGs hold, for the docs and the manifest
+
+
+TRUTH_LIST = (
+    TruthPass(
+        "depth",
+        "distance along the view axis, lossless",
+        "16-bit grey PNG: depth = value / depth_scale scene units (the manifest's; a power of two "
+        "that fits the clip's far plane, 256 at most, as KITTI's); 0 = no surface (sky, sun)",
+    ),
+    TruthPass(
+        "instance",
+        "one id per balloon, basket and envelope alike; the sky, sun, terrain, chimneys",
+        "16-bit grey PNG: 0 sky, 1 sun, 2 terrain and the land beyond, 3 chimneys, "
+        "16 + i balloon i",
+    ),
+    TruthPass(
+        "normals",
+        "world normals, lossless",
+        "16-bit RGB PNG: n = value / 65535 * 2 - 1 (unit length); 0,0,0 = no surface",
+    ),
+    TruthPass(
+        "flow",
+        "optical flow from frame k to k+1, the camera's motion included",
+        "KITTI 16-bit RGB PNG: u, v = (value - 2^15) / 64 pixels, blue 1 where valid",
+    ),
+)
+TRUTHS = tuple(p.name for p in TRUTH_LIST)
+
+
+def parse_passes(text: str) -> tuple[str, ...]:
+    """`--pass` as given: one pass, or ground-truth passes joined by commas (each once, in the
+    order given). An unknown or repeated name, or a picture pass among ground truth, is a
+    one-line error."""
+    names = tuple(part.strip() for part in text.split(","))
+    if len(names) == 1 and names[0] in PASSES:
+        return names
+    for name in names:
+        if name not in TRUTHS:
+            if name in PASSES:
+                raise SceneError(
+                    f"--pass {text}: '{name}' is a picture pass, drawn alone; only ground-truth "
+                    f"passes ({', '.join(TRUTHS)}) go together"
+                )
+            raise SceneError(f"--pass: unknown pass '{name}' (one of {', '.join(PASSES + TRUTHS)})")
+    if len(set(names)) != len(names):
+        raise SceneError(f"--pass {text}: a pass is named twice")
+    return names
+
+
+def is_truth(pass_name: str) -> bool:
+    """Whether `--pass` (as given) asks for ground truth: files of data, not a picture."""
+    return pass_name.split(",")[0].strip() in TRUTHS
 
 
 def pass_index(name: str) -> int:

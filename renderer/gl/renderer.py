@@ -79,10 +79,12 @@ class Renderer:
         pass_name: str = "beauty",
         cull: bool = True,
         deferred: bool = True,
+        truth: bool = False,
     ):
         """`cull=False`: every fragment sums every light, the reference culling is measured by.
         `deferred=False`: shade as drawn even where the G-buffer could (the reference it is
-        checked against)."""
+        checked against). `truth`: the surfaces alone, into the G-buffer with one sample (no
+        blend across surfaces), unlit, for the ground truth to read (gl/truth.py)."""
         self.pass_index = pass_index(pass_name)
         shows = PASS_LIST[self.pass_index]
         self.ctx, self.scene = ctx, scene
@@ -92,14 +94,19 @@ class Renderer:
         self.units = units = TextureUnits()
         self.textures = _scene_textures(ctx, scene, field)  # by their samplers' names
         self.shadows = scene.look.balloon_shadows and shows.sun_shadows
-        wanted = scene.output.samples
+        self.truth = truth
+        wanted = 1 if truth else scene.output.samples
         samples = min(wanted, ctx.max_samples or 1)
         if samples < wanted:
             warn(f"output.samples={wanted}: the GL allows at most {samples}; using that")
         fxaa = scene.output.fxaa and shows.fxaa
         self.used = {"samples": samples, "fxaa": fxaa}  # what the manifest records
-        deferred = deferred and shades_deferred(
-            ctx.info["GL_RENDERER"], shows.lit, samples, self.width * self.height
+        deferred = (
+            truth
+            or deferred
+            and shades_deferred(
+                ctx.info["GL_RENDERER"], shows.lit, samples, self.width * self.height
+            )
         )
         self.lights = LightTable(ctx, scene, cull)
         look = look_defines(scene, shows.sun_shadows) | self.lights.defines
@@ -158,8 +165,8 @@ class Renderer:
             uniforms["u_sun_angular_radius"] = sun_angular_radius(scene)
         set_uniforms(self.programs, uniforms)
 
-    def draw(self, state: FrameState) -> None:
-        """Draw a frame into the canvas (no readback)."""
+    def draw(self, state: FrameState) -> Frame:
+        """Draw a frame into the canvas (no readback); what it drew, planned."""
         frame = self._plan(state)
         uniforms = _frame_uniforms(frame)
         if self.scene.look.chimneys:  # the footprint a pixel spans, for the chimneys' light
@@ -180,11 +187,18 @@ class Renderer:
         self.lights.bind()
         for drawable in self.surfaces:
             drawable.draw(frame)
+        if self.truth:  # the G-buffer is the result
+            return frame
         if self.lighting is not None:
             self.lighting.draw(frame)
         for drawable in self.backdrop:
             drawable.draw(frame)
         self.canvas.finish()
+        return frame
+
+    def buffer(self) -> np.ndarray:
+        """A frame's buffer, as `render` fills it."""
+        return np.empty((self.height, self.width, 4), dtype=np.uint8)
 
     @held
     def render(self, state: FrameState, out: np.ndarray | None = None) -> np.ndarray:

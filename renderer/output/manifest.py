@@ -277,7 +277,7 @@ def is_complete_output(manifest_file: Path, expected: Record, output: Path) -> b
 
 
 def frames_done(
-    output: Path, expected: Record, frame_path: Callable[[int], Path]
+    output: Path, expected: Record, digest_of: Callable[[int], str | None]
 ) -> dict[int, str]:
     """Frames of a PNG sequence already on disk from the same work, with their digests: the
     expected frames whose file holds what a manifest of this work in the folder (any pattern:
@@ -292,7 +292,7 @@ def frames_done(
     done: dict[int, str] = {}
     for k in range(wanted["first"], wanted["last"] + 1):
         if k in recorded:
-            digest = frame_digest(frame_path(k))
+            digest = digest_of(k)  # frame_digest of its file (or of its files)
             if digest in recorded[k]:
                 done[k] = digest
     return done
