@@ -174,3 +174,23 @@ def test_16_bit_pngs_round_trip_and_pillow_reads_the_grey_ones():
     assert np.array_equal(decode_png16(encode_png16(rgb)), rgb)
     assert np.array_equal(np.asarray(Image.open(io.BytesIO(encode_png16(grey)))), grey)
     assert Image.open(io.BytesIO(encode_png16(rgb))).size == (6, 4)
+
+
+def test_a_balloons_flow_is_its_own_motion_seen_by_the_moving_camera(ctx):
+    scene = tiny("output.width=320", "output.height=180", "output.fps=2", text=ORBIT.read_text())
+    now, then = (frame_state(scene, scene.frame_time(k), k) for k in (0, 1))
+    got = truth(ctx, scene, 0)
+    uv = (got["flow"][..., :2] - 2**15) / 64
+    start = now.camera.project(now.positions, 320, 180)[:, :2]
+    moved = then.camera.project(then.positions, 320, 180)[:, :2] - start
+    fixed = then.camera.project(now.positions, 320, 180)[:, :2] - start  # were it not to move
+    checked = 0
+    for i in range(scene.balloons.count):
+        mask = got["instance"] == FIRST_BALLOON + i
+        if mask.sum() < 20 or np.linalg.norm(moved[i] - fixed[i]) < 1:
+            continue
+        median = np.median(uv[mask], axis=0)  # its turn (a few hundredths of a radian) aside
+        assert np.linalg.norm(median - moved[i]) < 0.5
+        assert np.linalg.norm(median - fixed[i]) > 0.75
+        checked += 1
+    assert checked >= 3
