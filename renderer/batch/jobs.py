@@ -308,7 +308,7 @@ def _render_claimed(
             starts = [span[0] for span in spans]
             sink: FrameSink
             if truth:
-                sink = PassFolders(output, parse_passes(job.pass_name))
+                sink = PassFolders(output, parse_passes(job.pass_name), scene)
             elif kind.joinable:
                 sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts, kept,
                                  lambda n, finished: store.keep(spans[n], finished))  # fmt: skip
@@ -326,7 +326,7 @@ def _render_claimed(
                     with contextlib.suppress(Exception):
                         journal.flush()
                 raise
-            content = stats.files[0][0] if stats.files else None
+            content = stats.files[0][0] if stats.files and not kind.sequence else None
             try:
                 final = manifest.finish(
                     record, output, stats.wall_s, stats.first_frame_s, content, stats.frames

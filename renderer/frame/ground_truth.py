@@ -165,7 +165,8 @@ def decode_flow(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return uv, values[..., 2] > 0
 
 
-CHANNELS = {"depth": 1, "instance": 1, "normals": 3, "flow": 3}  # each pass's 16-bit channels
+# Each pass's 16-bit channels (annotations: the instance ids its masks are made from).
+CHANNELS = {"depth": 1, "instance": 1, "normals": 3, "flow": 3, "annotations": 1}
 
 
 def channel_slices(passes: tuple[str, ...]) -> dict[str, slice]:
@@ -191,7 +192,7 @@ def encode(
     for name, where in channel_slices(passes).items():
         if name == "depth":
             out[..., where] = encode_depth(depth(s, now.camera), scale)[..., None]
-        elif name == "instance":
+        elif name in ("instance", "annotations"):
             out[..., where] = instance_ids(s, now)[..., None]
         elif name == "normals":
             out[..., where] = encode_normals(s)

@@ -74,6 +74,12 @@ TRUTH_LIST = (
         "optical flow from frame k to k+1, the camera's motion included",
         "KITTI 16-bit RGB PNG: u, v = (value - 2^15) / 64 pixels, blue 1 where valid",
     ),
+    TruthPass(
+        "annotations",
+        "the camera, each balloon's 3-D position, box, mask and visible fraction; the clip's COCO",
+        "JSON a frame (annotations/frame_####.json), and annotations.json: COCO instances with "
+        "RLE masks for the whole clip, written once every frame is there",
+    ),
 )
 TRUTHS = tuple(p.name for p in TRUTH_LIST)
 

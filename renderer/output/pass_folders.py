@@ -6,21 +6,33 @@ covers them all (frame_digest), for --resume."""
 from __future__ import annotations
 
 import hashlib
+import json
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
+from renderer.frame.annotations import frame_record
 from renderer.frame.ground_truth import channel_slices
+from renderer.frame.state import frame_state
+from renderer.output.coco import coco
 from renderer.output.commit import commit, discard, open_temporary, temporary_beside, writing
 from renderer.output.manifest import FRAME_DIGEST
 from renderer.output.manifest import frame_digest as file_digest
 from renderer.output.png16 import encode_png16
-from renderer.output.sinks import PNG_COMPRESSION, PngSequence, frame_name
+from renderer.output.sinks import PNG_COMPRESSION, Pairs, PngSequence, frame_name
+from renderer.scene.model import Scene
+
+ANNOTATIONS = "annotations"  # a JSON a frame, and the clip's COCO once every frame is there
+COCO_NAME = "annotations.json"
 
 
 def pass_file(pattern: Path, pass_name: str, index: int) -> Path:
-    return pattern.parent / pass_name / frame_name(pattern.name, index)
+    """Where pass `pass_name` puts frame `index` of `pattern`'s sequence."""
+    name = Path(frame_name(pattern.name, index))
+    if pass_name == ANNOTATIONS:
+        name = name.with_suffix(".json")
+    return pattern.parent / pass_name / name.name
 
 
 def pass_files(pattern: Path, passes: Iterable[str], frames: Iterable[int]) -> list[Path]:
@@ -46,10 +58,14 @@ class PassFolders(PngSequence):
     """The ground-truth passes' frames (H×W×channels uint16, channel_slices' order) to files."""
 
     def __init__(
-        self, pattern: Path, passes: tuple[str, ...], compress_level: int = PNG_COMPRESSION
+        self,
+        pattern: Path,
+        passes: tuple[str, ...],
+        scene: Scene,
+        compress_level: int = PNG_COMPRESSION,
     ):
         super().__init__(pattern, compress_level)
-        self.passes, self.slices = passes, channel_slices(passes)
+        self.scene, self.passes, self.slices = scene, passes, channel_slices(passes)
         for name in passes:
             with writing(pattern):
                 (pattern.parent / name).mkdir(exist_ok=True)
@@ -60,9 +76,11 @@ class PassFolders(PngSequence):
         try:
             for name, where in self.slices.items():
                 values = frame[..., where]
-                data = encode_png16(
-                    values[..., 0] if values.shape[2] == 1 else values, self.compress_level
-                )
+                if name == ANNOTATIONS:
+                    data = self._annotations(index, values[..., 0])
+                else:
+                    grey = values.shape[2] == 1
+                    data = encode_png16(values[..., 0] if grey else values, self.compress_level)
                 target = pass_file(self.path, name, index)
                 temp = temporary_beside(target)
                 pairs.append((temp, target))
@@ -75,3 +93,33 @@ class PassFolders(PngSequence):
         commit(pairs)
         if self.on_written is not None:
             self.on_written(index, combined_digest(digests))
+
+    def _annotations(self, index: int, ids: np.ndarray) -> bytes:
+        state = frame_state(self.scene, self.scene.frame_time(index), index)
+        record = frame_record(ids, state, self.scene.balloons.stretch)
+        return json.dumps(record, separators=(",", ":")).encode()
+
+    def finish(self) -> Pairs:
+        """The clip's COCO file, where every frame's annotations are there (this run's or an
+        earlier's: a resumed or sharded render writes it once it has them all)."""
+        if ANNOTATIONS not in self.passes:
+            return []
+        frames = range(self.scene.output.frames)
+        paths = [pass_file(self.path, ANNOTATIONS, k) for k in frames]
+        if not all(p.is_file() for p in paths):
+            return []
+        target = self.path.parent / COCO_NAME
+        with writing(target):
+            records = [json.loads(p.read_bytes()) for p in paths]
+        relative = Path(self.path.name)  # the files as named from the folder the COCO file is in
+        pictures = [name for name in self.passes if name != ANNOTATIONS]
+        files = [
+            {name: str(pass_file(relative, name, k)) for name in pictures}
+            or {"frame": frame_name(self.path.name, k)}
+            for k in frames
+        ]
+        data = json.dumps(coco(records, files, self.scene.name)).encode()
+        temp = temporary_beside(target)
+        with writing(target), open_temporary(temp) as f:
+            f.write(data)
+        return [(temp, target)]
