@@ -1,0 +1,56 @@
+"""`cappa render --pass` with ground-truth passes, as a user runs it: several passes in one render,
+each in its folder, resumable; what cannot be ground truth is refused in one line."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from renderer.resources import DEFAULT_SCENE
+from tests.conftest import cappa
+
+SMALL = ["--size", "160x90", "--frames", "3"]
+ALL = "depth,instance,normals,flow,annotations"
+
+
+@pytest.mark.cli
+def test_every_pass_in_one_render_each_in_its_folder_and_a_resume_draws_none(tmp_path):
+    out = tmp_path / "truth"
+    first = cappa("render", DEFAULT_SCENE, *SMALL, "--pass", ALL, "-o", f"{out}/", "--json")
+    assert first.returncode == 0, first.stderr
+    for name in ("depth", "instance", "normals", "flow"):
+        assert sorted(p.name for p in (out / name).iterdir()) == [
+            f"frame_{k:04d}.png" for k in range(3)
+        ]
+    assert len(list((out / "annotations").glob("frame_*.json"))) == 3
+    coco = json.loads((out / "annotations.json").read_text())
+    assert [image["id"] for image in coco["images"]] == [0, 1, 2]
+    record = json.loads((out / "frame_####.png.json").read_text())
+    assert record["pass"] == ALL and record["complete"]
+    assert record["ground_truth"]["depth_scale"] > 0
+    assert not list(out.rglob("*.partial*"))
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("frame_*")}
+    again = cappa("render", DEFAULT_SCENE, *SMALL, "--pass", ALL, "-o", f"{out}/", "--resume")
+    assert again.returncode == 0, again.stderr
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("frame_*")} == before
+
+
+@pytest.mark.cli
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["render", "--pass", "depth", "-o", "x.mp4"], "ground-truth passes (depth) are PNG"),
+        (["render", "--pass", "beauty,depth"], "'beauty' is a picture pass"),
+        (["render", "--pass", "depth,depth"], "a pass is named twice"),
+        (["render", "--pass", "depth,bogus"], "unknown pass 'bogus'"),
+        (["still", "--pass", "flow", "-o", "x.png"], "ground truth is rendered by `cappa render"),
+    ],
+)
+def test_what_cannot_be_ground_truth_is_refused_in_one_line(tmp_path, args, says):
+    command, *rest = args
+    result = cappa(command, DEFAULT_SCENE, *SMALL[:2], *rest, cwd=tmp_path)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], lines
+    assert not list(tmp_path.iterdir())
