@@ -57,6 +57,9 @@ class _FakeRenderer:
     def __init__(self, folder):
         self.folder, self.seen = folder, []
 
+    def buffer(self):
+        return np.empty((self.height, self.width, 4), np.uint8)
+
     def render(self, state, out):
         self.seen.append(sorted(p.name for p in self.folder.glob("f_*.png")))
         out[...] = state.frame
