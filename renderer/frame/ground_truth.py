@@ -79,11 +79,10 @@ def encode_depth(d: np.ndarray, scale: float) -> np.ndarray:
 
 def pixel_rays(camera: CameraState, width: int, height: int) -> np.ndarray:
     """(H, W, 3) unit directions through the pixels' centres, top row first."""
-    x = (np.arange(width) + 0.5) / width * 2 - 1
-    y = 1 - (np.arange(height) + 0.5) / height * 2
-    ndc = np.stack(np.broadcast_arrays(x[None, :], y[:, None], 1.0, 1.0), -1)
-    far = ndc @ np.linalg.inv(camera.projection @ camera.view).T
-    rays = far[..., :3] / far[..., 3:] - camera.position
+    x = ((np.arange(width) + 0.5) / width * 2 - 1) / camera.projection[0, 0]
+    y = (1 - (np.arange(height) + 0.5) / height * 2) / camera.projection[1, 1]
+    view = np.stack(np.broadcast_arrays(x[None, :], y[:, None], -1.0), -1)  # the view's axes
+    rays = view @ camera.view[:3, :3]  # to the world: the view's rotation, inverted
     out: np.ndarray = rays / np.linalg.norm(rays, axis=-1, keepdims=True)
     return out
 
@@ -189,11 +188,13 @@ def encode(
     """Every pass of `passes` into `out` (H×W×channels, uint16), at channel_slices' places;
     `then` (frame k+1) is needed by flow alone."""
     height, width = s.kind.shape
+    ids = instance_ids(s, now) if {"instance", "annotations"} & set(passes) else None
     for name, where in channel_slices(passes).items():
         if name == "depth":
             out[..., where] = encode_depth(depth(s, now.camera), scale)[..., None]
         elif name in ("instance", "annotations"):
-            out[..., where] = instance_ids(s, now)[..., None]
+            assert ids is not None, "worked out above for either"
+            out[..., where] = ids[..., None]
         elif name == "normals":
             out[..., where] = encode_normals(s)
         else:

@@ -16,19 +16,24 @@ from renderer.scene.model import Scene
 
 
 class SurfaceReader:
-    def __init__(self, ctx: moderngl.Context, scene: Scene):
+    """`normals=False`: the normals are not read back (their buffer stays zero): a third less to
+    read where no pass needs them."""
+
+    def __init__(self, ctx: moderngl.Context, scene: Scene, normals: bool = True):
         # The albedo pass: unlit, no sun shadows, no FXAA; `truth` makes it the G-buffer alone.
         self.renderer = Renderer(ctx, scene, "albedo", truth=True)
         self.width, self.height = self.renderer.width, self.renderer.height
-        self.buffers = [np.empty((self.height, self.width, 4), np.float32) for _ in range(3)]
+        self.buffers = [np.zeros((self.height, self.width, 4), np.float32) for _ in range(3)]
+        self.read_normals = normals
 
     @held
     def read(self, state: FrameState) -> Surfaces:
         frame = self.renderer.draw(state)
         gbuffer = self.renderer.canvas.gbuffer
         assert gbuffer is not None, "a truth renderer always defers"
-        for texture, buffer in zip(gbuffer.textures, self.buffers, strict=True):
-            texture.read_into(buffer)
+        for n, (texture, buffer) in enumerate(zip(gbuffer.textures, self.buffers, strict=True)):
+            if n != 1 or self.read_normals:  # 1: the normals (glsl/gbuffer.glsl)
+                texture.read_into(buffer)
         error = self.renderer.ctx.error
         if error != "GL_NO_ERROR":
             raise GpuError(f"OpenGL reported {error} while drawing frame {state.frame}'s surfaces")
@@ -48,7 +53,7 @@ class TruthRenderer:
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, passes: tuple[str, ...]):
         self.scene, self.passes = scene, passes
-        self.reader = SurfaceReader(ctx, scene)
+        self.reader = SurfaceReader(ctx, scene, normals="normals" in passes)
         self.width, self.height = self.reader.width, self.reader.height
         self.channels = sum(CHANNELS[name] for name in passes)
         self.depth_scale = depth_scale(scene)
