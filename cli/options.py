@@ -103,7 +103,9 @@ def pass_option(func):
         callback=_passes,
         help="What to draw: " + "; ".join(f"{p.name}, {p.shows}" for p in PASS_LIST) + ". "
         "Or ground truth, lossless PNGs in a folder a pass (-o frames/), several joined by commas "
-        "(drawn once a frame): " + "; ".join(f"{p.name}, {p.shows}" for p in TRUTH_LIST) + ".",
+        "(drawn once a frame), one picture pass beside them if asked: "
+        + "; ".join(f"{p.name}, {p.shows}" for p in TRUTH_LIST)
+        + ".",
     )(func)
 
 

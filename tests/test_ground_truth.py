@@ -194,3 +194,13 @@ def test_a_balloons_flow_is_its_own_motion_seen_by_the_moving_camera(ctx):
         assert np.linalg.norm(median - fixed[i]) > 0.75
         checked += 1
     assert checked >= 3
+
+
+def test_a_picture_pass_goes_beside_ground_truth_and_normals_alone_is_the_picture_view():
+    from renderer.frame.passes import is_truth, parse_passes, picture_pass
+
+    assert parse_passes("beauty, depth,flow") == ("beauty", "depth", "flow")
+    assert picture_pass(parse_passes("beauty,normals")) == "beauty"  # normals: the lossless one
+    assert picture_pass(parse_passes("normals,depth")) is None
+    assert not is_truth("normals") and not is_truth("beauty")  # as before: 8-bit, any output
+    assert is_truth("depth") and is_truth("normals,depth") and is_truth("beauty,instance")

@@ -41,7 +41,7 @@ def test_every_pass_in_one_render_each_in_its_folder_and_a_resume_draws_none(tmp
     "args, says",
     [
         (["render", "--pass", "depth", "-o", "x.mp4"], "ground-truth passes (depth) are PNG"),
-        (["render", "--pass", "beauty,depth"], "'beauty' is a picture pass"),
+        (["render", "--pass", "beauty,depth,albedo"], "beauty and albedo are both picture"),
         (["render", "--pass", "depth,depth"], "a pass is named twice"),
         (["render", "--pass", "depth,bogus"], "unknown pass 'bogus'"),
         (["still", "--pass", "flow", "-o", "x.png"], "ground truth is rendered by `cappa render"),
@@ -54,3 +54,19 @@ def test_what_cannot_be_ground_truth_is_refused_in_one_line(tmp_path, args, says
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and says in lines[0], lines
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.cli
+def test_the_picture_beside_the_ground_truth_is_the_picture_alone_byte_for_byte(tmp_path):
+    both = cappa(
+        "render", DEFAULT_SCENE, *SMALL, "--pass", "beauty,instance", "-o", f"{tmp_path}/a/"
+    )
+    alone = cappa("render", DEFAULT_SCENE, *SMALL, "-o", f"{tmp_path}/b/")
+    assert both.returncode == 0 and alone.returncode == 0, both.stderr + alone.stderr
+    for k in range(3):
+        name = f"frame_{k:04d}.png"
+        assert (tmp_path / "a" / "beauty" / name).read_bytes() == (
+            tmp_path / "b" / name
+        ).read_bytes()
+    coco = json.loads((tmp_path / "a" / "frame_####.png.json").read_text())
+    assert coco["ground_truth"]["passes"].keys() == {"instance"}

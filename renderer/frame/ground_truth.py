@@ -166,14 +166,16 @@ def decode_flow(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 # Each pass's 16-bit channels (annotations: the instance ids its masks are made from).
 CHANNELS = {"depth": 1, "instance": 1, "normals": 3, "flow": 3, "annotations": 1}
+PICTURE_CHANNELS = 3  # a picture pass beside them: its 8-bit RGB
 
 
 def channel_slices(passes: tuple[str, ...]) -> dict[str, slice]:
     """Where each pass's channels lie in one frame's buffer of them all, in the order given."""
     out, at = {}, 0
     for name in passes:
-        out[name] = slice(at, at + CHANNELS[name])
-        at += CHANNELS[name]
+        count = CHANNELS.get(name, PICTURE_CHANNELS)
+        out[name] = slice(at, at + count)
+        at += count
     return out
 
 
@@ -185,8 +187,9 @@ def encode(
     scale: float,
     out: np.ndarray,
 ) -> None:
-    """Every pass of `passes` into `out` (H×W×channels, uint16), at channel_slices' places;
-    `then` (frame k+1) is needed by flow alone."""
+    """Every ground-truth pass of `passes` into `out` (H×W×channels, uint16), at
+    channel_slices' places (a picture pass's are the renderer's to fill); `then` (frame k+1) is
+    needed by flow alone."""
     height, width = s.kind.shape
     ids = instance_ids(s, now) if {"instance", "annotations"} & set(passes) else None
     for name, where in channel_slices(passes).items():
@@ -197,6 +200,6 @@ def encode(
             out[..., where] = ids[..., None]
         elif name == "normals":
             out[..., where] = encode_normals(s)
-        else:
+        elif name == "flow":
             assert then is not None, "flow needs the next frame"
             out[..., where] = encode_flow(*flow(s, now, then, width, height))

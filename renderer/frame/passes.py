@@ -85,28 +85,36 @@ TRUTHS = tuple(p.name for p in TRUTH_LIST)
 
 
 def parse_passes(text: str) -> tuple[str, ...]:
-    """`--pass` as given: one pass, or ground-truth passes joined by commas (each once, in the
-    order given). An unknown or repeated name, or a picture pass among ground truth, is a
-    one-line error."""
+    """`--pass` as given: one picture pass, or ground-truth passes joined by commas, with at
+    most one picture pass among them (its frames beside theirs); each once, in the order given.
+    Anything else is a one-line error."""
     names = tuple(part.strip() for part in text.split(","))
-    if len(names) == 1 and names[0] in PASSES:
-        return names
     for name in names:
-        if name not in TRUTHS:
-            if name in PASSES:
-                raise SceneError(
-                    f"--pass {text}: '{name}' is a picture pass, drawn alone; only ground-truth "
-                    f"passes ({', '.join(TRUTHS)}) go together"
-                )
+        if name not in PASSES and name not in TRUTHS:
             raise SceneError(f"--pass: unknown pass '{name}' (one of {', '.join(PASSES + TRUTHS)})")
     if len(set(names)) != len(names):
         raise SceneError(f"--pass {text}: a pass is named twice")
+    pictures = [
+        name for name in names if name in PASSES and (len(names) == 1 or name not in TRUTHS)
+    ]
+    if len(pictures) > 1:
+        raise SceneError(
+            f"--pass {text}: {' and '.join(pictures)} are both picture passes; one render draws "
+            "one picture (ground-truth passes may go beside it)"
+        )
     return names
 
 
 def is_truth(pass_name: str) -> bool:
-    """Whether `--pass` (as given) asks for ground truth: files of data, not a picture."""
-    return pass_name.split(",")[0].strip() in TRUTHS
+    """Whether `--pass` (as given) asks for ground truth: files of data, a folder a pass. Alone,
+    `normals` is the picture pass (the 8-bit view, as before); among others, its lossless file."""
+    names = [part.strip() for part in pass_name.split(",")]
+    return len(names) > 1 or names[0] in TRUTHS and names[0] not in PASSES
+
+
+def picture_pass(passes: tuple[str, ...]) -> str | None:
+    """The picture pass among ground-truth passes, if one is (`normals` there is ground truth)."""
+    return next((name for name in passes if name in PASSES and name not in TRUTHS), None)
 
 
 def pass_index(name: str) -> int:

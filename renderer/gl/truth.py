@@ -3,12 +3,20 @@ pixel blends two surfaces), read back as floats (frame/ground_truth.Surfaces).""
 
 from __future__ import annotations
 
+import typing
+
 import moderngl
 import numpy as np
 
 from renderer.errors import GpuError
-from renderer.frame.ground_truth import CHANNELS, INSTANCE_IDS, Surfaces, depth_scale, encode
-from renderer.frame.passes import TRUTH_LIST
+from renderer.frame.ground_truth import (
+    INSTANCE_IDS,
+    Surfaces,
+    channel_slices,
+    depth_scale,
+    encode,
+)
+from renderer.frame.passes import TRUTH_LIST, picture_pass
 from renderer.frame.state import FrameState, frame_state
 from renderer.gl.renderer import Renderer
 from renderer.interrupts import held
@@ -55,9 +63,19 @@ class TruthRenderer:
         self.scene, self.passes = scene, passes
         self.reader = SurfaceReader(ctx, scene, normals="normals" in passes)
         self.width, self.height = self.reader.width, self.reader.height
-        self.channels = sum(CHANNELS[name] for name in passes)
+        self.slices = channel_slices(passes)
+        self.channels = self.slices[passes[-1]].stop
         self.depth_scale = depth_scale(scene)
-        self.used = {"samples": 1, "fxaa": False, "depth_scale": self.depth_scale}
+        self.used: dict[str, object] = {
+            "samples": 1,
+            "fxaa": False,
+            "depth_scale": self.depth_scale,
+        }
+        # A picture pass beside them is drawn as it would be alone (its own samples and FXAA).
+        name = picture_pass(passes)
+        self.picture = Renderer(ctx, scene, name) if name else None
+        if self.picture is not None:
+            self.used["picture"] = self.picture.used
 
     def describe(self) -> dict[str, object]:
         """What each pass's files hold, for the manifest."""
@@ -79,4 +97,7 @@ class TruthRenderer:
             )
             then = frame_state(self.scene, t, None if k is None else k + 1)
         encode(self.passes, self.reader.read(state), state, then, self.depth_scale, out)
+        if self.picture is not None:
+            where = self.slices[typing.cast(str, picture_pass(self.passes))]
+            out[..., where] = self.picture.render(state)[..., :3]
         return out

@@ -6,14 +6,17 @@ covers them all (frame_digest), for --resume."""
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from renderer.frame.annotations import frame_record
 from renderer.frame.ground_truth import channel_slices
+from renderer.frame.passes import picture_pass
 from renderer.frame.state import frame_state
 from renderer.output.coco import coco
 from renderer.output.commit import commit, discard, open_temporary, temporary_beside, writing
@@ -54,6 +57,14 @@ def frame_digest(pattern: Path, passes: Iterable[str], index: int) -> str | None
     return combined_digest(d for d in digests if d is not None)
 
 
+def picture_png(values: np.ndarray, compress_level: int) -> bytes:
+    """A picture pass's frame (8-bit values held in 16 bits) as the PNG a sequence of it alone
+    would hold, byte for byte (sinks.encode_png's)."""
+    data = io.BytesIO()
+    Image.fromarray(values.astype(np.uint8)).save(data, format="PNG", compress_level=compress_level)
+    return data.getvalue()
+
+
 class PassFolders(PngSequence):
     """The ground-truth passes' frames (H×W×channels uint16, channel_slices' order) to files."""
 
@@ -66,6 +77,7 @@ class PassFolders(PngSequence):
     ):
         super().__init__(pattern, compress_level)
         self.scene, self.passes, self.slices = scene, passes, channel_slices(passes)
+        self.picture = picture_pass(passes)
         for name in passes:
             with writing(pattern):
                 (pattern.parent / name).mkdir(exist_ok=True)
@@ -78,6 +90,8 @@ class PassFolders(PngSequence):
                 values = frame[..., where]
                 if name == ANNOTATIONS:
                     data = self._annotations(index, values[..., 0])
+                elif name == self.picture:
+                    data = picture_png(values, self.compress_level)
                 else:
                     grey = values.shape[2] == 1
                     data = encode_png16(values[..., 0] if grey else values, self.compress_level)
@@ -112,7 +126,10 @@ class PassFolders(PngSequence):
         with writing(target):
             records = [json.loads(p.read_bytes()) for p in paths]
         relative = Path(self.path.name)  # the files as named from the folder the COCO file is in
-        pictures = [name for name in self.passes if name != ANNOTATIONS]
+        # The picture first: COCO's file_name is the first.
+        pictures = sorted(
+            (p for p in self.passes if p != ANNOTATIONS), key=lambda p: p != self.picture
+        )
         files = [
             {name: str(pass_file(relative, name, k)) for name in pictures}
             or {"frame": frame_name(self.path.name, k)}
