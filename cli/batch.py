@@ -157,14 +157,20 @@ def _detail(result: Result) -> str:
 @click.option("--json", "as_json", is_flag=True, help="JSON: the list, or the final table.")
 @click.option("--keep-going", is_flag=True, help="Render the rest after a failure.")
 @click.option("--contact-sheet", type=OUTPUT_PATH, help="A PNG grid of stills.")
+@click.option(
+    "--index",
+    "index_path",
+    type=OUTPUT_PATH,
+    help="A dataset index: one JSON line per variant (values, output, status), e.g. index.jsonl.",
+)
 @click.option("--sheet-frame", type=int, help="Frame shown on the sheet (default: the middle).")
 @batch_options
 @pass_option
 @device_option
 @click.option("--quiet", is_flag=True, help="Only failures and the table.")
 def variants(scene_path, overrides, seed, size, fps, frames, axes, template, list_only, as_json,
-             keep_going, contact_sheet, sheet_frame, jobs, executor, scheduler, resume, pass_name,
-             device, quiet):  # fmt: skip
+             keep_going, contact_sheet, index_path, sheet_frame, jobs, executor, scheduler, resume,
+             pass_name, device, quiet):  # fmt: skip
     """Render the cartesian product of --matrix axes, one output per variant."""
     from renderer.batch.executors import run_jobs
     from renderer.batch.variants import check_outputs, parse_axis, plan, total_frames
@@ -214,6 +220,10 @@ def variants(scene_path, overrides, seed, size, fps, frames, axes, template, lis
                  for r in results]  # fmt: skip
         columns, rows = make_sheet(cells, Path(contact_sheet))
         click.echo(f"contact sheet: {contact_sheet} ({columns}x{rows})", err=True)
+    if index_path:
+        from renderer.batch.dataset_index import write_index
+
+        write_index(Path(index_path), planned, results)
     _print_table(results, wall, as_json)
     failed = [r for r in results if r.status in ("failed", "cancelled")]
     if failed:

@@ -70,3 +70,37 @@ def test_the_picture_beside_the_ground_truth_is_the_picture_alone_byte_for_byte(
         ).read_bytes()
     coco = json.loads((tmp_path / "a" / "frame_####.png.json").read_text())
     assert coco["ground_truth"]["passes"].keys() == {"instance"}
+
+
+@pytest.mark.cli
+def test_a_sweep_makes_a_folder_a_variant_and_an_index_a_resume_completes(tmp_path):
+    sweep = [
+        DEFAULT_SCENE,
+        "--size",
+        "96x54",
+        "--frames",
+        "2",
+        "--pass",
+        "beauty,instance,annotations",
+    ]
+    out, index = f"{tmp_path}/ds/seed{{seed}}/", tmp_path / "ds" / "index.jsonl"
+    first = cappa("variants", *sweep, "--matrix", "seed=1,2", "-o", out, "--index", str(index))
+    assert first.returncode == 0, first.stderr
+    lines = [json.loads(line) for line in index.read_text().splitlines()]
+    assert [(line["values"], line["status"], line["complete"]) for line in lines] == [
+        ({"seed": "1"}, "ok", True),
+        ({"seed": "2"}, "ok", True),
+    ]
+    for line in lines:
+        folder = tmp_path / "ds" / f"seed{line['values']['seed']}"
+        assert line["folder"] == str(folder)
+        assert (folder / "annotations.json").is_file() and len(
+            list((folder / "beauty").iterdir())
+        ) == 2
+    more = cappa(
+        "variants", *sweep, "--matrix", "seed=1,2,3", "-o", out, "--index", str(index), "--resume"
+    )
+    assert more.returncode == 0, more.stderr
+    lines = [json.loads(line) for line in index.read_text().splitlines()]
+    assert [line["status"] for line in lines] == ["skipped", "skipped", "ok"]
+    assert all(line["complete"] for line in lines)

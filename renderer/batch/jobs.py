@@ -341,8 +341,9 @@ def _render_claimed(
             result.status, result.frames = "ok", stats.frames
             result.kept = len(frames) - stats.frames
             result.first_frame_s = stats.first_frame_s
-        if job.thumbnail is not None and isinstance(renderer, Renderer):
-            result.thumbnail = _thumbnail(scene, renderer, *job.thumbnail)
+        picture = renderer if isinstance(renderer, Renderer) else renderer.picture
+        if job.thumbnail is not None and picture is not None:  # ground truth alone: no still
+            result.thumbnail = _thumbnail(scene, picture, *job.thumbnail)
         result.wall_s = time.perf_counter() - started
         return result
     finally:
