@@ -74,3 +74,28 @@ def test_a_balloon_behind_another_is_seen_in_part(dataset):
     fractions = [b["visible_fraction"] for b in frame["balloons"] if b["area"]]
     assert max(fractions) == 1.0  # one with nothing in front: its whole outline drawn
     assert min(fractions) < 0.5  # in the default valley at 0 s, balloon 0 is behind two others
+
+
+def test_what_a_killed_run_left_in_the_passes_folders_is_removed(tmp_path):
+    (tmp_path / "instance").mkdir()
+    left = [
+        tmp_path / "instance" / ".f_0001.png.k1ll3d00.partial",
+        tmp_path / ".annotations.json.k1ll3d00.partial",
+    ]
+    for path in left:
+        path.write_bytes(b"half a file")
+    keep = tmp_path / "instance" / ".other.png.k1ll3d00.partial"  # not this render's
+    keep.write_bytes(b"")
+    execute(
+        Job(
+            SceneSource.from_path(DEFAULT_SCENE, SMALL),
+            str(tmp_path / "f_####.png"),
+            pass_name="instance,annotations",
+        )
+    )
+    assert not any(path.exists() for path in left) and keep.exists()
+    assert sorted(p.name for p in (tmp_path / "instance").iterdir()) == [
+        keep.name,
+        "f_0000.png",
+        "f_0001.png",
+    ]

@@ -26,7 +26,7 @@ from renderer import interrupts
 from renderer.errors import CappaError, Interrupted, SceneError
 from renderer.frame.passes import is_truth, parse_passes
 from renderer.output import ffmpeg, manifest
-from renderer.output.commit import claim, commit, discard, remove_temporaries
+from renderer.output.commit import claim, clean_stale, commit, discard, remove_temporaries
 from renderer.output.formats import (
     check_in_the_way,
     check_not_inputs,
@@ -35,7 +35,12 @@ from renderer.output.formats import (
     format_of,
     manifest_path,
 )
-from renderer.output.pass_folders import PassFolders, frame_digest, pass_files
+from renderer.output.pass_folders import (
+    PassFolders,
+    frame_digest,
+    pass_files,
+    stale_in_pass_folders,
+)
 from renderer.output.segments import SegmentStore, store_of
 from renderer.output.sinks import MIN_SEGMENT, FrameSink, PngSequence
 from renderer.scene.load import load_scene_text
@@ -241,6 +246,8 @@ def execute(
     store = [Path(job.segments) if job.segments else store_of(output)] if kind.joinable else []
     check_in_the_way(output, owned if kind.sequence else [manifest_file], store)
     with claim(manifest_file if kind.sequence else output, stale=[p.name for p in owned]):
+        for folder, names in stale_in_pass_folders(output, passes, frame_files or []).items():
+            clean_stale(folder, names)  # what a killed run left in the passes' folders
         return _render_claimed(job, scene, output, frames, manifest_file, on_frame, started)
 
 

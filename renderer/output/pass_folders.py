@@ -44,6 +44,19 @@ def pass_files(pattern: Path, passes: Iterable[str], frames: Iterable[int]) -> l
     return [pass_file(pattern, p, k) for k in frames for p in passes]
 
 
+def stale_in_pass_folders(
+    pattern: Path, passes: Iterable[str], files: Iterable[Path]
+) -> dict[Path, list[str]]:
+    """The names whose temporaries a killed run may have left, by folder: each pass's frames in
+    its own, the clip's COCO file beside the manifest."""
+    names: dict[Path, list[str]] = {}
+    for path in files:
+        names.setdefault(path.parent, []).append(path.name)
+    if ANNOTATIONS in passes:
+        names.setdefault(pattern.parent, []).append(COCO_NAME)
+    return names
+
+
 def combined_digest(digests: Iterable[str]) -> str:
     """One frame's digest from its files' (as a manifest keeps them, in the passes' order)."""
     return hashlib.sha256("".join(digests).encode()).hexdigest()[:FRAME_DIGEST]
