@@ -204,3 +204,11 @@ def test_a_picture_pass_goes_beside_ground_truth_and_normals_alone_is_the_pictur
     assert picture_pass(parse_passes("normals,depth")) is None
     assert not is_truth("normals") and not is_truth("beauty")  # as before: 8-bit, any output
     assert is_truth("depth") and is_truth("normals,depth") and is_truth("beauty,instance")
+
+
+@pytest.mark.slow
+def test_msaa_and_fxaa_blend_no_ids_the_truth_is_drawn_with_one_sample(ctx):
+    plain = truth(ctx, tiny(), 0)
+    smoothed = truth(ctx, tiny("output.samples=4", "output.fxaa=true"), 0)
+    for name in PASSES:
+        assert np.array_equal(plain[name], smoothed[name]), name
