@@ -297,7 +297,8 @@ def test_an_interrupted_mp4_resumes_keeping_every_finished_segment(tmp_path, res
     resume draws only the rest, in any number of processes, and the file is one run's bytes."""
     out = tmp_path / "v.mp4"
     parts = tmp_path / ".v.mp4.parts"
-    args = [DEFAULT_SCENE, *SMALL, "output.segment=10", "--frames", 400, "-o", out]
+    # 12 segments: the stop lands in the fourth, what is left is the resume's (and a reference's)
+    args = [DEFAULT_SCENE, *SMALL, "output.segment=10", "--frames", 120, "-o", out]
     drawing = tmp_path.glob  # the sink's segments: the fourth begun, three have all their frames
     process = long_cappa(
         "render", *args, "--jobs", 1, started=lambda: len(list(drawing(".v.mp4.*.d/seg*"))) >= 4
@@ -312,9 +313,9 @@ def test_an_interrupted_mp4_resumes_keeping_every_finished_segment(tmp_path, res
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
     assert summary["kept"] >= 10 * kept and summary["kept"] % 10 == 0
-    assert summary["frames"] + summary["kept"] == 400
+    assert summary["frames"] + summary["kept"] == 120 and summary["frames"] > 0
     record = json.loads(manifest.manifest_path(out).read_text())
-    assert record["drawn"] == summary["frames"] and record["frames"]["count"] == 400
+    assert record["drawn"] == summary["frames"] and record["frames"]["count"] == 120
     assert record["complete"] and not parts.exists()
     one = tmp_path / "one.mp4"
     assert cappa("render", *args[:-1], one, "--jobs", 1).returncode == 0
@@ -477,6 +478,24 @@ def test_no_variant_output_nor_the_sheet_replaces_what_a_variant_reads_or_writes
 
 
 # --- variants ------------------------------------------------------------------------------------
+
+
+@pytest.mark.cli
+@pytest.mark.parametrize(
+    "axis, template, says",
+    [
+        ("seed=1,2", "s{seed}.png", "a PNG sequence needs '#'"),  # a still's name, not a pattern
+        ("output.width=320,321", "w{output.width}.mp4", "needs even dimensions"),
+    ],
+)
+def test_a_sweep_whose_variant_a_render_would_refuse_is_refused_before_any_renders(
+    tmp_path, axis, template, says
+):
+    done = cappa("variants", DEFAULT_SCENE, *SMALL, "--frames", 2, "--matrix", axis,
+                 "-o", tmp_path / template)  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    assert says in done.stderr and "variant " in done.stderr and "Traceback" not in done.stderr
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.cli
