@@ -104,3 +104,36 @@ def test_a_sweep_makes_a_folder_a_variant_and_an_index_a_resume_completes(tmp_pa
     lines = [json.loads(line) for line in index.read_text().splitlines()]
     assert [line["status"] for line in lines] == ["skipped", "skipped", "ok"]
     assert all(line["complete"] for line in lines)
+
+
+def _coco_positions(out):
+    """Each image's balloons as the clip's COCO says, and as that frame's own annotations do."""
+    coco = json.loads((out / "annotations.json").read_text())
+    said = {i["id"]: [a["position"] for a in coco["annotations"] if a["image_id"] == i["id"]]
+            for i in coco["images"]}  # fmt: skip
+    files = {}
+    for k in said:
+        frame = json.loads((out / "annotations" / f"frame_{k:04d}.json").read_text())
+        files[k] = [b["position"] for b in frame["balloons"] if b["area"]]
+    return said, files
+
+
+@pytest.mark.cli
+@pytest.mark.slow
+def test_the_clips_coco_is_only_of_frames_that_are_all_this_works(tmp_path):
+    out, passes = tmp_path / "ds", ["--pass", "instance,annotations", "--quiet"]
+    run = ["render", DEFAULT_SCENE, *SMALL, *passes, "-o", f"{out}/"]
+    assert cappa(*run, "--seed", "1").returncode == 0
+    # Another seed's first two frames over them: frame 2 is still seed 1's, so no clip's COCO.
+    part = cappa(*run, "--seed", "2", "--frame-range", "0-1")
+    assert part.returncode == 0, part.stderr
+    assert not (out / "annotations.json").exists()
+    # Its last frame too: the COCO is the frames' own.
+    assert cappa(*run, "--seed", "2", "--frame-range", "2").returncode == 0
+    said, files = _coco_positions(out)
+    assert said == files and len(said) == 3
+    # Gone (a race of shards, or deleted): a --resume with nothing to draw writes it again.
+    (out / "annotations.json").unlink()
+    again = cappa(*run, "--seed", "2", "--resume")
+    assert again.returncode == 0, again.stderr
+    assert _coco_positions(out)[0] == said

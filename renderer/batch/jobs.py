@@ -37,6 +37,7 @@ from renderer.output.formats import (
 )
 from renderer.output.pass_folders import (
     PassFolders,
+    coco_file,
     frame_digest,
     pass_files,
     stale_in_pass_folders,
@@ -292,6 +293,9 @@ def _render_claimed(
     if expect is not None and len(todo) != len(frames):
         expect(len(todo))
     result = Result(job.label, str(output), "skipped", host=f"{platform.node()}:{os.getpid()}")
+    clip = manifest.work(scene, range(o.frames), job.pass_name)  # what the clip's COCO is of
+    if not todo and is_truth(job.pass_name):  # its COCO, if a race of shards left none
+        commit(coco_file(output, parse_passes(job.pass_name), scene, clip, set()))
     if not todo and not kept and job.thumbnail is None:
         result.wall_s = time.perf_counter() - started
         return result
@@ -334,15 +338,21 @@ def _render_claimed(
                         journal.flush()
                 raise
             content = stats.files[0][0] if stats.files and not kind.sequence else None
+            files = list(stats.files)
             try:
+                if truth and journal is not None:
+                    # This run's frames in its manifest first: of shards ending side by side,
+                    # the last to look sees every other's, and writes the clip's COCO.
+                    journal.flush()
+                    files += coco_file(output, parse_passes(job.pass_name), scene, clip, set(todo))
                 final = manifest.finish(
                     record, output, stats.wall_s, stats.first_frame_s, content, stats.frames
                 )
                 manifest_temp = manifest.write_temporary(manifest_file, final)
             except BaseException:
-                discard(*(temp for temp, _ in stats.files))
+                discard(*(temp for temp, _ in files))
                 raise
-            commit([*stats.files, (manifest_temp, manifest_file)])
+            commit([*files, (manifest_temp, manifest_file)])
             if kind.joinable:
                 store.drop(spans)  # in the output now
             result.status, result.frames = "ok", stats.frames

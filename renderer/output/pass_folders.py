@@ -18,9 +18,10 @@ from renderer.frame.annotations import frame_record
 from renderer.frame.ground_truth import channel_slices
 from renderer.frame.passes import picture_pass
 from renderer.frame.state import frame_state
+from renderer.output import manifest
 from renderer.output.coco import coco
 from renderer.output.commit import commit, discard, open_temporary, temporary_beside, writing
-from renderer.output.manifest import FRAME_DIGEST
+from renderer.output.manifest import FRAME_DIGEST, Record
 from renderer.output.manifest import frame_digest as file_digest
 from renderer.output.png16 import encode_png16
 from renderer.output.sinks import PNG_COMPRESSION, Pairs, PngSequence, frame_name
@@ -94,6 +95,12 @@ class PassFolders(PngSequence):
         for name in passes:
             with writing(pattern):
                 (pattern.parent / name).mkdir(exist_ok=True)
+        # The frames this run draws replace some the clip's COCO described: it goes until a run
+        # of this work sees every frame of it there (coco_file).
+        target = pattern.parent / COCO_NAME
+        if ANNOTATIONS in passes:
+            with writing(target):
+                target.unlink(missing_ok=True)
 
     def write(self, index: int, frame: np.ndarray) -> None:
         pairs: list[tuple[Path, Path]] = []
@@ -126,30 +133,47 @@ class PassFolders(PngSequence):
         record = frame_record(ids, state, self.scene.balloons.stretch)
         return json.dumps(record, separators=(",", ":")).encode()
 
-    def finish(self) -> Pairs:
-        """The clip's COCO file, where every frame's annotations are there (this run's or an
-        earlier's: a resumed or sharded render writes it once it has them all)."""
-        if ANNOTATIONS not in self.passes:
+
+def clip_is_this_works(
+    pattern: Path, passes: tuple[str, ...], work: Record, written: set[int]
+) -> bool:
+    """Whether every frame of `work` is there as this work made it: committed by this run
+    (`written`), or its files' digest recorded for it by a manifest of this work in the folder
+    (a part's, a shard's, an earlier run's). A frame of another scene or seed is not."""
+    done = manifest.frames_done(
+        pattern, work, lambda k: None if k in written else frame_digest(pattern, passes, k)
+    )
+    frames = range(work["frames"]["first"], work["frames"]["last"] + 1)
+    return all(k in written or k in done for k in frames)
+
+
+def coco_file(
+    pattern: Path, passes: tuple[str, ...], scene: Scene, work: Record, written: set[int]
+) -> Pairs:
+    """The clip's COCO file, to commit, where every frame of the clip is this work's (this run's
+    or an earlier's: a resumed or sharded render writes it once it has them all) and the file
+    there does not hold it already."""
+    if ANNOTATIONS not in passes or not clip_is_this_works(pattern, passes, work, written):
+        return []
+    frames = range(scene.output.frames)
+    paths = [pass_file(pattern, ANNOTATIONS, k) for k in frames]
+    target = pattern.parent / COCO_NAME
+    with writing(target):
+        records = [json.loads(p.read_bytes()) for p in paths]
+    relative = Path(pattern.name)  # the files as named from the folder the COCO file is in
+    # The picture first: COCO's file_name is the first.
+    picture = picture_pass(passes)
+    pictures = sorted((p for p in passes if p != ANNOTATIONS), key=lambda p: p != picture)
+    files = [
+        {name: str(pass_file(relative, name, k)) for name in pictures}
+        or {"frame": frame_name(pattern.name, k)}
+        for k in frames
+    ]
+    data = json.dumps(coco(records, files, scene.name)).encode()
+    with writing(target):
+        if target.is_file() and not target.is_symlink() and target.read_bytes() == data:
             return []
-        frames = range(self.scene.output.frames)
-        paths = [pass_file(self.path, ANNOTATIONS, k) for k in frames]
-        if not all(p.is_file() for p in paths):
-            return []
-        target = self.path.parent / COCO_NAME
-        with writing(target):
-            records = [json.loads(p.read_bytes()) for p in paths]
-        relative = Path(self.path.name)  # the files as named from the folder the COCO file is in
-        # The picture first: COCO's file_name is the first.
-        pictures = sorted(
-            (p for p in self.passes if p != ANNOTATIONS), key=lambda p: p != self.picture
-        )
-        files = [
-            {name: str(pass_file(relative, name, k)) for name in pictures}
-            or {"frame": frame_name(self.path.name, k)}
-            for k in frames
-        ]
-        data = json.dumps(coco(records, files, self.scene.name)).encode()
-        temp = temporary_beside(target)
-        with writing(target), open_temporary(temp) as f:
-            f.write(data)
-        return [(temp, target)]
+    temp = temporary_beside(target)
+    with writing(target), open_temporary(temp) as f:
+        f.write(data)
+    return [(temp, target)]
