@@ -44,6 +44,7 @@ def test_every_pass_in_one_render_each_in_its_folder_and_a_resume_draws_none(tmp
         (["render", "--pass", "beauty,depth,albedo"], "beauty and albedo are both picture"),
         (["render", "--pass", "depth,depth"], "a pass is named twice"),
         (["render", "--pass", "depth,bogus"], "unknown pass 'bogus'"),
+        (["render", "--pass", "annotations", "-o", "d/"], "COCO's images need a pass of pixels"),
         (["still", "--pass", "flow", "-o", "x.png"], "ground truth is rendered by `cappa render"),
     ],
 )

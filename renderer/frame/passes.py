@@ -102,6 +102,11 @@ def parse_passes(text: str) -> tuple[str, ...]:
             f"--pass {text}: {' and '.join(pictures)} are both picture passes; one render draws "
             "one picture (ground-truth passes may go beside it)"
         )
+    if names == ("annotations",):
+        raise SceneError(
+            f"--pass {text}: COCO's images need a pass of pixels beside the annotations to name "
+            "(e.g. beauty,annotations or instance,annotations)"
+        )
     return names
 
 

@@ -164,11 +164,7 @@ def coco_file(
     # The picture first: COCO's file_name is the first.
     picture = picture_pass(passes)
     pictures = sorted((p for p in passes if p != ANNOTATIONS), key=lambda p: p != picture)
-    files = [
-        {name: str(pass_file(relative, name, k)) for name in pictures}
-        or {"frame": frame_name(pattern.name, k)}
-        for k in frames
-    ]
+    files = [{name: str(pass_file(relative, name, k)) for name in pictures} for k in frames]
     data = json.dumps(coco(records, files, scene.name)).encode()
     with writing(target):
         if target.is_file() and not target.is_symlink() and target.read_bytes() == data:
