@@ -99,3 +99,36 @@ def test_what_a_killed_run_left_in_the_passes_folders_is_removed(tmp_path):
         "f_0000.png",
         "f_0001.png",
     ]
+
+
+@pytest.mark.parametrize("size", [(320, 180), (160, 90)])
+def test_a_balloons_outline_claims_no_pixel_that_shows_what_is_behind_it(tmp_path, size):
+    """The pixels its outline covers and the instance pass does not give it are hidden by
+    something nearer: never the sky nor land behind it (a balloon with nothing in front is 1)."""
+    from renderer.frame.annotations import silhouette
+    from renderer.frame.state import frame_state
+
+    width, height = size
+    overrides = [f"output.width={width}", f"output.height={height}", "output.frames=1"]
+    source = SceneSource.from_path(DEFAULT_SCENE, overrides)
+    execute(Job(source, str(tmp_path / "f_####.png"), pass_name="depth,instance,annotations"))
+    record = json.loads((tmp_path / "f_####.png.json").read_text())
+    depth = np.asarray(Image.open(tmp_path / "depth" / "f_0000.png")).astype(float)
+    depth /= record["ground_truth"]["depth_scale"]
+    ids = np.asarray(Image.open(tmp_path / "instance" / "f_0000.png")).astype(int)
+    frame = json.loads((tmp_path / "annotations" / "f_0000.json").read_text())
+    scene = source.load()
+    state = frame_state(scene, 0.0, 0)
+    view = np.array(frame["camera"]["world_to_camera"])
+    claimed = 0
+    for b in frame["balloons"]:
+        if not b["area"]:
+            continue
+        outline = silhouette(state, b["index"], scene.balloons.stretch, *size)
+        assert outline is not None
+        hidden = outline & (ids != b["instance_id"])
+        centre = (view @ [*b["position"], 1.0])[2]
+        behind = hidden & ((depth == 0) | (depth > centre))
+        assert not behind.any(), (b["index"], int(behind.sum()), int(outline.sum()))
+        claimed += int(outline.sum())
+    assert claimed > 500  # balloons to speak of

@@ -19,7 +19,7 @@ import numpy as np
 from renderer.frame import geometry
 from renderer.frame.camera import CameraState
 from renderer.frame.ground_truth import FIRST_BALLOON
-from renderer.frame.lod import ENVELOPE_LODS
+from renderer.frame.lod import ENVELOPE_LODS, envelope_lod
 from renderer.frame.state import FrameState
 
 # OpenCV's camera axes (x right, y down, z forward) from the view's (x right, y up, -z forward).
@@ -107,13 +107,12 @@ def _fill_convex(mask: np.ndarray, polygons: np.ndarray) -> None:
 
 
 @functools.lru_cache(maxsize=8)
-def _outline_points(stretch: float) -> tuple[np.ndarray, np.ndarray]:
-    """Object-space points of the envelope (its mesh's vertices, deformed) and the basket's and
-    rigging's triangles' corners."""
-    sphere = geometry.sphere(*ENVELOPE_LODS[1]).vertices[:, :3]
-    return geometry.deform_envelope(sphere, stretch), geometry.basket_and_rigging(stretch).vertices[
-        :, :3
-    ]
+def _outline_points(stretch: float, level: int) -> tuple[np.ndarray, np.ndarray]:
+    """Object-space points of the envelope (the vertices of mesh `level`, deformed) and the
+    basket's and rigging's triangles' corners."""
+    sphere = geometry.sphere(*ENVELOPE_LODS[level]).vertices[:, :3]
+    rig = geometry.basket_and_rigging(stretch).vertices[:, :3]
+    return geometry.deform_envelope(sphere, stretch), rig
 
 
 def silhouette(
@@ -128,8 +127,11 @@ def silhouette(
         out: np.ndarray = state.positions[i] + (points * state.size[i]) @ turn.T
         return out
 
-    envelope, rig = _outline_points(stretch)
     cam = state.camera
+    # The mesh the renderer drew it with (from float32 rows, as it places them): a finer one's
+    # outline is up to lod.OUTLINE_ERROR_PX wider, pixels no surface of it covers.
+    rows = state.positions.astype(np.float32), state.size.astype(np.float32)
+    envelope, rig = _outline_points(stretch, int(envelope_lod(*rows, cam, height)[i]))
     flat = cam.project(world(envelope), width, height)
     triangles = cam.project(world(rig), width, height)
     if min(flat[:, 2].min(), triangles[:, 2].min()) <= cam.near:
