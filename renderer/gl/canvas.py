@@ -11,6 +11,9 @@ import numpy as np
 from renderer.errors import GpuError
 from renderer.gl.shaders import build_program, set_uniforms
 
+_CLEAR = (0.0, 0.0, 0.0, 1.0)
+_GBUFFER_CLEAR = (0.0, 0.0, 0.0, 0.0)  # kind 0: nothing drawn
+
 
 class Canvas:
     def __init__(
@@ -56,10 +59,17 @@ class Canvas:
     def begin(self) -> None:
         """Cleared; a deferred canvas then draws into its G-buffer (nothing drawn: kind 0)."""
         self.target.use()
-        self.ctx.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+        self.ctx.clear(*_CLEAR, depth=1.0)
         if self.gbuffer is not None:
             self.gbuffer.surfaces.use()
-            self.ctx.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+            self.ctx.clear(*_GBUFFER_CLEAR, depth=1.0)
+
+    @property
+    def surfaces(self) -> tuple[moderngl.Framebuffer, tuple[float, float, float, float]]:
+        """Where the surfaces are drawn (the G-buffer, or the target), and its clear colour."""
+        if self.gbuffer is not None:
+            return self.gbuffer.surfaces, _GBUFFER_CLEAR
+        return self.target, _CLEAR
 
     def finish(self) -> None:
         """Resolve the samples, then FXAA (a full-screen triangle reading the resolved image)."""

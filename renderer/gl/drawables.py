@@ -104,7 +104,12 @@ class Balloons:
     one instanced draw; and the same meshes as depth only, for the sun's shadow map.
 
     Balloons are closed meshes wound counter-clockwise outside: their back faces are hidden, and
-    culling them spares the rasteriser (a quarter of a 1,000-balloon frame on llvmpipe)."""
+    culling them spares the rasteriser (a quarter of a 1,000-balloon frame on llvmpipe).
+
+    `draw_over` draws them after the land instead of before it (gl/static_layer.py), with the
+    same fragment winning every pixel: the same triangles last to first, passing at equal depth,
+    so that of equally near fragments the one `draw` draws first is still the one kept, over the
+    land too (the land, drawn after them by `draw`, fails at equal depth)."""
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, look: Defines):
         self.ctx, n = ctx, scene.balloons.count
@@ -132,16 +137,40 @@ class Balloons:
             mesh_array(ctx, p, rig, self.instances, indexed=False)
             for p in (self.rigging, rigging_depth)
         )
+        # draw_over's: each buffer's rows reversed, each mesh's triangles.
+        self.instances_over = ctx.buffer(reserve=n * row_bytes(INSTANCE))
+        self.placements_over = [ctx.buffer(reserve=n * row_bytes(INSTANCE)) for _ in ENVELOPE_LODS]
+        self.envelopes_over = [
+            mesh_array(ctx, self.envelope, geometry.reversed_triangles(s), i)
+            for s, i in zip(spheres, self.placements_over, strict=True)
+        ]
+        self.rig_over = mesh_array(
+            ctx, self.rigging, geometry.reversed_triangles(rig), self.instances_over
+        )
 
     def upload(self, frame: Frame) -> None:
         """The frame's instances: all of them for the baskets, each envelope mesh its own."""
         self.instances.write(frame.instances.tobytes())
-        for i, placements in enumerate(self.placements):
-            placements.write(frame.instances[frame.levels == i].tobytes())
+        self.instances_over.write(frame.instances[::-1].tobytes())
+        for i, (placements, over) in enumerate(
+            zip(self.placements, self.placements_over, strict=True)
+        ):
+            rows = frame.instances[frame.levels == i]
+            placements.write(rows.tobytes())
+            over.write(rows[::-1].tobytes())
 
     def draw(self, frame: Frame) -> None:
         draw_state(self.ctx, cull=True)
         self._render(frame, self.envelopes, self.rig)
+
+    def draw_over(self, frame: Frame) -> None:
+        """As `draw`, onto a depth buffer that already holds the land (see the class)."""
+        draw_state(self.ctx, cull=True, depth_func="<=")
+        self.rig_over.render(instances=len(frame.instances))
+        for i in reversed(range(len(self.envelopes_over))):
+            count = int(np.count_nonzero(frame.levels == i))
+            if count:
+                self.envelopes_over[i].render(instances=count)
 
     def draw_depth(self, frame: Frame) -> None:
         self._render(frame, self.envelope_depths, self.rig_depth)

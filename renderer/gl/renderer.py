@@ -5,7 +5,9 @@ into the canvas front to back, so the depth test rejects hidden fragments early:
 first), the chimneys, the terrain, the land beyond it (in the lit passes with one sample these
 write the G-buffer, and the light passes then shade each pixel once: gl/canvas.py's GBuffer);
 then the sun, and the sky only where nothing else is; then the samples are resolved, FXAA runs
-(the beauty pass) and the canvas is read back into a preallocated buffer.
+(the beauty pass) and the canvas is read back into a preallocated buffer. Where the land is not
+shaded as it is drawn (the G-buffer, the debug views), a view seen two frames running has the
+land drawn once and copied into each frame, the balloons drawn over it (gl/static_layer.py).
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ from renderer.gl.layouts import INSTANCE, pack
 from renderer.gl.light_table import LightTable
 from renderer.gl.shaders import Uniforms, set_uniforms
 from renderer.gl.shadow_map import SHADOW_SAMPLERS, ShadowMap, gl_matrix
+from renderer.gl.static_layer import StaticLayer, view_key
 from renderer.gl.textures import (
     TextureUnits,
     color_texture,
@@ -105,13 +108,13 @@ class Renderer:
         look = look_defines(scene, shows.sun_shadows) | self.lights.defines
         surface = look | DEFERRED if deferred else look
         self.balloons = Balloons(ctx, scene, surface)
-        # Front to back: see the module's docstring.
-        self.surfaces: list[Drawable] = [self.balloons]
+        # Front to back: see the module's docstring. The land after the balloons.
+        self.land: list[Drawable] = []
         uniforms = _scene_uniforms(scene, field, self.pass_index) | units.of(*self.textures)
         towards_sun = direction_from_angles(scene.sun.azimuth, scene.sun.elevation)
         if scene.look.chimneys:
             chimneys = Chimneys(ctx, scene, field, surface)
-            self.surfaces.append(chimneys)
+            self.land.append(chimneys)
             self.textures["u_chimney_light"] = ChimneyLight(
                 ctx,
                 chimneys.placed,
@@ -124,13 +127,18 @@ class Renderer:
             self.textures["u_chimney_casters"] = casters_texture(
                 ctx, chimneys.placed, towards_sun, sun_angular_radius(scene)
             )
-        self.surfaces.append(terrain(ctx, scene, field, surface))
+        self.land.append(terrain(ctx, scene, field, surface))
         if scene.look.horizon:
-            self.surfaces.append(horizon_land(ctx, scene, field, surface))
+            self.land.append(horizon_land(ctx, scene, field, surface))
+        self.surfaces: list[Drawable] = [self.balloons, *self.land]
         size = (self.width, self.height)
         self.canvas = Canvas(ctx, size, samples, fxaa, units["u_image"], deferred)
         g = self.canvas.gbuffer
         self.lighting = Lighting(ctx, look, g, units) if g else None
+        # The land draws the same in every frame of a view where it is not shaded as it is drawn
+        # (gl/static_layer.py): into the G-buffer, or a debug view.
+        reusable = self.lighting is not None or not shows.lit
+        self.static_layer = StaticLayer(ctx, *self.canvas.surfaces) if reusable else None
         # Flames give light: drawn in the passes that show the burners' (not in the debug views).
         self.flames = shows.lit and shows.name != "sun-only"
         flames = [Flames(ctx, scene)] if self.flames else []
@@ -169,7 +177,6 @@ class Renderer:
         set_uniforms(self.programs, self.lights.upload(frame))
         if self.shadows:
             set_uniforms(self.programs, self.shadow_map.draw(frame, self.balloons, _FLIP_Y))
-        self.canvas.begin()
         # A sampler object bound to a unit overrides the filtering of whatever texture is there,
         # and stays bound: the shadow map's raw sampler, left by another renderer on this
         # context at a unit that is a mipmapped texture's here, would read that one unfiltered.
@@ -178,13 +185,26 @@ class Renderer:
             texture.use(location=self.units[name])
         self.shadow_map.bind(*(self.units[name] for name in SHADOW_SAMPLERS))
         self.lights.bind()
-        for drawable in self.surfaces:
-            drawable.draw(frame)
+        layer = self.static_layer
+        on_layer = layer is not None and layer.ready(
+            view_key(state.camera), lambda: self._draw_land(frame)
+        )
+        self.canvas.begin()
+        if layer is not None and on_layer:
+            layer.copy_into()
+            self.balloons.draw_over(frame)
+        else:
+            self.balloons.draw(frame)
+            self._draw_land(frame)
         if self.lighting is not None:
             self.lighting.draw(frame)
         for drawable in self.backdrop:
             drawable.draw(frame)
         self.canvas.finish()
+
+    def _draw_land(self, frame: Frame) -> None:
+        for drawable in self.land:
+            drawable.draw(frame)
 
     @held
     def render(self, state: FrameState, out: np.ndarray | None = None) -> np.ndarray:

@@ -1,0 +1,73 @@
+"""The land as a frame's surfaces hold it before the balloons, drawn once for a view and copied
+into every frame that has that view.
+
+While the camera holds still, the terrain, the land beyond it and the chimneys write the same
+depth and the same surface target (the G-buffer, or a debug view's colours) in every frame: what
+they draw depends on the scene and on the camera's matrices alone (`view_key`). Their layer is
+drawn into a framebuffer of the target's formats the second frame running that a view is seen
+(a camera that moves never pays for it), then copied into each frame's target, and the balloons
+are drawn over it (`Balloons.draw_over`, which keeps the pixels that drawing them first kept).
+"""
+
+from __future__ import annotations
+
+import typing
+from collections.abc import Callable
+
+import moderngl
+
+from renderer.frame.camera import CameraState
+
+Colour = tuple[float, float, float, float]
+
+
+def view_key(camera: CameraState) -> bytes:
+    """All that the land's draws read of a frame: the matrices its vertices and its patches'
+    culling are transformed by."""
+    return camera.view.tobytes() + camera.projection.tobytes()
+
+
+class StaticLayer:
+    """A copy of `target`'s attachments (colours and depth, same formats and samples), cleared
+    as the frame clears it, holding the land for the view `key`."""
+
+    def __init__(self, ctx: moderngl.Context, target: moderngl.Framebuffer, clear: Colour):
+        self.ctx, self.clear = ctx, clear
+        attached = target.color_attachments
+        colours = typing.cast(list[moderngl.Texture | moderngl.Renderbuffer], list(attached))
+        depth = target.depth_attachment
+        size, samples = target.size, target.samples
+        copies = [
+            ctx.renderbuffer(size, c.components, samples=samples, dtype=c.dtype) for c in colours
+        ]
+        self.framebuffer = ctx.framebuffer(copies, ctx.depth_renderbuffer(size, samples=samples))
+        # A blit copies the read framebuffer's first colour into every colour of the drawn one:
+        # one pair of framebuffers per attachment (the first pair with the depth).
+        self.copies = [
+            (
+                ctx.framebuffer([copy], self.framebuffer.depth_attachment if i == 0 else None),
+                ctx.framebuffer([colour], depth if i == 0 else None),
+            )
+            for i, (copy, colour) in enumerate(zip(copies, colours, strict=True))
+        ]
+        self.key: bytes | None = None  # the view the layer holds, once drawn
+        self.seen: bytes | None = None  # the view of the frame before
+        self.reused = 0  # frames built on the layer (the tests read it)
+
+    def ready(self, key: bytes, draw_land: Callable[[], None]) -> bool:
+        """Whether a frame of view `key` can be built on the layer: it holds that view, or it
+        does now, drawn by `draw_land` into the bound framebuffer, the view being the one of the
+        frame before."""
+        seen, self.seen = self.seen, key
+        if key != self.key and key == seen:
+            self.framebuffer.use()
+            self.ctx.clear(*self.clear, depth=1.0)
+            draw_land()
+            self.key = key
+        return key == self.key
+
+    def copy_into(self) -> None:
+        """The layer's pixels and depth into the target (the bound framebuffer stays bound)."""
+        for copy, target in self.copies:
+            self.ctx.copy_framebuffer(target, copy)
+        self.reused += 1
