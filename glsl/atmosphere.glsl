@@ -42,10 +42,19 @@ float haze_depth(vec3 P) {
     return (u_haze + valley) * dist;
 }
 
-vec3 apply_haze(vec3 color, vec3 world_position) {
+// The haze at a point: rgb the sky's colour behind it, a the share of the point's own colour kept.
+vec4 haze_at(vec3 world_position) {
     vec3 ray = world_position - u_camera_position;
     float dist = length(ray);
     float keep = exp(-haze_depth(world_position));
     keep *= 1.0 - smoothstep(0.6 * u_haze_far, 0.95 * u_haze_far, dist);  // no edge at the far plane
-    return mix(sky_color(ray / dist), color, keep);
+    return vec4(sky_color(ray / dist), keep);
+}
+
+vec3 hazed(vec3 color, vec4 haze) {
+    return mix(haze.rgb, color, haze.a);
+}
+
+vec3 apply_haze(vec3 color, vec3 world_position) {
+    return hazed(color, haze_at(world_position));
 }

@@ -81,3 +81,32 @@ vec3 shade(vec3 P, vec3 N, Material m, int chimney) {
     if (u_pass == PASS_BEAUTY || u_pass == PASS_POINTS_ONLY) color += point_lights(P, N, V, m);
     return color;
 }
+
+// A point of the land's light that no balloon changes while the camera holds still: the sky's,
+// the sun's before the balloons' shadows, and what the land leaves of the sun. shade_land adds
+// the balloons' shadow and lights to it, in shade's operations: the deferred light passes keep
+// it per pixel for a still view (gl/drawables.py's Lighting) and read it back exactly (float32).
+struct StillLight {
+    vec3 sky;   // the sky's light times the albedo
+    vec3 sun;   // the sun's Phong terms in its colour, unshadowed
+    vec2 seen;  // land_sun (shadows.glsl)
+};
+
+StillLight still_light(vec3 P, vec3 N, vec3 V, Material m, int chimney) {
+    StillLight s = StillLight(vec3(0.0), vec3(0.0), vec2(1.0));
+    if (u_pass == PASS_BEAUTY) s.sky = sky_light(P, N) * m.albedo;
+    if (u_pass == PASS_BEAUTY || u_pass == PASS_SUN_ONLY) {
+        s.sun = phong(N, V, u_sun_direction, u_sun_color, m);
+        s.seen = land_sun(P, N, chimney);
+    }
+    return s;
+}
+
+vec3 shade_land(StillLight s, vec3 P, vec3 N, vec3 V, Material m) {
+    vec3 color = vec3(0.0);
+    if (u_pass == PASS_BEAUTY) color += s.sky;
+    if (u_pass == PASS_BEAUTY || u_pass == PASS_SUN_ONLY)
+        color += land_sun_visibility(P, N, s.seen) * s.sun;
+    if (u_pass == PASS_BEAUTY || u_pass == PASS_POINTS_ONLY) color += point_lights(P, N, V, m);
+    return color;
+}

@@ -60,6 +60,34 @@ float balloon_shadow(vec3 P, vec3 N) {
     return taps == 0 ? 1.0 : lit / float(SHADOW_TAPS);
 }
 
+// What the land leaves of the sun at a point of the land: x, the ridges' shadow (baked on the
+// terrain), y, on a chimney (its index `chimney`) the other chimneys' (1 elsewhere).
+vec2 land_sun(vec3 P, vec3 N, int chimney) {
+    vec2 seen = vec2(1.0);
+#ifdef TERRAIN_SURFACE
+    seen.x = baked_terrain_light(P, N).x;
+#else
+    seen.x = ridges_shadow(P);
+#endif
+#if defined(CHIMNEY_SURFACE) && defined(CHIMNEY_LIGHT)
+    seen.y = other_chimneys_sun(P, chimney);
+#endif
+    return seen;
+}
+
+// sun_visibility of a point of the land whose land_sun is `seen`, in the same operations.
+float land_sun_visibility(vec3 P, vec3 N, vec2 seen) {
+    float v = 1.0;
+#ifdef BALLOON_SHADOWS
+    v = balloon_shadow(P, N);
+#endif
+    v *= seen.x;
+#if defined(CHIMNEY_SURFACE) && defined(CHIMNEY_LIGHT)
+    v *= seen.y;
+#endif
+    return v;
+}
+
 // How much of the sun reaches P: the ridges' shadow times the balloons', and on a chimney (its
 // index `chimney`) the other chimneys'.
 float sun_visibility(vec3 P, vec3 N, int chimney) {

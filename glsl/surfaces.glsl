@@ -9,15 +9,29 @@
 
 // The land (the terrain, the land beyond it, the chimneys): dull, dithered in the picture.
 // `chimney`: which chimney P is on (a chimney's fragment).
-vec4 lit_land(vec3 P, vec3 N, vec3 albedo, int chimney) {
+Material land_material(vec3 albedo) {
 #ifdef CHIMNEY_SURFACE
-    Material m = Material(albedo, SURFACE_CHIMNEY_SPECULAR, SURFACE_CHIMNEY_SHININESS);
+    return Material(albedo, SURFACE_CHIMNEY_SPECULAR, SURFACE_CHIMNEY_SHININESS);
 #else
-    Material m = Material(albedo, SURFACE_TERRAIN_SPECULAR, SURFACE_TERRAIN_SHININESS);
+    return Material(albedo, SURFACE_TERRAIN_SPECULAR, SURFACE_TERRAIN_SHININESS);
 #endif
-    vec3 color = shade(P, N, m, chimney);
-    if (u_pass == PASS_BEAUTY) return dithered(display(apply_haze(color, P)));
+}
+
+// The land's colour from its still light and haze (haze_at; read only in the picture).
+vec4 land_colour(StillLight s, vec4 haze, vec3 P, vec3 N, vec3 V, Material m) {
+    vec3 color = shade_land(s, P, N, V, m);
+    if (u_pass == PASS_BEAUTY) return dithered(display(hazed(color, haze)));
     return display(color);
+}
+
+vec4 land_haze(vec3 P) {
+    return u_pass == PASS_BEAUTY ? haze_at(P) : vec4(0.0);
+}
+
+vec4 lit_land(vec3 P, vec3 N, vec3 albedo, int chimney) {
+    Material m = land_material(albedo);
+    vec3 V = normalize(u_camera_position - P);
+    return land_colour(still_light(P, N, V, m, chimney), land_haze(P), P, N, V, m);
 }
 
 #ifdef ENVELOPE

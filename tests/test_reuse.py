@@ -1,5 +1,6 @@
-"""The land drawn once per view (gl/static_layer.py): a frame built on it is the frame drawn whole,
-byte for byte, in every pass; a camera that moves never builds on it."""
+"""The land drawn once per view (gl/static_layer.py), and its still light kept (gl/drawables.py's
+Lighting): a frame built on them is the frame drawn whole, byte for byte, in every pass; a camera
+that moves never builds on them."""
 
 from __future__ import annotations
 
@@ -95,6 +96,19 @@ def test_a_camera_that_stops_builds_on_the_layer_from_its_second_still_frame(ctx
     scene = tiny(dolly)
     states = [frame_state(scene, t, i) for i, t in enumerate((0.0, 1.0, 2.5, 3.0, 4.5))]
     assert frames_alike(ctx, scene, states=states) == 2
+
+
+def test_a_still_view_shades_its_land_from_the_kept_light(ctx):
+    scene = tiny()
+    renderer = Renderer(ctx, scene)
+    frames = [renderer.render(frame_state(scene, t, i)).copy() for i, t in enumerate(TIMES)]
+    assert renderer.lighting is not None and renderer.static_layer is not None
+    assert renderer.lighting.still_key == renderer.static_layer.key
+    # The kept light is what the land is shaded from: without it, the land is another picture.
+    for texture in renderer.lighting.still:
+        texture.write(bytes(texture.width * texture.height * 16))
+    again = renderer.render(frame_state(scene, TIMES[-1], len(TIMES)))
+    assert (again != frames[-1]).any(axis=2).mean() > 0.3
 
 
 def test_the_layer_is_not_kept_where_the_land_is_shaded_as_drawn(ctx):

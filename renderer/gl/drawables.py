@@ -308,7 +308,11 @@ def sun(ctx: moderngl.Context) -> Solid:
 class Lighting:
     """The deferred light pass: each pixel's kind of surface drawn as a depth, then a full-screen
     triangle per kind, at that depth and tested equal to it, shading its pixels of the G-buffer
-    once each (glsl/light.frag); then back to the canvas, whose depth the sun and sky test."""
+    once each (glsl/light.frag); then back to the canvas, whose depth the sun and sky test.
+
+    For a still view (gl/static_layer.py) the land's pixels' still light and haze (what no balloon
+    changes: lighting.glsl's StillLight) are kept once, drawn from the land's G-buffer before the
+    balloons, and the land's light passes of its frames read them instead of working them out."""
 
     def __init__(
         self,
@@ -319,32 +323,69 @@ class Lighting:
     ):
         names = ("u_gbuffer_position", "u_gbuffer_normal", "u_gbuffer_albedo")
         self.ctx, self.gbuffer, self.units = ctx, gbuffer, tuple(units[n] for n in names)
-        self.programs = tuple(
-            build_program(
-                ctx,
-                "light.vert",
-                "light.frag",
-                look | program_defines(kind) | {"LIGHT_PASS": surface_index(kind)},
+
+        def light_program(kind: Surface, defines: Defines | None = None) -> moderngl.Program:
+            kind_defines = program_defines(kind) | {"LIGHT_PASS": surface_index(kind)}
+            return build_program(
+                ctx, "light.vert", "light.frag", look | kind_defines | (defines or {})
             )
-            for kind in SURFACE_LIST
-        )
+
+        whole = [light_program(kind) for kind in SURFACE_LIST]
+        keeps = [light_program(kind, {"KEEP_STILL_LIGHT": None}) for kind in _LAND]
+        stills = [light_program(kind, {"STILL_LIGHT": None}) for kind in _LAND]
+        self.programs = (*whole, *keeps, *stills)
         kinds = build_program(ctx, "sky.vert", "kinds.frag")
         set_uniforms([*self.programs, kinds], units.of(*names))
+        set_uniforms(stills, units.of(*_STILL))
         self.kinds = ctx.vertex_array(kinds, [])
-        self.passes = [ctx.vertex_array(program, []) for program in self.programs]
+        self.passes = [ctx.vertex_array(program, []) for program in whole]
+        still_of = dict(zip(_LAND, stills, strict=True))
+        self.still_passes = [
+            ctx.vertex_array(still_of[kind], []) if kind in still_of else whole_pass
+            for kind, whole_pass in zip(SURFACE_LIST, self.passes, strict=True)
+        ]
+        self.keep_passes = [ctx.vertex_array(program, []) for program in keeps]
+        self.still = [ctx.texture(gbuffer.textures[0].size, 4, dtype="f4") for _ in _STILL]
+        for texture in self.still:
+            texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.still_target = ctx.framebuffer(self.still)
+        self.still_units = tuple(units[n] for n in _STILL)
+        self.still_key: bytes | None = None  # the view whose still light is kept
 
-    def draw(self, frame: Frame) -> None:
+    def keep_still(self, key: bytes) -> None:
+        """Keep the still light of the land the G-buffer holds (no balloons yet), for view `key`;
+        the G-buffer is bound again after."""
         ctx, g = self.ctx, self.gbuffer
         for texture, unit in zip(g.textures, self.units, strict=True):
             texture.use(location=unit)
+        self.still_target.use()
+        ctx.clear(0.0, 0.0, 0.0, 0.0)
+        ctx.disable(moderngl.DEPTH_TEST)
+        for keep in self.keep_passes:
+            keep.render(moderngl.TRIANGLES, vertices=3)
+        self.still_key = key
+        g.surfaces.use()
+
+    def draw(self, frame: Frame, still: bool = False) -> None:
+        """`still`: the land's pixels are those whose still light is kept."""
+        ctx, g = self.ctx, self.gbuffer
+        for texture, unit in zip(g.textures, self.units, strict=True):
+            texture.use(location=unit)
+        if still:
+            for texture, unit in zip(self.still, self.still_units, strict=True):
+                texture.use(location=unit)
         g.kinds.use()
         draw_state(ctx, cull=False, depth_func="1")  # always: every pixel's kind
         self.kinds.render(moderngl.TRIANGLES, vertices=3)
         g.lit.use()
         ctx.depth_func = "=="
-        for light_pass in self.passes:
+        for light_pass in self.still_passes if still else self.passes:
             light_pass.render(moderngl.TRIANGLES, vertices=3)
         g.target.use()
+
+
+_LAND = (surfaces.TERRAIN, surfaces.CHIMNEY)  # the kinds a still view keeps the light of
+_STILL = ("u_still_sky", "u_still_sun", "u_still_haze")  # their still light (glsl/light.frag)
 
 
 class Sky:

@@ -192,12 +192,14 @@ class Renderer:
         self.canvas.begin()
         if layer is not None and on_layer:
             layer.copy_into()
+            if self.lighting is not None and self.lighting.still_key != layer.key:
+                self.lighting.keep_still(layer.key)
             self.balloons.draw_over(frame)
         else:
             self.balloons.draw(frame)
             self._draw_land(frame)
         if self.lighting is not None:
-            self.lighting.draw(frame)
+            self.lighting.draw(frame, still=on_layer)
         for drawable in self.backdrop:
             drawable.draw(frame)
         self.canvas.finish()
