@@ -185,15 +185,13 @@ class Renderer:
             texture.use(location=self.units[name])
         self.shadow_map.bind(*(self.units[name] for name in SHADOW_SAMPLERS))
         self.lights.bind()
-        layer = self.static_layer
-        on_layer = layer is not None and layer.ready(
-            view_key(state.camera), lambda: self._draw_land(frame)
-        )
+        layer, view = self.static_layer, view_key(state.camera)
+        on_layer = layer is not None and layer.ready(view, lambda: self._draw_land(frame))
         self.canvas.begin()
         if layer is not None and on_layer:
             layer.copy_into()
-            if self.lighting is not None and self.lighting.still_key != layer.key:
-                self.lighting.keep_still(layer.key)
+            if self.lighting is not None and self.lighting.still_key != view:
+                self.lighting.keep_still(view)
             self.balloons.draw_over(frame)
         else:
             self.balloons.draw(frame)
