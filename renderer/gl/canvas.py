@@ -56,12 +56,19 @@ class Canvas:
         except moderngl.Error as exc:
             raise GpuError(f"cannot allocate a {size[0]}x{size[1]} framebuffer: {exc}") from None
 
-    def begin(self) -> None:
-        """Cleared; a deferred canvas then draws into its G-buffer (nothing drawn: kind 0)."""
+    def begin(self, surfaces_copied: bool = False) -> None:
+        """Cleared; a deferred canvas then draws into its G-buffer (nothing drawn: kind 0).
+        `surfaces_copied`: a copy is to fill the surfaces' target whole (gl/static_layer.py), which
+        is left as it is."""
+        if self.gbuffer is None:
+            self.target.use()
+            if not surfaces_copied:
+                self.ctx.clear(*_CLEAR, depth=1.0)
+            return
         self.target.use()
         self.ctx.clear(*_CLEAR, depth=1.0)
-        if self.gbuffer is not None:
-            self.gbuffer.surfaces.use()
+        self.gbuffer.surfaces.use()
+        if not surfaces_copied:
             self.ctx.clear(*_GBUFFER_CLEAR, depth=1.0)
 
     @property

@@ -187,7 +187,7 @@ class Renderer:
         self.lights.bind()
         layer, view = self.static_layer, view_key(state.camera)
         on_layer = layer is not None and layer.ready(view, lambda: self._draw_land(frame))
-        self.canvas.begin()
+        self.canvas.begin(surfaces_copied=on_layer)
         if layer is not None and on_layer:
             layer.copy_into()
             if self.lighting is not None and self.lighting.still_key != view:
