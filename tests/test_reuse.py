@@ -38,8 +38,13 @@ def test_a_frame_on_the_layer_is_the_frame_drawn_whole_in_every_pass(ctx, pass_n
 
 @pytest.mark.parametrize(
     "overrides",
-    [("output.fxaa=true",), ("balloons.count=100",), ("output.samples=4",)],
-    ids=["fxaa", "100-balloons", "msaa-debug-view"],
+    [
+        ("output.fxaa=true",),
+        ("balloons.count=100",),
+        ("output.samples=4",),
+        tuple(f"look.{key}=false" for key in ("chimneys", "horizon", "balloon_shadows")),
+    ],
+    ids=["fxaa", "100-balloons", "msaa-debug-view", "look-off"],
 )
 def test_a_frame_on_the_layer_is_the_frame_drawn_whole(ctx, overrides):
     # MSAA shades the land as it is drawn: only its debug views have a layer.
