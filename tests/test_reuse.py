@@ -11,6 +11,7 @@ import pytest
 
 from renderer.frame.state import frame_state
 from renderer.gl.renderer import PASSES, Renderer
+from renderer.gl.static_layer import bytes_per_pixel, fits
 from tests.conftest import tiny
 from tests.test_golden import flat_map
 
@@ -110,7 +111,8 @@ def test_a_still_view_shades_its_land_from_the_kept_light(ctx):
     assert renderer.lighting is not None and renderer.static_layer is not None
     assert renderer.lighting.still_key == renderer.static_layer.key
     # The kept light is what the land is shaded from: without it, the land is another picture.
-    for texture in renderer.lighting.still:
+    assert renderer.lighting.kept is not None
+    for texture in renderer.lighting.kept.textures:
         texture.write(bytes(texture.width * texture.height * 16))
     again = renderer.render(frame_state(scene, TIMES[-1], len(TIMES)))
     assert (again != frames[-1]).any(axis=2).mean() > 0.3
@@ -118,3 +120,12 @@ def test_a_still_view_shades_its_land_from_the_kept_light(ctx):
 
 def test_the_layer_is_not_kept_where_the_land_is_shaded_as_drawn(ctx):
     assert Renderer(ctx, tiny("output.samples=4")).static_layer is None
+
+
+def test_a_layer_and_its_kept_light_take_what_the_gbuffer_may(ctx):
+    renderer = Renderer(ctx, tiny())
+    target, _ = renderer.canvas.surfaces
+    # The G-buffer's three RGBA32F and a depth, and the kept light's three RGBA32F.
+    assert bytes_per_pixel(target, kept_light=True) == 100
+    assert fits(2560 * 1440, 100) and not fits(3840 * 2160, 100)
+    assert bytes_per_pixel(Renderer(ctx, tiny(), "albedo").canvas.surfaces[0], False) == 8

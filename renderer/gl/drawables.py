@@ -320,7 +320,9 @@ class Lighting:
         look: Defines,
         gbuffer: GBuffer,
         units: TextureUnits,
+        keeps_light: bool = True,
     ):
+        """`keeps_light`: the still views' programs and textures are made (see the class)."""
         names = ("u_gbuffer_position", "u_gbuffer_normal", "u_gbuffer_albedo")
         self.ctx, self.gbuffer, self.units = ctx, gbuffer, tuple(units[n] for n in names)
 
@@ -331,34 +333,35 @@ class Lighting:
             )
 
         whole = [light_program(kind) for kind in SURFACE_LIST]
-        keeps = [light_program(kind, {"KEEP_STILL_LIGHT": None}) for kind in _LAND]
-        stills = [light_program(kind, {"STILL_LIGHT": None}) for kind in _LAND]
+        land = _LAND if keeps_light else ()
+        keeps = [light_program(kind, {"KEEP_STILL_LIGHT": None}) for kind in land]
+        stills = [light_program(kind, {"STILL_LIGHT": None}) for kind in land]
         self.programs = (*whole, *keeps, *stills)
         kinds = build_program(ctx, "sky.vert", "kinds.frag")
         set_uniforms([*self.programs, kinds], units.of(*names))
-        set_uniforms(stills, units.of(*_STILL))
+        if keeps_light:
+            set_uniforms(stills, units.of(*_STILL))
         self.kinds = ctx.vertex_array(kinds, [])
         self.passes = [ctx.vertex_array(program, []) for program in whole]
-        still_of = dict(zip(_LAND, stills, strict=True))
+        still_of = dict(zip(land, stills, strict=True))
         self.still_passes = [
             ctx.vertex_array(still_of[kind], []) if kind in still_of else whole_pass
             for kind, whole_pass in zip(SURFACE_LIST, self.passes, strict=True)
         ]
         self.keep_passes = [ctx.vertex_array(program, []) for program in keeps]
-        self.still = [ctx.texture(gbuffer.textures[0].size, 4, dtype="f4") for _ in _STILL]
-        for texture in self.still:
-            texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        self.still_target = ctx.framebuffer(self.still)
-        self.still_units = tuple(units[n] for n in _STILL)
+        size = gbuffer.textures[0].size
+        self.kept = KeptLight(ctx, size, units) if keeps_light else None
         self.still_key: bytes | None = None  # the view whose still light is kept
 
     def keep_still(self, key: bytes) -> None:
         """Keep the still light of the land the G-buffer holds (no balloons yet), for view `key`;
         the G-buffer is bound again after."""
+        if self.kept is None:
+            raise ValueError("this Lighting keeps no light (keeps_light=False)")
         ctx, g = self.ctx, self.gbuffer
         for texture, unit in zip(g.textures, self.units, strict=True):
             texture.use(location=unit)
-        self.still_target.use()
+        self.kept.target.use()
         ctx.clear(0.0, 0.0, 0.0, 0.0)
         ctx.disable(moderngl.DEPTH_TEST)
         for keep in self.keep_passes:
@@ -371,8 +374,8 @@ class Lighting:
         ctx, g = self.ctx, self.gbuffer
         for texture, unit in zip(g.textures, self.units, strict=True):
             texture.use(location=unit)
-        if still:
-            for texture, unit in zip(self.still, self.still_units, strict=True):
+        if still and self.kept is not None:
+            for texture, unit in zip(self.kept.textures, self.kept.units, strict=True):
                 texture.use(location=unit)
         g.kinds.use()
         draw_state(ctx, cull=False, depth_func="1")  # always: every pixel's kind
@@ -386,6 +389,18 @@ class Lighting:
 
 _LAND = (surfaces.TERRAIN, surfaces.CHIMNEY)  # the kinds a still view keeps the light of
 _STILL = ("u_still_sky", "u_still_sun", "u_still_haze")  # their still light (glsl/light.frag)
+
+
+class KeptLight:
+    """The land's still light of a still view, per pixel: one RGBA32F texture per sampler of
+    _STILL (static_layer.KEPT_LIGHT_BYTES a pixel), and the framebuffer that draws them."""
+
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int], units: TextureUnits):
+        self.textures = [ctx.texture(size, 4, dtype="f4") for _ in _STILL]
+        for texture in self.textures:
+            texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.target = ctx.framebuffer(self.textures)
+        self.units = tuple(units[name] for name in _STILL)
 
 
 class Sky:

@@ -52,7 +52,7 @@ from renderer.gl.layouts import INSTANCE, pack
 from renderer.gl.light_table import LightTable
 from renderer.gl.shaders import Uniforms, set_uniforms
 from renderer.gl.shadow_map import SHADOW_SAMPLERS, ShadowMap, gl_matrix
-from renderer.gl.static_layer import StaticLayer, view_key
+from renderer.gl.static_layer import StaticLayer, bytes_per_pixel, fits, view_key
 from renderer.gl.textures import (
     TextureUnits,
     color_texture,
@@ -134,11 +134,13 @@ class Renderer:
         size = (self.width, self.height)
         self.canvas = Canvas(ctx, size, samples, fxaa, units["u_image"], deferred)
         g = self.canvas.gbuffer
-        self.lighting = Lighting(ctx, look, g, units) if g else None
         # The land draws the same in every frame of a view where it is not shaded as it is drawn
-        # (gl/static_layer.py): into the G-buffer, or a debug view.
-        reusable = self.lighting is not None or not shows.lit
-        self.static_layer = StaticLayer(ctx, *self.canvas.surfaces) if reusable else None
+        # (gl/static_layer.py): into the G-buffer (its light kept too), or a debug view.
+        target, clear = self.canvas.surfaces
+        per_pixel = bytes_per_pixel(target, kept_light=g is not None)
+        reusable = (g is not None or not shows.lit) and fits(self.width * self.height, per_pixel)
+        self.lighting = Lighting(ctx, look, g, units, reusable) if g else None
+        self.static_layer = StaticLayer(ctx, target, clear) if reusable else None
         # Flames give light: drawn in the passes that show the burners' (not in the debug views).
         self.flames = shows.lit and shows.name != "sun-only"
         flames = [Flames(ctx, scene)] if self.flames else []

@@ -21,6 +21,26 @@ from renderer.frame.camera import CameraState
 Colour = tuple[float, float, float, float]
 
 
+# The most a layer and its kept light may take: what the G-buffer itself may (gl/renderer.py's
+# shades_deferred). Deferred, they take 100 bytes a pixel: up to 2560x1440, not 4K.
+BUDGET_BYTES = 400 * 10**6
+KEPT_LIGHT_BYTES = 48  # a pixel's kept light (gl/drawables.py's Lighting: 3 RGBA32F)
+_DEPTH_BYTES = 4
+
+
+def bytes_per_pixel(target: moderngl.Framebuffer, kept_light: bool) -> int:
+    """What a layer of `target` takes a pixel, and the kept light with it if `kept_light`."""
+    attached = typing.cast(
+        list[moderngl.Texture | moderngl.Renderbuffer], list(target.color_attachments)
+    )
+    colours = sum(a.components * int(a.dtype[1:]) for a in attached)
+    return (colours + _DEPTH_BYTES) * max(target.samples, 1) + KEPT_LIGHT_BYTES * kept_light
+
+
+def fits(pixels: int, per_pixel: int) -> bool:
+    return pixels * per_pixel <= BUDGET_BYTES
+
+
 def view_key(camera: CameraState) -> bytes:
     """All that the land's draws read of a frame: the matrices its vertices and its patches'
     culling are transformed by."""
