@@ -93,6 +93,18 @@ def test_a_moving_camera_draws_every_frame_whole(ctx):
     assert frames_alike(ctx, scene) == 0
 
 
+def test_a_sun_that_moves_draws_every_frame_whole(ctx):
+    # The sun is the scene's today; a frame whose sun is elsewhere is another view all the same.
+    scene = tiny()
+    states = []
+    for i, t in enumerate(TIMES):
+        s = frame_state(scene, t, i)
+        towards = np.array([np.cos(0.1 * i), 0.2, np.sin(0.1 * i)])
+        towards /= np.linalg.norm(towards)
+        states.append(replace(s, sun=replace(s.sun, direction=-towards)))
+    assert frames_alike(ctx, scene, states=states) == 0
+
+
 def test_a_camera_that_stops_builds_on_the_layer_from_its_second_still_frame(ctx):
     # Held at its end pose after the span: frames at 2.5 s and after share one view.
     dolly = (

@@ -187,7 +187,7 @@ class Renderer:
             texture.use(location=self.units[name])
         self.shadow_map.bind(*(self.units[name] for name in SHADOW_SAMPLERS))
         self.lights.bind()
-        layer, view = self.static_layer, view_key(state.camera)
+        layer, view = self.static_layer, view_key(state)
         on_layer = layer is not None and layer.ready(view, lambda: self._draw_land(frame))
         self.canvas.begin(surfaces_copied=on_layer)
         if layer is not None and on_layer:

@@ -3,7 +3,7 @@ into every frame that has that view.
 
 While the camera holds still, the terrain, the land beyond it and the chimneys write the same
 depth and the same surface target (the G-buffer, or a debug view's colours) in every frame: what
-they draw depends on the scene and on the camera's matrices alone (`view_key`). Their layer is
+they draw depends on the scene and on the camera alone (`view_key`). Their layer is
 drawn into a framebuffer of the target's formats the second frame running that a view is seen
 (a camera that moves never pays for it), then copied into each frame's target, and the balloons
 are drawn over it (`Balloons.draw_over`, which keeps the pixels that drawing them first kept).
@@ -15,8 +15,9 @@ import typing
 from collections.abc import Callable
 
 import moderngl
+import numpy as np
 
-from renderer.frame.camera import CameraState
+from renderer.frame.state import FrameState
 
 Colour = tuple[float, float, float, float]
 
@@ -41,10 +42,20 @@ def fits(pixels: int, per_pixel: int) -> bool:
     return pixels * per_pixel <= BUDGET_BYTES
 
 
-def view_key(camera: CameraState) -> bytes:
-    """All that the land's draws read of a frame: the matrices its vertices and its patches'
-    culling are transformed by."""
-    return camera.view.tobytes() + camera.projection.tobytes()
+def view_key(state: FrameState) -> bytes:
+    """All that the land's draws and its kept light read of a frame: the camera (its matrices
+    transform the vertices and cull the patches; its position and far plane, the haze) and the
+    sun (fixed by the scene today; a sun that moved would be another view)."""
+    camera, sun = state.camera, state.sun
+    parts = (
+        camera.view,
+        camera.projection,
+        camera.position,
+        camera.far,
+        sun.direction,
+        sun.position,
+    )
+    return b"".join(np.asarray(part, np.float64).tobytes() for part in parts)
 
 
 class StaticLayer:
