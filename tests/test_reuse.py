@@ -130,6 +130,18 @@ def test_a_still_view_shades_its_land_from_the_kept_light(ctx):
     assert (again != frames[-1]).any(axis=2).mean() > 0.3
 
 
+def test_a_still_view_writes_its_kept_sky_back(ctx):
+    scene = tiny()
+    renderer = Renderer(ctx, scene)
+    frames = [renderer.render(frame_state(scene, t, i)).copy() for i, t in enumerate(TIMES)]
+    assert renderer.sky.kept is not None and renderer.sky.key is not None
+    texture = renderer.sky.kept[0]
+    texture.write(bytes(texture.width * texture.height * 4))
+    again = renderer.render(frame_state(scene, TIMES[-1], len(TIMES)))
+    sky = (frames[-1] != again).any(axis=2)
+    assert sky.mean() > 0.2 and (again[sky][:, :3] == 0).all()  # the sky, black now
+
+
 def test_the_layer_is_not_kept_where_the_land_is_shaded_as_drawn(ctx):
     assert Renderer(ctx, tiny("output.samples=4")).static_layer is None
 
@@ -137,7 +149,7 @@ def test_the_layer_is_not_kept_where_the_land_is_shaded_as_drawn(ctx):
 def test_a_layer_and_its_kept_light_take_what_the_gbuffer_may(ctx):
     renderer = Renderer(ctx, tiny())
     target, _ = renderer.canvas.surfaces
-    # The G-buffer's three RGBA32F and a depth, and the kept light's three RGBA32F.
-    assert bytes_per_pixel(target, kept_light=True) == 100
-    assert fits(2560 * 1440, 100) and not fits(3840 * 2160, 100)
-    assert bytes_per_pixel(Renderer(ctx, tiny(), "albedo").canvas.surfaces[0], False) == 8
+    # The G-buffer's three RGBA32F and a depth, the kept light's three RGBA32F, the sky's RGBA8.
+    assert bytes_per_pixel(target, kept_light=True) == 104
+    assert fits(2560 * 1440, 104) and not fits(3840 * 2160, 104)
+    assert bytes_per_pixel(Renderer(ctx, tiny(), "albedo").canvas.surfaces[0], False) == 12

@@ -404,14 +404,45 @@ class KeptLight:
 
 
 class Sky:
-    """A full-screen triangle on the far plane: drawn last, only where nothing else is."""
+    """A full-screen triangle on the far plane: drawn last, only where nothing else is.
 
-    def __init__(self, ctx: moderngl.Context):
+    `keeps`: a still view's sky (it depends on the view alone) is drawn once into a texture of the
+    canvas's format, whose bytes each of its frames writes back where nothing else is."""
+
+    def __init__(
+        self, ctx: moderngl.Context, size: tuple[int, int], units: TextureUnits, keeps: bool
+    ):
         self.ctx = ctx
         self.program = build_program(ctx, "sky.vert", "sky.frag")
-        self.programs = (self.program,)
         self.vao = ctx.vertex_array(self.program, [])
+        programs = [self.program]
+        self.kept: tuple[moderngl.Texture, moderngl.Framebuffer, moderngl.VertexArray] | None
+        self.kept = None
+        if keeps:
+            program = build_program(ctx, "sky.vert", "sky.frag", {"KEPT_SKY": None})
+            set_uniforms([program], units.of("u_kept_sky"))
+            texture = ctx.texture(size, 4)  # RGBA8, as the canvas
+            self.kept = (texture, ctx.framebuffer([texture]), ctx.vertex_array(program, []))
+            self.kept_unit = units["u_kept_sky"]
+            programs.append(program)
+        self.programs = tuple(programs)
+        self.key: bytes | None = None  # the view whose sky is kept
 
-    def draw(self, frame: Frame) -> None:
+    def keep(self, key: bytes) -> None:
+        """Draw the sky of view `key` whole into the kept texture (leaves it bound)."""
+        if self.kept is None:
+            raise ValueError("this Sky keeps none (keeps=False)")
+        self.kept[1].use()
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        self.vao.render(moderngl.TRIANGLES, vertices=3)
+        self.key = key
+
+    def draw(self, frame: Frame, kept: bool = False) -> None:
+        """`kept`: write the kept sky back instead of working it out."""
         draw_state(self.ctx, cull=False, depth_func="<=")  # where the clear depth is
+        if kept and self.kept is not None:
+            texture, _, vao = self.kept
+            texture.use(location=self.kept_unit)
+            vao.render(moderngl.TRIANGLES, vertices=3)
+            return
         self.vao.render(moderngl.TRIANGLES, vertices=3)

@@ -144,8 +144,10 @@ class Renderer:
         # Flames give light: drawn in the passes that show the burners' (not in the debug views).
         self.flames = shows.lit and shows.name != "sun-only"
         flames = [Flames(ctx, scene)] if self.flames else []
-        self.backdrop: list[Drawable] = [*flames, sun(ctx), Sky(ctx)]
+        self.backdrop: list[Drawable] = [*flames, sun(ctx)]
+        self.sky = Sky(ctx, size, units, reusable)
         drawn = [*self.surfaces, *([self.lighting] if self.lighting else []), *self.backdrop]
+        drawn.append(self.sky)
         self.programs = tuple(p for d in drawn for p in d.programs)
         self.shadow_map = ShadowMap(
             ctx,
@@ -189,6 +191,8 @@ class Renderer:
         self.lights.bind()
         layer, view = self.static_layer, view_key(state)
         on_layer = layer is not None and layer.ready(view, lambda: self._draw_land(frame))
+        if on_layer and self.sky.key != view:
+            self.sky.keep(view)
         self.canvas.begin(surfaces_copied=on_layer)
         if layer is not None and on_layer:
             layer.copy_into()
@@ -202,6 +206,7 @@ class Renderer:
             self.lighting.draw(frame, still=on_layer)
         for drawable in self.backdrop:
             drawable.draw(frame)
+        self.sky.draw(frame, kept=on_layer)
         self.canvas.finish()
 
     def _draw_land(self, frame: Frame) -> None:

@@ -22,20 +22,23 @@ from renderer.frame.state import FrameState
 Colour = tuple[float, float, float, float]
 
 
-# The most a layer and its kept light may take: what the G-buffer itself may (gl/renderer.py's
-# shades_deferred). Deferred, they take 100 bytes a pixel: up to 2560x1440, not 4K.
+# The most a layer and what a still view keeps with it may take: what the G-buffer itself may
+# (gl/renderer.py's shades_deferred). Deferred, 104 bytes a pixel: up to 2560x1440, not 4K.
 BUDGET_BYTES = 400 * 10**6
 KEPT_LIGHT_BYTES = 48  # a pixel's kept light (gl/drawables.py's Lighting: 3 RGBA32F)
+KEPT_SKY_BYTES = 4  # and its sky (gl/drawables.py's Sky: RGBA8)
 _DEPTH_BYTES = 4
 
 
 def bytes_per_pixel(target: moderngl.Framebuffer, kept_light: bool) -> int:
-    """What a layer of `target` takes a pixel, and the kept light with it if `kept_light`."""
+    """What a layer of `target` takes a pixel with the kept sky, and the kept light with it if
+    `kept_light`."""
     attached = typing.cast(
         list[moderngl.Texture | moderngl.Renderbuffer], list(target.color_attachments)
     )
     colours = sum(a.components * int(a.dtype[1:]) for a in attached)
-    return (colours + _DEPTH_BYTES) * max(target.samples, 1) + KEPT_LIGHT_BYTES * kept_light
+    kept = KEPT_SKY_BYTES + KEPT_LIGHT_BYTES * kept_light
+    return (colours + _DEPTH_BYTES) * max(target.samples, 1) + kept
 
 
 def fits(pixels: int, per_pixel: int) -> bool:
