@@ -11,6 +11,7 @@ from typing import Protocol
 import moderngl
 import numpy as np
 
+from renderer.errors import GpuError
 from renderer.frame import geometry, horizon, surfaces
 from renderer.frame.chimneys import chimney_mesh, place_chimneys
 from renderer.frame.lights import ClusterGrid
@@ -396,7 +397,10 @@ class KeptLight:
     _STILL (static_layer.KEPT_LIGHT_BYTES a pixel), and the framebuffer that draws them."""
 
     def __init__(self, ctx: moderngl.Context, size: tuple[int, int], units: TextureUnits):
-        self.textures = [ctx.texture(size, 4, dtype="f4") for _ in _STILL]
+        try:
+            self.textures = [ctx.texture(size, 4, dtype="f4") for _ in _STILL]
+        except moderngl.Error as exc:
+            raise GpuError(f"cannot allocate a {size[0]}x{size[1]} kept light: {exc}") from None
         for texture in self.textures:
             texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.target = ctx.framebuffer(self.textures)
@@ -421,7 +425,10 @@ class Sky:
         if keeps:
             program = build_program(ctx, "sky.vert", "sky.frag", {"KEPT_SKY": None})
             set_uniforms([program], units.of("u_kept_sky"))
-            texture = ctx.texture(size, 4)  # RGBA8, as the canvas
+            try:
+                texture = ctx.texture(size, 4)  # RGBA8, as the canvas
+            except moderngl.Error as exc:
+                raise GpuError(f"cannot allocate a {size[0]}x{size[1]} kept sky: {exc}") from None
             self.kept = (texture, ctx.framebuffer([texture]), ctx.vertex_array(program, []))
             self.kept_unit = units["u_kept_sky"]
             programs.append(program)

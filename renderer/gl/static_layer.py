@@ -17,6 +17,7 @@ from collections.abc import Callable
 import moderngl
 import numpy as np
 
+from renderer.errors import GpuError
 from renderer.frame.state import FrameState
 
 Colour = tuple[float, float, float, float]
@@ -71,10 +72,17 @@ class StaticLayer:
         colours = typing.cast(list[moderngl.Texture | moderngl.Renderbuffer], list(attached))
         depth = target.depth_attachment
         size, samples = target.size, target.samples
-        copies = [
-            ctx.renderbuffer(size, c.components, samples=samples, dtype=c.dtype) for c in colours
-        ]
-        self.framebuffer = ctx.framebuffer(copies, ctx.depth_renderbuffer(size, samples=samples))
+        try:
+            copies = [
+                ctx.renderbuffer(size, c.components, samples=samples, dtype=c.dtype)
+                for c in colours
+            ]
+            depth_copy = ctx.depth_renderbuffer(size, samples=samples)
+        except moderngl.Error as exc:
+            raise GpuError(
+                f"cannot allocate a {size[0]}x{size[1]} layer of the land: {exc}"
+            ) from None
+        self.framebuffer = ctx.framebuffer(copies, depth_copy)
         # A blit copies the read framebuffer's first colour into every colour of the drawn one:
         # one pair of framebuffers per attachment (the first pair with the depth).
         self.copies = [
