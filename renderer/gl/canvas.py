@@ -11,6 +11,9 @@ import numpy as np
 from renderer.errors import GpuError
 from renderer.gl.shaders import build_program, set_uniforms
 
+_CLEAR = (0.0, 0.0, 0.0, 1.0)
+_GBUFFER_CLEAR = (0.0, 0.0, 0.0, 0.0)  # kind 0: nothing drawn
+
 
 class Canvas:
     def __init__(
@@ -53,13 +56,27 @@ class Canvas:
         except moderngl.Error as exc:
             raise GpuError(f"cannot allocate a {size[0]}x{size[1]} framebuffer: {exc}") from None
 
-    def begin(self) -> None:
-        """Cleared; a deferred canvas then draws into its G-buffer (nothing drawn: kind 0)."""
+    def begin(self, surfaces_copied: bool = False) -> None:
+        """Cleared; a deferred canvas then draws into its G-buffer (nothing drawn: kind 0).
+        `surfaces_copied`: a copy is to fill the surfaces' target whole (gl/static_layer.py), which
+        is left as it is."""
+        if self.gbuffer is None:
+            self.target.use()
+            if not surfaces_copied:
+                self.ctx.clear(*_CLEAR, depth=1.0)
+            return
         self.target.use()
-        self.ctx.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+        self.ctx.clear(*_CLEAR, depth=1.0)
+        self.gbuffer.surfaces.use()
+        if not surfaces_copied:
+            self.ctx.clear(*_GBUFFER_CLEAR, depth=1.0)
+
+    @property
+    def surfaces(self) -> tuple[moderngl.Framebuffer, tuple[float, float, float, float]]:
+        """Where the surfaces are drawn (the G-buffer, or the target), and its clear colour."""
         if self.gbuffer is not None:
-            self.gbuffer.surfaces.use()
-            self.ctx.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+            return self.gbuffer.surfaces, _GBUFFER_CLEAR
+        return self.target, _CLEAR
 
     def finish(self) -> None:
         """Resolve the samples, then FXAA (a full-screen triangle reading the resolved image)."""

@@ -11,6 +11,7 @@ from typing import Protocol
 import moderngl
 import numpy as np
 
+from renderer.errors import GpuError
 from renderer.frame import geometry, horizon, surfaces
 from renderer.frame.chimneys import chimney_mesh, place_chimneys
 from renderer.frame.lights import ClusterGrid
@@ -104,7 +105,12 @@ class Balloons:
     one instanced draw; and the same meshes as depth only, for the sun's shadow map.
 
     Balloons are closed meshes wound counter-clockwise outside: their back faces are hidden, and
-    culling them spares the rasteriser (a quarter of a 1,000-balloon frame on llvmpipe)."""
+    culling them spares the rasteriser (a quarter of a 1,000-balloon frame on llvmpipe).
+
+    `draw_over` draws them after the land instead of before it (gl/static_layer.py), with the
+    same fragment winning every pixel: the same triangles last to first, passing at equal depth,
+    so that of equally near fragments the one `draw` draws first is still the one kept, over the
+    land too (the land, drawn after them by `draw`, fails at equal depth)."""
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, look: Defines):
         self.ctx, n = ctx, scene.balloons.count
@@ -132,16 +138,40 @@ class Balloons:
             mesh_array(ctx, p, rig, self.instances, indexed=False)
             for p in (self.rigging, rigging_depth)
         )
+        # draw_over's: each buffer's rows reversed, each mesh's triangles.
+        self.instances_over = ctx.buffer(reserve=n * row_bytes(INSTANCE))
+        self.placements_over = [ctx.buffer(reserve=n * row_bytes(INSTANCE)) for _ in ENVELOPE_LODS]
+        self.envelopes_over = [
+            mesh_array(ctx, self.envelope, geometry.reversed_triangles(s), i)
+            for s, i in zip(spheres, self.placements_over, strict=True)
+        ]
+        self.rig_over = mesh_array(
+            ctx, self.rigging, geometry.reversed_triangles(rig), self.instances_over
+        )
 
     def upload(self, frame: Frame) -> None:
         """The frame's instances: all of them for the baskets, each envelope mesh its own."""
         self.instances.write(frame.instances.tobytes())
-        for i, placements in enumerate(self.placements):
-            placements.write(frame.instances[frame.levels == i].tobytes())
+        self.instances_over.write(frame.instances[::-1].tobytes())
+        for i, (placements, over) in enumerate(
+            zip(self.placements, self.placements_over, strict=True)
+        ):
+            rows = frame.instances[frame.levels == i]
+            placements.write(rows.tobytes())
+            over.write(rows[::-1].tobytes())
 
     def draw(self, frame: Frame) -> None:
         draw_state(self.ctx, cull=True)
         self._render(frame, self.envelopes, self.rig)
+
+    def draw_over(self, frame: Frame) -> None:
+        """As `draw`, onto a depth buffer that already holds the land (see the class)."""
+        draw_state(self.ctx, cull=True, depth_func="<=")
+        self.rig_over.render(instances=len(frame.instances))
+        for i in reversed(range(len(self.envelopes_over))):
+            count = int(np.count_nonzero(frame.levels == i))
+            if count:
+                self.envelopes_over[i].render(instances=count)
 
     def draw_depth(self, frame: Frame) -> None:
         self._render(frame, self.envelope_depths, self.rig_depth)
@@ -279,7 +309,11 @@ def sun(ctx: moderngl.Context) -> Solid:
 class Lighting:
     """The deferred light pass: each pixel's kind of surface drawn as a depth, then a full-screen
     triangle per kind, at that depth and tested equal to it, shading its pixels of the G-buffer
-    once each (glsl/light.frag); then back to the canvas, whose depth the sun and sky test."""
+    once each (glsl/light.frag); then back to the canvas, whose depth the sun and sky test.
+
+    For a still view (gl/static_layer.py) the land's pixels' still light and haze (what no balloon
+    changes: lighting.glsl's StillLight) are kept once, drawn from the land's G-buffer before the
+    balloons, and the land's light passes of its frames read them instead of working them out."""
 
     def __init__(
         self,
@@ -287,46 +321,135 @@ class Lighting:
         look: Defines,
         gbuffer: GBuffer,
         units: TextureUnits,
+        keeps_light: bool = True,
     ):
+        """`keeps_light`: the still views' programs and textures are made (see the class)."""
         names = ("u_gbuffer_position", "u_gbuffer_normal", "u_gbuffer_albedo")
         self.ctx, self.gbuffer, self.units = ctx, gbuffer, tuple(units[n] for n in names)
-        self.programs = tuple(
-            build_program(
-                ctx,
-                "light.vert",
-                "light.frag",
-                look | program_defines(kind) | {"LIGHT_PASS": surface_index(kind)},
+
+        def light_program(kind: Surface, defines: Defines | None = None) -> moderngl.Program:
+            kind_defines = program_defines(kind) | {"LIGHT_PASS": surface_index(kind)}
+            return build_program(
+                ctx, "light.vert", "light.frag", look | kind_defines | (defines or {})
             )
-            for kind in SURFACE_LIST
-        )
+
+        whole = [light_program(kind) for kind in SURFACE_LIST]
+        land = _LAND if keeps_light else ()
+        keeps = [light_program(kind, {"KEEP_STILL_LIGHT": None}) for kind in land]
+        stills = [light_program(kind, {"STILL_LIGHT": None}) for kind in land]
+        self.programs = (*whole, *keeps, *stills)
         kinds = build_program(ctx, "sky.vert", "kinds.frag")
         set_uniforms([*self.programs, kinds], units.of(*names))
+        if keeps_light:
+            set_uniforms(stills, units.of(*_STILL))
         self.kinds = ctx.vertex_array(kinds, [])
-        self.passes = [ctx.vertex_array(program, []) for program in self.programs]
+        self.passes = [ctx.vertex_array(program, []) for program in whole]
+        still_of = dict(zip(land, stills, strict=True))
+        self.still_passes = [
+            ctx.vertex_array(still_of[kind], []) if kind in still_of else whole_pass
+            for kind, whole_pass in zip(SURFACE_LIST, self.passes, strict=True)
+        ]
+        self.keep_passes = [ctx.vertex_array(program, []) for program in keeps]
+        size = gbuffer.textures[0].size
+        self.kept = KeptLight(ctx, size, units) if keeps_light else None
+        self.still_key: bytes | None = None  # the view whose still light is kept
 
-    def draw(self, frame: Frame) -> None:
+    def keep_still(self, key: bytes) -> None:
+        """Keep the still light of the land the G-buffer holds (no balloons yet), for view `key`;
+        the G-buffer is bound again after."""
+        if self.kept is None:
+            raise ValueError("this Lighting keeps no light (keeps_light=False)")
         ctx, g = self.ctx, self.gbuffer
         for texture, unit in zip(g.textures, self.units, strict=True):
             texture.use(location=unit)
+        self.kept.target.use()
+        ctx.clear(0.0, 0.0, 0.0, 0.0)
+        ctx.disable(moderngl.DEPTH_TEST)
+        for keep in self.keep_passes:
+            keep.render(moderngl.TRIANGLES, vertices=3)
+        self.still_key = key
+        g.surfaces.use()
+
+    def draw(self, frame: Frame, still: bool = False) -> None:
+        """`still`: the land's pixels are those whose still light is kept."""
+        ctx, g = self.ctx, self.gbuffer
+        for texture, unit in zip(g.textures, self.units, strict=True):
+            texture.use(location=unit)
+        if still and self.kept is not None:
+            for texture, unit in zip(self.kept.textures, self.kept.units, strict=True):
+                texture.use(location=unit)
         g.kinds.use()
         draw_state(ctx, cull=False, depth_func="1")  # always: every pixel's kind
         self.kinds.render(moderngl.TRIANGLES, vertices=3)
         g.lit.use()
         ctx.depth_func = "=="
-        for light_pass in self.passes:
+        for light_pass in self.still_passes if still else self.passes:
             light_pass.render(moderngl.TRIANGLES, vertices=3)
         g.target.use()
 
 
-class Sky:
-    """A full-screen triangle on the far plane: drawn last, only where nothing else is."""
+_LAND = (surfaces.TERRAIN, surfaces.CHIMNEY)  # the kinds a still view keeps the light of
+_STILL = ("u_still_sky", "u_still_sun", "u_still_haze")  # their still light (glsl/light.frag)
 
-    def __init__(self, ctx: moderngl.Context):
+
+class KeptLight:
+    """The land's still light of a still view, per pixel: one RGBA32F texture per sampler of
+    _STILL (static_layer.KEPT_LIGHT_BYTES a pixel), and the framebuffer that draws them."""
+
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int], units: TextureUnits):
+        try:
+            self.textures = [ctx.texture(size, 4, dtype="f4") for _ in _STILL]
+        except moderngl.Error as exc:
+            raise GpuError(f"cannot allocate a {size[0]}x{size[1]} kept light: {exc}") from None
+        for texture in self.textures:
+            texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.target = ctx.framebuffer(self.textures)
+        self.units = tuple(units[name] for name in _STILL)
+
+
+class Sky:
+    """A full-screen triangle on the far plane: drawn last, only where nothing else is.
+
+    `keeps`: a still view's sky (it depends on the view alone) is drawn once into a texture of the
+    canvas's format, whose bytes each of its frames writes back where nothing else is."""
+
+    def __init__(
+        self, ctx: moderngl.Context, size: tuple[int, int], units: TextureUnits, keeps: bool
+    ):
         self.ctx = ctx
         self.program = build_program(ctx, "sky.vert", "sky.frag")
-        self.programs = (self.program,)
         self.vao = ctx.vertex_array(self.program, [])
+        programs = [self.program]
+        self.kept: tuple[moderngl.Texture, moderngl.Framebuffer, moderngl.VertexArray] | None
+        self.kept = None
+        if keeps:
+            program = build_program(ctx, "sky.vert", "sky.frag", {"KEPT_SKY": None})
+            set_uniforms([program], units.of("u_kept_sky"))
+            try:
+                texture = ctx.texture(size, 4)  # RGBA8, as the canvas
+            except moderngl.Error as exc:
+                raise GpuError(f"cannot allocate a {size[0]}x{size[1]} kept sky: {exc}") from None
+            self.kept = (texture, ctx.framebuffer([texture]), ctx.vertex_array(program, []))
+            self.kept_unit = units["u_kept_sky"]
+            programs.append(program)
+        self.programs = tuple(programs)
+        self.key: bytes | None = None  # the view whose sky is kept
 
-    def draw(self, frame: Frame) -> None:
+    def keep(self, key: bytes) -> None:
+        """Draw the sky of view `key` whole into the kept texture (leaves it bound)."""
+        if self.kept is None:
+            raise ValueError("this Sky keeps none (keeps=False)")
+        self.kept[1].use()
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        self.vao.render(moderngl.TRIANGLES, vertices=3)
+        self.key = key
+
+    def draw(self, frame: Frame, kept: bool = False) -> None:
+        """`kept`: write the kept sky back instead of working it out."""
         draw_state(self.ctx, cull=False, depth_func="<=")  # where the clear depth is
+        if kept and self.kept is not None:
+            texture, _, vao = self.kept
+            texture.use(location=self.kept_unit)
+            vao.render(moderngl.TRIANGLES, vertices=3)
+            return
         self.vao.render(moderngl.TRIANGLES, vertices=3)
