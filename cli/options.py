@@ -98,23 +98,25 @@ def pass_option(func):
     return click.option(
         "--pass",
         "pass_name",
-        default="beauty",
-        show_default=True,
+        multiple=True,
+        show_default="beauty",
         callback=_passes,
-        help="What to draw: " + "; ".join(f"{p.name}, {p.shows}" for p in PASS_LIST) + ". "
-        "Or ground truth, lossless PNGs in a folder a pass (-o frames/), several joined by commas "
-        "(drawn once a frame), one picture pass beside them if asked: "
-        + "; ".join(f"{p.name}, {p.shows}" for p in TRUTH_LIST)
-        + ".",
+        help="What to draw: "
+        + "; ".join(f"{p.name}, {p.shows}" for p in PASS_LIST)
+        + ". Or ground truth, lossless PNGs in a folder a pass (-o frames/), several joined by "
+        "commas or given as more --pass (drawn once a frame), one picture pass beside them if "
+        "asked: " + "; ".join(f"{p.name}, {p.shows}" for p in TRUTH_LIST) + ".",
     )(func)
 
 
-def _passes(ctx, param, value: str) -> str:
-    """--pass as given, checked (frame/passes.parse_passes): the names joined by commas."""
+def _passes(ctx, param, value: tuple[str, ...]) -> str:
+    """Every --pass given (each may join several by commas), checked as one list
+    (frame/passes.parse_passes): the names joined by commas; none given, beauty. A repeated
+    --pass adds its passes, where click would keep only the last."""
     from renderer.frame.passes import parse_passes
 
     try:
-        return ",".join(parse_passes(value))
+        return ",".join(parse_passes(",".join(value) or "beauty"))
     except SceneError as exc:
         raise click.BadParameter(str(exc).removeprefix("--pass: ")) from None
 

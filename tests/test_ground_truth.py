@@ -7,6 +7,7 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
+import click
 import numpy as np
 import pytest
 from PIL import Image
@@ -204,6 +205,23 @@ def test_a_picture_pass_goes_beside_ground_truth_and_normals_alone_is_the_pictur
     assert picture_pass(parse_passes("normals,depth")) is None
     assert not is_truth("normals") and not is_truth("beauty")  # as before: 8-bit, any output
     assert is_truth("depth") and is_truth("normals,depth") and is_truth("beauty,instance")
+
+
+@pytest.mark.parametrize("command", ["render", "still", "variants"])
+def test_a_repeated_pass_adds_its_passes_and_none_given_is_the_picture(command):
+    from cli.main import main
+
+    def parsed(*args: str) -> str:
+        scene = ("scenes/cappadocia.yaml", "-o", "out/x/")
+        return main.commands[command].make_context(command, [*scene, *args]).params["pass_name"]
+
+    assert parsed() == "beauty"
+    assert (
+        parsed("--pass", "depth", "--pass", "instance,annotations") == "depth,instance,annotations"
+    )
+    assert parsed("--pass", "albedo") == "albedo"
+    with pytest.raises(click.BadParameter, match="named twice"):
+        parsed("--pass", "depth", "--pass", "depth")
 
 
 @pytest.mark.slow
