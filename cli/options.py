@@ -99,7 +99,8 @@ def pass_option(func):
         "--pass",
         "pass_name",
         multiple=True,
-        show_default="beauty",
+        default=("beauty",),
+        show_default=True,
         callback=_passes,
         help="What to draw: "
         + "; ".join(f"{p.name}, {p.shows}" for p in PASS_LIST)
