@@ -43,21 +43,29 @@ def quad_patches(
     r, c = np.divmod(np.arange(rows * cols), cols)
     per_row = -(-cols // patch[1])
     patch_of_quad = (r // patch[0]) * per_row + c // patch[1]
-    order = np.argsort(patch_of_quad, kind="stable")
+    return grouped_patches(indices.reshape(-1, 6), patch_of_quad, vertex_lo, vertex_hi)
+
+
+def grouped_patches(
+    items: np.ndarray, patch_of_item: np.ndarray, vertex_lo: np.ndarray, vertex_hi: np.ndarray
+) -> Patches:
+    """`items` (m, k): rows of indices (a quad's six, a triangle's three), each in the patch
+    `patch_of_item` names (0 to n - 1, every one of them used)."""
+    order = np.argsort(patch_of_item, kind="stable")
     # (np.take: row gathers here are several times faster than fancy indexing)
-    quads = np.take(indices.reshape(-1, 6), order, axis=0)
-    counts = np.bincount(patch_of_quad, minlength=int(patch_of_quad.max()) + 1)
+    items = np.take(items, order, axis=0)
+    counts = np.bincount(patch_of_item, minlength=int(patch_of_item.max()) + 1)
     starts = np.concatenate([[0], np.cumsum(counts)])
-    first_quads = starts[:-1]
-    # Each quad's box from its six corners taken a column at a time (a reduction across the
-    # middle axis of (quads, 6, 3) is several times slower), then each patch's from its quads'.
-    quad_lo, quad_hi = np.take(vertex_lo, quads[:, 0], 0), np.take(vertex_hi, quads[:, 0], 0)
-    for k in range(1, 6):
-        np.minimum(quad_lo, np.take(vertex_lo, quads[:, k], 0), out=quad_lo)
-        np.maximum(quad_hi, np.take(vertex_hi, quads[:, k], 0), out=quad_hi)
-    lo = np.minimum.reduceat(quad_lo, first_quads)
-    hi = np.maximum.reduceat(quad_hi, first_quads)
-    return Patches(quads.ravel().astype(np.uint32), 6 * starts, lo, hi)
+    first_items = starts[:-1]
+    # Each item's box from its corners taken a column at a time (a reduction across the middle
+    # axis of (items, k, 3) is several times slower), then each patch's from its items'.
+    item_lo, item_hi = np.take(vertex_lo, items[:, 0], 0), np.take(vertex_hi, items[:, 0], 0)
+    for k in range(1, items.shape[1]):
+        np.minimum(item_lo, np.take(vertex_lo, items[:, k], 0), out=item_lo)
+        np.maximum(item_hi, np.take(vertex_hi, items[:, k], 0), out=item_hi)
+    lo = np.minimum.reduceat(item_lo, first_items)
+    hi = np.maximum.reduceat(item_hi, first_items)
+    return Patches(items.ravel().astype(np.uint32), items.shape[1] * starts, lo, hi)
 
 
 def in_view(patches: Patches, clip: np.ndarray) -> np.ndarray:
@@ -107,6 +115,10 @@ def horizon_patches(ring: Mesh, field: HeightField) -> Patches:
     m = MARGIN * size
     lo = np.stack([xz[:, 0], low * scale, xz[:, 1]], axis=1) - m
     hi = np.stack([xz[:, 0], high * scale, xz[:, 1]], axis=1) + m
-    spokes = int(np.count_nonzero(distance == 0.0))
-    rings = len(distance) // spokes
-    return quad_patches(ring.indices, rings - 1, spokes, (8, 64), lo, hi)
+    # Patches of 8 bands of rings by a sixteenth of the turn (64 spokes, where all are kept).
+    triangles = ring.indices.reshape(-1, 3)
+    band = np.searchsorted(np.unique(distance), np.take(distance, triangles[:, 0])) // 8
+    angle = np.arctan2(edge[:, 1], edge[:, 0])
+    sector = np.minimum((np.take(angle, triangles[:, 0]) + np.pi) * (16 / (2 * np.pi)), 15)
+    _, patch_of_triangle = np.unique(band * 16 + sector.astype(int), return_inverse=True)
+    return grouped_patches(triangles, patch_of_triangle.ravel(), lo, hi)
