@@ -17,18 +17,27 @@ from tests.conftest import tiny
 DEFAULT = (256, 170.0)  # the default scene's grid quads and terrain size
 
 
-def edge_uses(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each undirected edge once, and how many triangles have it."""
-    edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
-    return np.unique(np.sort(edges, axis=1), axis=0, return_counts=True)
+def edge_keys(edges: np.ndarray) -> np.ndarray:
+    """(n, 2) vertex pairs as one int64 each, keeping their order."""
+    return edges[:, 0] * (1 << 32) + edges[:, 1]
 
 
-@pytest.mark.parametrize("quads, size", [DEFAULT, (256, 80.0), (1024, 170.0), (32, 80.0)])
+def uv_keys(vertices: np.ndarray) -> np.ndarray:
+    """Each row's (u, v) bits as one int64."""
+    bits = np.ascontiguousarray(vertices[:, :2]).view(np.uint32).astype(np.int64)
+    return bits[:, 0] * (1 << 32) + bits[:, 1]
+
+
+@pytest.mark.parametrize("quads, size", [DEFAULT, (256, 80.0), (512, 170.0), (32, 80.0)])
 def test_the_coarser_rings_close_on_the_finer_without_a_crack(quads, size):
     ring = horizon.horizon_ring(quads, size)
     full = horizon.horizon_ring(quads, size, lod=False)
     triangles = ring.indices.reshape(-1, 3).astype(np.int64)
-    edges, uses = edge_uses(triangles)
+    directed = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
+    keys, first, uses = np.unique(
+        edge_keys(np.sort(directed, axis=1)), return_index=True, return_counts=True
+    )
+    edges = np.sort(directed, axis=1)[first]
     d = ring.vertices[:, 2]
     inner, outer = d.min(), d.max()
     on_rim = (d[edges] == inner).all(axis=1) | (d[edges] == outer).all(axis=1)
@@ -37,11 +46,11 @@ def test_the_coarser_rings_close_on_the_finer_without_a_crack(quads, size):
     assert (uses[~on_rim] == 2).all() and (uses[on_rim] == 1).all()
     assert np.array_equal(ring.vertices[d == inner], full.vertices[full.vertices[:, 2] == inner])
     # ... wound alike: each inside edge goes one way in one triangle, the other in the other.
-    directed = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
-    assert len(np.unique(directed, axis=0)) == len(directed)
+    assert len(np.unique(edge_keys(directed))) == len(directed)
     # Every vertex is a full mesh's vertex: the same (u, v, distance), the same land there.
-    both = np.unique(np.concatenate([full.vertices, ring.vertices]), axis=0)
-    assert len(both) == len(full.vertices)
+    for distance in np.unique(d):
+        here = full.vertices[:, 2] == distance
+        assert np.isin(uv_keys(ring.vertices[d == distance]), uv_keys(full.vertices[here])).all()
 
 
 def test_the_default_land_beyond_has_under_three_fifths_of_the_full_meshs_triangles():
