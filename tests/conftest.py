@@ -191,12 +191,14 @@ def _no_long_command_outlives_its_test():
         process.wait()
 
 
-def long_cappa(*args, started, new_session=True) -> subprocess.Popen:
+def long_cappa(*args, started, new_session=True, probe: str | None = None) -> subprocess.Popen:
     """A command far longer than the test, returned once `started()` says work is flowing; in a
     process group of its own (as a terminal's Ctrl-C would reach it), so that teardown kills it
-    with its workers whatever the test did."""
+    with its workers whatever the test did. `probe`: Python run first, in the command's process
+    (it ends by calling the command line's `main`)."""
+    command = _command(args) if probe is None else [sys.executable, "-c", probe, *map(str, args)]
     process = subprocess.Popen(
-        _command(args),
+        command,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

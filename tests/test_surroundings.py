@@ -277,7 +277,23 @@ def test_a_sequence_stopped_part_way_names_its_finished_frames_for_resume(tmp_pa
             return {}
 
     args = ["render", DEFAULT_SCENE, *SMALL, "--frames", 60, "--jobs", 1, "-o", pattern]
-    process = long_cappa(*args, started=lambda: len(recorded()) >= 3)
+    # 60 tiny frames take under a second now, less than the journal's 2 s: the render finished
+    # before a journal named 3 frames, and the SIGINT found nothing to stop. The stopped run's
+    # frames take 50 ms each and its journal is written every 0.2 s, so the stop lands part-way.
+    slowed = (
+        "import sys, time\n"
+        "import renderer.output.manifest as m\n"
+        "m.JOURNAL_S = 0.2\n"
+        "note = m.FrameJournal.note\n"
+        "def slow(self, frame, digest):\n"
+        "    note(self, frame, digest)\n"
+        "    time.sleep(0.05)\n"
+        "m.FrameJournal.note = slow\n"
+        "from cli.main import main\n"
+        "sys.argv[0] = 'cappa'\n"
+        "main()\n"
+    )
+    process = long_cappa(*args, started=lambda: len(recorded()) >= 3, probe=slowed)
     process.send_signal(signal.SIGINT)
     assert process.wait(60) == 130
     done = recorded()
