@@ -100,6 +100,15 @@ def _bake_cache(tmp_path_factory):
     os.environ["CAPPA_CACHE"] = str(tmp_path_factory.mktemp("cache"))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _bytecode_kept(tmp_path_factory):
+    """The suite's Python processes (hundreds of them) keep their compiled bytecode, in the
+    session's own folder, as any Python does by default: where PYTHONDONTWRITEBYTECODE is set,
+    each one compiled cli/ and renderer/ again as it started (a sixth of a second of CPU each)."""
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+    os.environ["PYTHONPYCACHEPREFIX"] = str(tmp_path_factory.mktemp("pycache"))
+
+
 @pytest.fixture(scope="session")
 def ctx():
     from renderer.gl.context import create_context
