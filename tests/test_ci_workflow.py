@@ -4,6 +4,9 @@ Its `plan`, `render` and `join` steps are read from the page's YAML and run in a
 (a `scenes/` link, as in a checkout): the variants listed as JSON, each rendered from its entry in
 4 shards, one shard's artifact missed (the join refuses, writing nothing), that job re-run, and
 the parts joined: the same bytes as one process rendering the variant.
+
+The matrix's jobs run at once, as CI runs them: the 4 shards of a clip and the one process to
+compare them with (both clips' plans too).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import re
 import shlex
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -74,37 +78,45 @@ def test_the_readme_ci_workflow_shards_joins_refuses_a_missed_part_and_resumes(t
     def join(variant: dict) -> subprocess.CompletedProcess:
         return _bash(join_step.replace("${{ matrix.variant.output }}", variant["output"]), tmp_path)
 
-    long_clip = plan()[1]  # the workflow's 300 frames, its second seed
-    short_clip = plan("--frames", "90")[0]  # and a 90-frame clip
-    for variant, frames, parts in ((short_clip, 90, [22, 22, 22, 24]),
-                                   (long_clip, 300, [74, 74, 74, 78])):  # fmt: skip
-        assert f"output.frames={frames}" in variant["overrides"]
-        for shard in (1, 2, 3, 4):
-            render(variant, shard)
-        out = tmp_path / variant["output"]
-        shards = [out.with_name(f"{out.stem}.part{i}of4.mp4") for i in (1, 2, 3, 4)]
-        records = [json.loads(Path(f"{p}.json").read_text()) for p in shards]
-        assert [r["frames"]["count"] for r in records] == parts  # as even as segments allow
-        assert not any(r["complete"] for r in records)  # a shard is never the clip
-
-        missed = shards[2].rename(tmp_path / "missed.mp4")  # one artifact did not download
-        refused = join(variant)
-        first, last = records[2]["frames"]["first"], records[2]["frames"]["last"]
-        assert refused.returncode == 2, refused.stderr
-        assert f"frames {first}-{last} of the clip are missing" in refused.stderr, refused.stderr
-        assert not out.exists() and not Path(f"{out}.json").exists()  # nothing written
-        missed.rename(shards[2])
-        again = render(variant, 3)  # the job re-run, --resume: its part is whole already
-        assert "up to date" in again.stdout, again.stdout
-        joined = join(variant)
-        assert joined.returncode == 0, joined.stderr
-        record = json.loads(Path(f"{out}.json").read_text())
-        assert record["complete"] and record["frames"] == {"first": 0, "last": frames - 1,
-                                                           "count": frames}  # fmt: skip
-
-        one = tmp_path / "one" / out.name  # the variant in one process, from its entry
+    def alone(variant: dict, one: Path) -> subprocess.CompletedProcess:
+        """The variant in one process, from its entry."""
         argv = [*variant["argv"][1:-2], "--jobs", "1", "-o", str(one)]
         assert variant["argv"][-2:] == ["-o", variant["output"]]
-        alone = _bash(shlex.join(["cappa", *argv]), tmp_path)
-        assert alone.returncode == 0, alone.stderr
-        assert _sha(out) == _sha(one), variant["label"]
+        return _bash(shlex.join(["cappa", *argv]), tmp_path)
+
+    with ThreadPoolExecutor(max_workers=5) as jobs:  # a matrix's jobs run at once
+        listed = jobs.submit(plan), jobs.submit(plan, "--frames", "90")
+        long_clip = listed[0].result()[1]  # the workflow's 300 frames, its second seed
+        short_clip = listed[1].result()[0]  # and a 90-frame clip
+        for variant, frames, parts in ((short_clip, 90, [22, 22, 22, 24]),
+                                       (long_clip, 300, [74, 74, 74, 78])):  # fmt: skip
+            assert f"output.frames={frames}" in variant["overrides"]
+            out = tmp_path / variant["output"]
+            one = tmp_path / "one" / out.name
+            single = jobs.submit(alone, variant, one)
+            list(jobs.map(render, [variant] * 4, (1, 2, 3, 4)))  # each asserts its exit 0
+            shards = [out.with_name(f"{out.stem}.part{i}of4.mp4") for i in (1, 2, 3, 4)]
+            records = [json.loads(Path(f"{p}.json").read_text()) for p in shards]
+            assert [r["frames"]["count"] for r in records] == parts  # as even as segments allow
+            assert not any(r["complete"] for r in records)  # a shard is never the clip
+
+            missed = shards[2].rename(tmp_path / "missed.mp4")  # one artifact did not download
+            refused = join(variant)
+            first, last = records[2]["frames"]["first"], records[2]["frames"]["last"]
+            assert refused.returncode == 2, refused.stderr
+            assert f"frames {first}-{last} of the clip are missing" in refused.stderr, (
+                refused.stderr
+            )
+            assert not out.exists() and not Path(f"{out}.json").exists()  # nothing written
+            missed.rename(shards[2])
+            again = render(variant, 3)  # the job re-run, --resume: its part is whole already
+            assert "up to date" in again.stdout, again.stdout
+            joined = join(variant)
+            assert joined.returncode == 0, joined.stderr
+            record = json.loads(Path(f"{out}.json").read_text())
+            assert record["complete"] and record["frames"] == {"first": 0, "last": frames - 1,
+                                                               "count": frames}  # fmt: skip
+
+            by_one = single.result()
+            assert by_one.returncode == 0, by_one.stderr
+            assert _sha(out) == _sha(one), variant["label"]
