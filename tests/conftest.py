@@ -16,6 +16,7 @@ fail.
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import shutil
 import signal
@@ -156,13 +157,23 @@ def glsl_probe(ctx, tmp_path, monkeypatch):
 def _gl_stays_clean(request):
     """Every GL test starts with the session's context current (an earlier test may have made
     another one current: `execute`, `auto_jobs`) and its scratch framebuffer bound (one an earlier
-    test bound may be released), and must leave the context without a pending error."""
+    test bound may be released), and must leave the context without a pending error. What the
+    test dropped is freed after it (the context frees dropped objects only in `gc()`, as a render
+    does between frames): kept for the session, they grew one process past 12 GB."""
     context = request.getfixturevalue("ctx") if "ctx" in request.fixturenames else None
     if context is not None:
         context.__enter__()  # makes it current (its __exit__ would leave none current)
         context.extra.use()
     yield
     if context is not None:
+        context.__enter__()
+        gc.collect()  # a renderer in a reference cycle is dropped too
+        # An object released by hand and then dropped is queued too, as an InvalidObject that
+        # gc() cannot release (moderngl 5.13): there is nothing left to free of it.
+        live = [o for o in context.objects if not isinstance(o, moderngl.InvalidObject)]
+        context.objects.clear()
+        context.objects.extend(live)
+        context.gc()
         assert context.error == "GL_NO_ERROR"
 
 
