@@ -1,6 +1,7 @@
 # cappa: two commands on a fresh Debian machine.
 #   make render   set up .venv (and Mesa's EGL if missing), render scenes/cappadocia.yaml to out/
-#   make test     the whole test suite (every tier; EGL required: a missing one fails, not skips)
+#   make test     the whole test suite (every tier; EGL required: a missing one fails, not skips),
+#                 in 2 worker processes (pytest-xdist)
 #   make test-fast  the tier to run while working: in-process tests, GL included, no command-line
 #                 runs and none of the slow ones (tests/conftest.py says what the tiers are)
 # `make setup` installs what rendering needs; `make dev` adds the test and lint tools (pytest,
@@ -34,7 +35,7 @@ render: $(STAMP)
 	$(BIN)/cappa render scenes/cappadocia.yaml -o out/cappadocia.mp4
 
 test: $(DEV_STAMP)
-	CAPPA_REQUIRE_GL=1 $(BIN)/python -m pytest -q
+	CAPPA_REQUIRE_GL=1 $(BIN)/python -m pytest -q -n 2
 
 test-fast: $(DEV_STAMP)
 	$(BIN)/python -m pytest -q -m "not cli and not slow"
