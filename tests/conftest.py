@@ -1,5 +1,5 @@
-"""Shared fixtures: one EGL context for the whole session (llvmpipe in CI), tiny scenes; and the
-suite's tiers.
+"""Shared fixtures: one EGL context for the whole session (one per xdist worker; llvmpipe in CI),
+tiny scenes; and the suite's tiers.
 
 Tiers are markers, checked as the tests run so that none is forgotten:
 - `gl`: needs an EGL OpenGL context. Given to every test that uses the `ctx` fixture; any other
@@ -8,7 +8,9 @@ Tiers are markers, checked as the tests run so that none is forgotten:
   that starts one unmarked fails saying so.
 - `slow`: an in-process test of a second or more (big renders, many frames, sweeps).
 `make test-fast` runs `-m "not cli and not slow"` (in-process tests, GL included): the tier to
-run while working, under a minute. `make test` runs everything. Without EGL the `gl` and `cli`
+run while working, under a minute. `make test` runs everything, in 2 pytest-xdist workers: each
+test still runs whole in one process (a module's fixtures are made in each worker that needs
+them), so a test must not lean on another's files or order. Without EGL the `gl` and `cli`
 tests are skipped with the reason, unless CAPPA_REQUIRE_GL=1 (make test and CI set it): then they
 fail.
 """
