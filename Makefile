@@ -5,7 +5,8 @@
 #   make test-fast  the tier to run while working: in-process tests, GL included, no command-line
 #                 runs and none of the slow ones (tests/conftest.py says what the tiers are)
 # `make setup` installs what rendering needs; `make dev` adds the test and lint tools (pytest,
-# pytest-xdist, ruff, mypy, imageio, dask's distributed), which test, lint and bench install by themselves.
+# pytest-xdist, ruff, mypy, imageio, dask's distributed), which test, lint and bench install by
+# themselves.
 # `make lint` is ruff and the type check (`make typecheck`: mypy, configured in pyproject.toml).
 PYTHON ?= python3
 VENV := .venv
