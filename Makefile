@@ -1,10 +1,12 @@
 # cappa: two commands on a fresh Debian machine.
 #   make render   set up .venv (and Mesa's EGL if missing), render scenes/cappadocia.yaml to out/
-#   make test     the whole test suite (every tier; EGL required: a missing one fails, not skips)
+#   make test     the whole test suite (every tier; EGL required: a missing one fails, not skips),
+#                 in 2 worker processes (pytest-xdist)
 #   make test-fast  the tier to run while working: in-process tests, GL included, no command-line
 #                 runs and none of the slow ones (tests/conftest.py says what the tiers are)
 # `make setup` installs what rendering needs; `make dev` adds the test and lint tools (pytest,
-# ruff, mypy, imageio, dask's distributed), which test, lint and bench install by themselves.
+# pytest-xdist, ruff, mypy, imageio, dask's distributed), which test, lint and bench install by
+# themselves.
 # `make lint` is ruff and the type check (`make typecheck`: mypy, configured in pyproject.toml).
 PYTHON ?= python3
 VENV := .venv
@@ -34,7 +36,7 @@ render: $(STAMP)
 	$(BIN)/cappa render scenes/cappadocia.yaml -o out/cappadocia.mp4
 
 test: $(DEV_STAMP)
-	CAPPA_REQUIRE_GL=1 $(BIN)/python -m pytest -q
+	CAPPA_REQUIRE_GL=1 $(BIN)/python -m pytest -q -n 2
 
 test-fast: $(DEV_STAMP)
 	$(BIN)/python -m pytest -q -m "not cli and not slow"

@@ -1,5 +1,5 @@
-"""Shared fixtures: one EGL context for the whole session (llvmpipe in CI), tiny scenes; and the
-suite's tiers.
+"""Shared fixtures: one EGL context for the whole session (one per xdist worker; llvmpipe in CI),
+tiny scenes; and the suite's tiers.
 
 Tiers are markers, checked as the tests run so that none is forgotten:
 - `gl`: needs an EGL OpenGL context. Given to every test that uses the `ctx` fixture; any other
@@ -8,7 +8,9 @@ Tiers are markers, checked as the tests run so that none is forgotten:
   that starts one unmarked fails saying so.
 - `slow`: an in-process test of a second or more (big renders, many frames, sweeps).
 `make test-fast` runs `-m "not cli and not slow"` (in-process tests, GL included): the tier to
-run while working, under a minute. `make test` runs everything. Without EGL the `gl` and `cli`
+run while working, under a minute. `make test` runs everything, in 2 pytest-xdist workers: each
+test still runs whole in one process (a module's fixtures are made in each worker that needs
+them), so a test must not lean on another's files or order. Without EGL the `gl` and `cli`
 tests are skipped with the reason, unless CAPPA_REQUIRE_GL=1 (make test and CI set it): then they
 fail.
 """
@@ -16,6 +18,7 @@ fail.
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import shutil
 import signal
@@ -100,6 +103,15 @@ def _bake_cache(tmp_path_factory):
     os.environ["CAPPA_CACHE"] = str(tmp_path_factory.mktemp("cache"))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _bytecode_kept(tmp_path_factory):
+    """The suite's Python processes (hundreds of them) keep their compiled bytecode, in the
+    session's own folder, as any Python does by default: where PYTHONDONTWRITEBYTECODE is set,
+    each one compiled cli/ and renderer/ again as it started (a sixth of a second of CPU each)."""
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+    os.environ["PYTHONPYCACHEPREFIX"] = str(tmp_path_factory.mktemp("pycache"))
+
+
 @pytest.fixture(scope="session")
 def ctx():
     from renderer.gl.context import create_context
@@ -147,13 +159,23 @@ def glsl_probe(ctx, tmp_path, monkeypatch):
 def _gl_stays_clean(request):
     """Every GL test starts with the session's context current (an earlier test may have made
     another one current: `execute`, `auto_jobs`) and its scratch framebuffer bound (one an earlier
-    test bound may be released), and must leave the context without a pending error."""
+    test bound may be released), and must leave the context without a pending error. What the
+    test dropped is freed after it (the context frees dropped objects only in `gc()`, as a render
+    does between frames): kept for the session, they grew one process past 12 GB."""
     context = request.getfixturevalue("ctx") if "ctx" in request.fixturenames else None
     if context is not None:
         context.__enter__()  # makes it current (its __exit__ would leave none current)
         context.extra.use()
     yield
     if context is not None:
+        context.__enter__()
+        gc.collect()  # a renderer in a reference cycle is dropped too
+        # An object released by hand and then dropped is queued too, as an InvalidObject that
+        # gc() cannot release (moderngl 5.13): there is nothing left to free of it.
+        live = [o for o in context.objects if not isinstance(o, moderngl.InvalidObject)]
+        context.objects.clear()
+        context.objects.extend(live)
+        context.gc()
         assert context.error == "GL_NO_ERROR"
 
 
@@ -191,12 +213,14 @@ def _no_long_command_outlives_its_test():
         process.wait()
 
 
-def long_cappa(*args, started, new_session=True) -> subprocess.Popen:
+def long_cappa(*args, started, new_session=True, probe: str | None = None) -> subprocess.Popen:
     """A command far longer than the test, returned once `started()` says work is flowing; in a
     process group of its own (as a terminal's Ctrl-C would reach it), so that teardown kills it
-    with its workers whatever the test did."""
+    with its workers whatever the test did. `probe`: Python run first, in the command's process
+    (it ends by calling the command line's `main`)."""
+    command = _command(args) if probe is None else [sys.executable, "-c", probe, *map(str, args)]
     process = subprocess.Popen(
-        _command(args),
+        command,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
