@@ -234,6 +234,38 @@ def long_cappa(*args, started, new_session=True, probe: str | None = None) -> su
     return process
 
 
+def probe(setup: str) -> str:
+    """`long_cappa`'s probe: `setup` (Python, run in the command's process), then the command
+    line, as `cappa` runs it."""
+    return f"{setup}\nimport sys\nfrom cli.main import main\nsys.argv[0] = 'cappa'\nmain()\n"
+
+
+def frames_after(wait: str) -> str:
+    """A probe whose every frame runs `wait` (Python; `os` and `time` imported) before it is
+    drawn: a render that lasts as long as the test needs, however fast the machine draws (tiny
+    frames take milliseconds, less on a GPU)."""
+    body = "".join(f"    {line}\n" for line in wait.splitlines())
+    return probe(
+        "import os, time\n"
+        "from renderer.gl.renderer import Renderer\n"
+        "render = Renderer.render\n"
+        "def waited(self, *args, **kwargs):\n"
+        f"{body}"
+        "    return render(self, *args, **kwargs)\n"
+        "Renderer.render = waited\n"
+    )
+
+
+def frames_held_while(hold: Path) -> str:
+    """A probe whose frames wait while the file `hold` exists."""
+    return frames_after(f"while os.path.exists({str(hold)!r}):\n    time.sleep(0.01)")
+
+
+def frames_paced(seconds: float) -> str:
+    """A probe whose frames take at least `seconds` each."""
+    return frames_after(f"time.sleep({seconds!r})")
+
+
 def encoding(folder: Path, parts: int = 1) -> bool:
     """Are frames flowing into ffmpeg under `folder`? (In `parts` partial outputs at once: ffmpeg
     has written the start of a segment in each.)"""

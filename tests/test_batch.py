@@ -25,7 +25,15 @@ from renderer.output import manifest
 from renderer.output.concat import count_frames
 from renderer.output.contact_sheet import CELL_MIN_WIDTH
 from renderer.resources import DEFAULT_SCENE
-from tests.conftest import SMALL, cappa, encoding, long_cappa, tiny
+from tests.conftest import (
+    SMALL,
+    cappa,
+    encoding,
+    frames_held_while,
+    frames_paced,
+    long_cappa,
+    tiny,
+)
 
 SEGMENTS = [*SMALL, "output.segment=3"]  # MP4 segments of 3 frames: tiny clips split in several
 
@@ -300,9 +308,12 @@ def test_an_interrupted_mp4_resumes_keeping_every_finished_segment(tmp_path, res
     # 12 segments: the stop lands in the fourth, what is left is the resume's (and a reference's)
     args = [DEFAULT_SCENE, *SMALL, "output.segment=10", "--frames", 120, "-o", out]
     drawing = tmp_path.glob  # the sink's segments: the fourth begun, three have all their frames
+    # 20 ms a frame: the stop lands in the fourth segment or soon after on any machine (120
+    # tiny frames take a fraction of a second, under the 0.1 s that `started` is polled at).
     process = long_cappa(
-        "render", *args, "--jobs", 1, started=lambda: len(list(drawing(".v.mp4.*.d/seg*"))) >= 4
-    )
+        "render", *args, "--jobs", 1, started=lambda: len(list(drawing(".v.mp4.*.d/seg*"))) >= 4,
+        probe=frames_paced(0.02),
+    )  # fmt: skip
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
@@ -374,10 +385,11 @@ def test_resume_of_a_png_sequence_renders_only_the_missing_frames(tmp_path):
 
 @pytest.mark.cli
 def test_a_second_render_to_the_same_output_is_refused_and_the_first_finishes_intact(tmp_path):
-    out = tmp_path / "v.mp4"
+    out, hold = tmp_path / "v.mp4", tmp_path / "hold"
+    hold.touch()  # the first render draws no frame until the others have been refused
     first = long_cappa(
         "render", DEFAULT_SCENE, *SMALL, "--frames", 90, "--jobs", 1, "-o", out,
-        started=lambda: (tmp_path / ".v.mp4.lock").exists(),
+        started=lambda: (tmp_path / ".v.mp4.lock").exists(), probe=frames_held_while(hold),
     )  # fmt: skip
     for extra in ([], ["--jobs", 2], ["--resume"]):
         second = cappa("render", DEFAULT_SCENE, *SMALL, "--frames", 4, *extra, "-o", out)
@@ -386,6 +398,7 @@ def test_a_second_render_to_the_same_output_is_refused_and_the_first_finishes_in
         assert len(second.stderr.strip().splitlines()) == 1
     concat = cappa("concat", out, "-o", out)
     assert concat.returncode == 2  # the output cannot be one of the parts
+    hold.unlink()
     _, stderr = first.communicate(timeout=300)
     assert first.returncode == 0, stderr
     assert len(decoded(out)) == 90

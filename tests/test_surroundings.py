@@ -22,7 +22,7 @@ import pytest
 from renderer.output import manifest
 from renderer.output.ffmpeg import count_frames
 from renderer.resources import DEFAULT_SCENE
-from tests.conftest import SMALL, _command, _env, cappa, long_cappa
+from tests.conftest import SMALL, _command, _env, cappa, long_cappa, probe
 
 SEGMENTS = [*SMALL, "output.segment=3"]
 
@@ -280,8 +280,8 @@ def test_a_sequence_stopped_part_way_names_its_finished_frames_for_resume(tmp_pa
     # 60 tiny frames take under a second now, less than the journal's 2 s: the render finished
     # before a journal named 3 frames, and the SIGINT found nothing to stop. The stopped run's
     # frames take 50 ms each and its journal is written every 0.2 s, so the stop lands part-way.
-    slowed = (
-        "import sys, time\n"
+    slowed = probe(
+        "import time\n"
         "import renderer.output.manifest as m\n"
         "m.JOURNAL_S = 0.2\n"
         "note = m.FrameJournal.note\n"
@@ -289,9 +289,6 @@ def test_a_sequence_stopped_part_way_names_its_finished_frames_for_resume(tmp_pa
         "    note(self, frame, digest)\n"
         "    time.sleep(0.05)\n"
         "m.FrameJournal.note = slow\n"
-        "from cli.main import main\n"
-        "sys.argv[0] = 'cappa'\n"
-        "main()\n"
     )
     process = long_cappa(*args, started=lambda: len(recorded()) >= 3, probe=slowed)
     process.send_signal(signal.SIGINT)
