@@ -308,6 +308,7 @@ def test_a_failure_at_any_step_of_the_commit_keeps_the_earlier_pair_byte_identic
 
     from renderer.batch.jobs import execute
     from renderer.errors import OutputError
+    from renderer.output import commit as commit_module
     from renderer.output import manifest
 
     out = tmp_path / "v.mp4"
@@ -316,9 +317,9 @@ def test_a_failure_at_any_step_of_the_commit_keeps_the_earlier_pair_byte_identic
     assert sorted(before) == ["v.mp4", "v.mp4.json"]
     name, _, n = step.partition(" ")
     calls: list = []
-    if name == "manifest":
-        opened = _failing(manifest.open_temporary, 1, calls)  # as the disk fills up
-        monkeypatch.setattr(manifest, "open_temporary", opened)
+    if name == "manifest":  # the manifests' temporaries (commit.temporary_holding) fail
+        opened = _failing(commit_module.open_temporary, 1, calls)  # as the disk fills up
+        monkeypatch.setattr(commit_module, "open_temporary", opened)
     elif name == "backup":  # no hard link, and no room for a copy either
         monkeypatch.setattr(os, "link", _failing(os.link, 1, calls))
         monkeypatch.setattr(shutil, "copy2", _failing(shutil.copy2, 1, []))

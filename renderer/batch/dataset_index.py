@@ -12,7 +12,10 @@ from typing import Any
 from renderer.batch.jobs import Result
 from renderer.batch.variants import Variant
 from renderer.output import manifest
-from renderer.output.commit import commit, open_temporary, temporary_beside, writing
+from renderer.output.commit import (
+    commit,
+    temporary_holding,
+)
 from renderer.output.formats import manifest_path, resolve_output
 
 
@@ -37,9 +40,4 @@ def index_line(variant: Variant, result: Result) -> dict[str, Any]:
 def write_index(path: Path, variants: Iterable[Variant], results: Iterable[Result]) -> None:
     lines = [index_line(v, r) for v, r in zip(variants, results, strict=True)]
     data = "".join(json.dumps(line) + "\n" for line in lines).encode()
-    temp = temporary_beside(path)
-    with writing(path):
-        path.parent.mkdir(parents=True, exist_ok=True)
-    with writing(path), open_temporary(temp) as f:
-        f.write(data)
-    commit([(temp, path)])
+    commit([(temporary_holding(path, data), path)])

@@ -104,6 +104,19 @@ def open_temporary(path: Path) -> BinaryIO:
     return os.fdopen(fd, "wb")
 
 
+def temporary_holding(target: Path, data: bytes | memoryview) -> Path:
+    """`data` in a fresh temporary beside `target` (to commit), removed if it cannot be written
+    whole."""
+    temp = temporary_beside(target)
+    try:
+        with writing(target), open_temporary(temp) as f:
+            f.write(data)
+    except BaseException:
+        discard(temp)
+        raise
+    return temp
+
+
 def is_own_folder(path: Path) -> bool:
     """Is `path` a real folder (not a link) of this user's?"""
     try:

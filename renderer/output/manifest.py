@@ -27,7 +27,10 @@ from typing import Any, TypeGuard
 
 from renderer import __version__
 from renderer.errors import SceneError
-from renderer.output.commit import commit, open_temporary, temporary_beside, writing
+from renderer.output.commit import (
+    commit,
+    temporary_holding,
+)
 from renderer.resources import read_bounded
 from renderer.scene.assets import asset_values, map_assets
 from renderer.scene.model import Scene
@@ -213,14 +216,7 @@ def merge(
 
 def write_temporary(path: Path, manifest: Record) -> Path:
     """The manifest, complete, in a temporary file beside `path` (committed with its output)."""
-    temp = temporary_beside(path)
-    try:
-        with writing(path), open_temporary(temp) as f:
-            f.write((json.dumps(manifest, indent=2) + "\n").encode())
-    except BaseException:
-        temp.unlink(missing_ok=True)
-        raise
-    return temp
+    return temporary_holding(path, (json.dumps(manifest, indent=2) + "\n").encode())
 
 
 def write(path: Path, manifest: Record) -> None:

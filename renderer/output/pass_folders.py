@@ -20,7 +20,12 @@ from renderer.frame.passes import picture_pass
 from renderer.frame.state import frame_state
 from renderer.output import manifest
 from renderer.output.coco import coco
-from renderer.output.commit import commit, discard, open_temporary, temporary_beside, writing
+from renderer.output.commit import (
+    commit,
+    discard,
+    temporary_holding,
+    writing,
+)
 from renderer.output.manifest import FRAME_DIGEST, Record
 from renderer.output.manifest import frame_digest as file_digest
 from renderer.output.png16 import encode_png16
@@ -116,10 +121,7 @@ class PassFolders(PngSequence):
                     grey = values.shape[2] == 1
                     data = encode_png16(values[..., 0] if grey else values, self.compress_level)
                 target = pass_file(self.path, name, index)
-                temp = temporary_beside(target)
-                pairs.append((temp, target))
-                with writing(target), open_temporary(temp) as f:
-                    f.write(data)
+                pairs.append((temporary_holding(target, data), target))
                 digests.append(hashlib.sha256(data).hexdigest()[:FRAME_DIGEST])
         except BaseException:
             discard(*(temp for temp, _ in pairs))
@@ -169,7 +171,4 @@ def coco_file(
     with writing(target):
         if target.is_file() and not target.is_symlink() and target.read_bytes() == data:
             return []
-    temp = temporary_beside(target)
-    with writing(target), open_temporary(temp) as f:
-        f.write(data)
-    return [(temp, target)]
+    return [(temporary_holding(target, data), target)]

@@ -32,7 +32,12 @@ from PIL import Image
 
 from renderer.errors import EncoderError, SceneError
 from renderer.output import ffmpeg
-from renderer.output.commit import commit, open_temporary, temporary_beside, writing
+from renderer.output.commit import (
+    commit,
+    temporary_beside,
+    temporary_holding,
+    writing,
+)
 from renderer.output.verify import check_video, mp4_video
 from renderer.scene.model import MIN_SEGMENT_FRAMES
 
@@ -52,13 +57,7 @@ def encode_png(
     Image.fromarray(np.ascontiguousarray(frame[..., :3])).save(
         data, format="PNG", compress_level=compress_level
     )
-    temp = temporary_beside(path)
-    try:
-        with writing(path), open_temporary(temp) as f:
-            f.write(data.getbuffer())
-    except BaseException:
-        temp.unlink(missing_ok=True)
-        raise
+    temp = temporary_holding(path, data.getbuffer())
     return temp, hashlib.sha256(data.getbuffer()).hexdigest()
 
 
