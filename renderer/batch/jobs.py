@@ -236,13 +236,13 @@ def execute(
     check_not_inputs(output, manifest_file, [job.scene.source, *manifest.input_files(scene)])
     # A sequence is claimed by its manifest (shards of one pattern run side by side), a file
     # by itself; either way the lock covers the files and the manifest.
-    passes = parse_passes(job.pass_name)
-    if is_truth(job.pass_name) and not kind.sequence:
+    passes, truth = parse_passes(job.pass_name), is_truth(job.pass_name)
+    if truth and not kind.sequence:
         raise SceneError(
             f"-o {output}: ground-truth passes ({job.pass_name}) are PNG sequences, one folder "
             "each: give a folder or a frame pattern (frames/f_####.png)"
         )
-    frame_files = pass_files(output, passes, frames) if is_truth(job.pass_name) else None
+    frame_files = pass_files(output, passes, frames) if truth else None
     owned = (frame_files or files_of(output, frames)) + [manifest_file]
     store = [Path(job.segments) if job.segments else store_of(output)] if kind.joinable else []
     check_in_the_way(output, owned if kind.sequence else [manifest_file], store)
@@ -267,6 +267,7 @@ def _render_claimed(
     from renderer.pipeline import render_to_sink
 
     o, kind = scene.output, format_of(output)
+    passes, truth = parse_passes(job.pass_name), is_truth(job.pass_name)
     expected = manifest.work(scene, frames, job.pass_name)
     spans = segment_spans(frames, kind.segment(o.segment_frames))
     store = SegmentStore(Path(job.segments) if job.segments else store_of(output), expected)
@@ -280,8 +281,7 @@ def _render_claimed(
             todo = [k for n, span in enumerate(spans) if n not in kept for k in span]
     done: dict[int, str] = {}
     if job.resume and kind.sequence:
-        if is_truth(job.pass_name):
-            passes = parse_passes(job.pass_name)
+        if truth:
             done = manifest.frames_done(output, expected, lambda k: frame_digest(output, passes, k))
         else:
             done = manifest.frames_done(
@@ -294,17 +294,16 @@ def _render_claimed(
         expect(len(todo))
     result = Result(job.label, str(output), "skipped", host=f"{platform.node()}:{os.getpid()}")
     clip = manifest.work(scene, range(o.frames), job.pass_name)  # what the clip's COCO is of
-    if not todo and is_truth(job.pass_name):  # its COCO, if a race of shards left none
-        commit(coco_file(output, parse_passes(job.pass_name), scene, clip, set()))
+    if not todo and truth:  # its COCO, if a race of shards left none
+        commit(coco_file(output, passes, scene, clip, set()))
     if not todo and not kept and job.thumbnail is None:
         result.wall_s = time.perf_counter() - started
         return result
     ctx = context_for(job.device)
     renderer: Renderer | TruthRenderer | None = None
-    truth = is_truth(job.pass_name)
     try:
         if truth:
-            renderer = TruthRenderer(ctx, scene, parse_passes(job.pass_name))
+            renderer = TruthRenderer(ctx, scene, passes)
         else:
             renderer = Renderer(ctx, scene, job.pass_name)
         if todo or kept:
@@ -319,7 +318,7 @@ def _render_claimed(
             starts = [span[0] for span in spans]
             sink: FrameSink
             if truth:
-                sink = PassFolders(output, parse_passes(job.pass_name), scene)
+                sink = PassFolders(output, passes, scene)
             elif kind.joinable:
                 sink = kind.open(output, o.width, o.height, o.fps, o.crf, o.preset, starts, kept,
                                  lambda n, finished: store.keep(spans[n], finished))  # fmt: skip
@@ -344,7 +343,7 @@ def _render_claimed(
                     # This run's frames in its manifest first: of shards ending side by side,
                     # the last to look sees every other's, and writes the clip's COCO.
                     journal.flush()
-                    files += coco_file(output, parse_passes(job.pass_name), scene, clip, set(todo))
+                    files += coco_file(output, passes, scene, clip, set(todo))
                 final = manifest.finish(
                     record, output, stats.wall_s, stats.first_frame_s, content, stats.frames
                 )
