@@ -60,16 +60,13 @@ class Canvas:
         """Cleared; a deferred canvas then draws into its G-buffer (nothing drawn: kind 0).
         `surfaces_copied`: a copy is to fill the surfaces' target whole (gl/static_layer.py), which
         is left as it is."""
-        if self.gbuffer is None:
+        surfaces, clear = self.surfaces
+        if surfaces is not self.target:  # the target under the G-buffer: cleared every frame
             self.target.use()
-            if not surfaces_copied:
-                self.ctx.clear(*_CLEAR, depth=1.0)
-            return
-        self.target.use()
-        self.ctx.clear(*_CLEAR, depth=1.0)
-        self.gbuffer.surfaces.use()
+            self.ctx.clear(*_CLEAR, depth=1.0)
+        surfaces.use()
         if not surfaces_copied:
-            self.ctx.clear(*_GBUFFER_CLEAR, depth=1.0)
+            self.ctx.clear(*clear, depth=1.0)
 
     @property
     def surfaces(self) -> tuple[moderngl.Framebuffer, tuple[float, float, float, float]]:
