@@ -18,7 +18,7 @@ import numpy as np
 
 from renderer.frame import geometry
 from renderer.frame.camera import CameraState
-from renderer.frame.ground_truth import FIRST_BALLOON
+from renderer.frame.ground_truth import FIRST_BALLOON, yawed
 from renderer.frame.lod import ENVELOPE_LODS, envelope_lod
 from renderer.frame.state import FrameState
 
@@ -120,11 +120,9 @@ def silhouette(
 ) -> np.ndarray | None:
     """The pixels balloon i would cover with nothing in front; None if any of it is behind the
     camera's near plane (no outline to speak of)."""
-    c, s = np.cos(state.yaw[i]), np.sin(state.yaw[i])
-    turn = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
     def world(points: np.ndarray) -> np.ndarray:
-        out: np.ndarray = state.positions[i] + (points * state.size[i]) @ turn.T
+        out: np.ndarray = state.positions[i] + yawed(state.yaw[i], points * state.size[i])
         return out
 
     cam = state.camera

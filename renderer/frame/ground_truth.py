@@ -119,8 +119,9 @@ def decode_normals(values: np.ndarray) -> np.ndarray:
     return out
 
 
-def _yaw(angle: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """`v` turned by `angle` about +Y, as balloon.vert turns a balloon by its yaw."""
+def yawed(angle: np.ndarray | float, v: np.ndarray) -> np.ndarray:
+    """`v` (n×3) turned by `angle` (each row's, or one for all) about +Y, as balloon.vert turns
+    a balloon by its yaw."""
     c, s = np.cos(angle), np.sin(angle)
     return np.stack([c * v[:, 0] + s * v[:, 2], v[:, 1], -s * v[:, 0] + c * v[:, 2]], axis=1)
 
@@ -138,7 +139,7 @@ def flow(
     on_balloon = s.balloon.ravel()[drawn]
     i = s.index.ravel()[drawn][on_balloon]
     turn = then.yaw[i] - now.yaw[i]
-    moved[on_balloon] = then.positions[i] + _yaw(turn, points[on_balloon] - now.positions[i])
+    moved[on_balloon] = then.positions[i] + yawed(turn, points[on_balloon] - now.positions[i])
     start = now.camera.project(points, width, height)
     end = then.camera.project(moved, width, height)
     uv = np.zeros((height * width, 2))
