@@ -5,7 +5,7 @@ Vertex arrays are float32 rows; index arrays are uint32 triangle lists.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -18,12 +18,6 @@ class Mesh:
     # e.g. ("in_position:3", "in_normal:3", "in_uv:2"): gl/layouts.py makes the vertex format
     # from it, the attributes a program does not read skipped.
     layout: tuple[str, ...]
-
-
-def reversed_triangles(mesh: Mesh) -> Mesh:
-    """The same triangles in the opposite order, each wound as before."""
-    triangles = mesh.indices.reshape(-1, 3)[::-1]
-    return replace(mesh, indices=np.ascontiguousarray(triangles).ravel())
 
 
 def grid(quads: int) -> Mesh:

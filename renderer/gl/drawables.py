@@ -89,6 +89,12 @@ def mesh_array(
     )
 
 
+# The land (chimneys, terrain, the land beyond) passes at equal depth: of equally near fragments
+# the last drawn is kept, the land's over a balloon's, whether the balloons were drawn before it
+# (a frame that draws the land) or are drawn after it, over a copy (gl/static_layer.py).
+LAND_DEPTH_FUNC = "<="
+
+
 def draw_state(ctx: moderngl.Context, cull: bool, depth_func: str = "<") -> None:
     """Depth-tested, and back faces culled or not."""
     ctx.enable(moderngl.DEPTH_TEST)
@@ -107,10 +113,10 @@ class Balloons:
     Balloons are closed meshes wound counter-clockwise outside: their back faces are hidden, and
     culling them spares the rasteriser (a quarter of a 1,000-balloon frame on llvmpipe).
 
-    `draw_over` draws them after the land instead of before it (gl/static_layer.py), with the
-    same fragment winning every pixel: the same triangles last to first, passing at equal depth,
-    so that of equally near fragments the one `draw` draws first is still the one kept, over the
-    land too (the land, drawn after them by `draw`, fails at equal depth)."""
+    Of equally near fragments the balloons keep the one drawn first (nearest first, failing at
+    equal depth), and the land, drawn after them, the one drawn last (LAND_DEPTH_FUNC): where a
+    balloon meets the land at equal depth the land's is kept, as it is where the balloons are
+    drawn over a copy of the land (gl/static_layer.py). Either order gives the same bytes."""
 
     def __init__(self, ctx: moderngl.Context, scene: Scene, look: Defines):
         self.ctx, n = ctx, scene.balloons.count
@@ -138,40 +144,16 @@ class Balloons:
             mesh_array(ctx, p, rig, self.instances, indexed=False)
             for p in (self.rigging, rigging_depth)
         )
-        # draw_over's: each buffer's rows reversed, each mesh's triangles.
-        self.instances_over = ctx.buffer(reserve=n * row_bytes(INSTANCE))
-        self.placements_over = [ctx.buffer(reserve=n * row_bytes(INSTANCE)) for _ in ENVELOPE_LODS]
-        self.envelopes_over = [
-            mesh_array(ctx, self.envelope, geometry.reversed_triangles(s), i)
-            for s, i in zip(spheres, self.placements_over, strict=True)
-        ]
-        self.rig_over = mesh_array(
-            ctx, self.rigging, geometry.reversed_triangles(rig), self.instances_over
-        )
 
     def upload(self, frame: Frame) -> None:
         """The frame's instances: all of them for the baskets, each envelope mesh its own."""
         self.instances.write(frame.instances.tobytes())
-        self.instances_over.write(frame.instances[::-1].tobytes())
-        for i, (placements, over) in enumerate(
-            zip(self.placements, self.placements_over, strict=True)
-        ):
-            rows = frame.instances[frame.levels == i]
-            placements.write(rows.tobytes())
-            over.write(rows[::-1].tobytes())
+        for i, placements in enumerate(self.placements):
+            placements.write(frame.instances[frame.levels == i].tobytes())
 
     def draw(self, frame: Frame) -> None:
         draw_state(self.ctx, cull=True)
         self._render(frame, self.envelopes, self.rig)
-
-    def draw_over(self, frame: Frame) -> None:
-        """As `draw`, onto a depth buffer that already holds the land (see the class)."""
-        draw_state(self.ctx, cull=True, depth_func="<=")
-        self.rig_over.render(instances=len(frame.instances))
-        for i in reversed(range(len(self.envelopes_over))):
-            count = int(np.count_nonzero(frame.levels == i))
-            if count:
-                self.envelopes_over[i].render(instances=count)
 
     def draw_depth(self, frame: Frame) -> None:
         self._render(frame, self.envelope_depths, self.rig_depth)
@@ -197,14 +179,16 @@ class Solid:
         program: moderngl.Program,
         mesh: geometry.Mesh,
         patches: Patches | None = None,
+        depth_func: str = "<",
     ):
         self.ctx, self.programs, self.patches = ctx, (program,), patches
+        self.depth_func = depth_func
         if patches is not None:
             mesh = replace(mesh, indices=patches.indices)
         self.vao = mesh_array(ctx, program, mesh)
 
     def draw(self, frame: Frame) -> None:
-        draw_state(self.ctx, cull=False)
+        draw_state(self.ctx, cull=False, depth_func=self.depth_func)
         if self.patches is None:
             self.vao.render()
             return
@@ -222,7 +206,7 @@ def terrain(ctx: moderngl.Context, scene: Scene, field: HeightField, look: Defin
     )
     quads = grid_quads(scene.terrain, field)
     grid = geometry.grid(quads)
-    return Solid(ctx, program, grid, terrain_patches(grid, field, quads))
+    return Solid(ctx, program, grid, terrain_patches(grid, field, quads), LAND_DEPTH_FUNC)
 
 
 def horizon_land(ctx: moderngl.Context, scene: Scene, field: HeightField, look: Defines) -> Solid:
@@ -233,7 +217,7 @@ def horizon_land(ctx: moderngl.Context, scene: Scene, field: HeightField, look: 
     set_uniforms([program], horizon.horizon_uniforms(field))
     t = scene.terrain
     ring = horizon.horizon_ring(grid_quads(t, field), t.size)
-    return Solid(ctx, program, ring, horizon_patches(ring, field))
+    return Solid(ctx, program, ring, horizon_patches(ring, field), LAND_DEPTH_FUNC)
 
 
 class Chimneys:
@@ -258,7 +242,7 @@ class Chimneys:
 
     def draw(self, frame: Frame) -> None:
         if self.count:
-            draw_state(self.ctx, cull=False)
+            draw_state(self.ctx, cull=False, depth_func=LAND_DEPTH_FUNC)
             self.vao.render(instances=self.count)
 
 

@@ -7,7 +7,8 @@ write the G-buffer, and the light passes then shade each pixel once: gl/canvas.p
 then the sun, and the sky only where nothing else is; then the samples are resolved, FXAA runs
 (the beauty pass) and the canvas is read back into a preallocated buffer. Where the land is not
 shaded as it is drawn (the G-buffer, the debug views), a view seen two frames running has the
-land drawn once and copied into each frame, the balloons drawn over it (gl/static_layer.py).
+land drawn once and copied into each frame, the balloons drawn over it (gl/static_layer.py): the
+same bytes, as the land passes at equal depth (drawables.LAND_DEPTH_FUNC) and balloons do not.
 """
 
 from __future__ import annotations
@@ -210,7 +211,7 @@ class Renderer:
             layer.copy_into()
             if self.lighting is not None and self.lighting.still_key != view:
                 self.lighting.keep_still(view)
-            self.balloons.draw_over(frame)
+            self.balloons.draw(frame)
         else:
             self.balloons.draw(frame)
             self._draw_land(frame)

@@ -6,7 +6,8 @@ depth and the same surface target (the G-buffer, or a debug view's colours) in e
 they draw depends on the scene and on the camera alone (`view_key`). Their layer is
 drawn into a framebuffer of the target's formats the second frame running that a view is seen
 (a camera that moves never pays for it), then copied into each frame's target, and the balloons
-are drawn over it (`Balloons.draw_over`, which keeps the pixels that drawing them first kept).
+are drawn over it: the same bytes as drawing the land after them, since of equally near fragments
+the land keeps its own (gl/drawables.py's LAND_DEPTH_FUNC) and balloons fail at equal depth.
 """
 
 from __future__ import annotations
