@@ -304,6 +304,13 @@ def _limit_file_size(size: int):
     return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
 
 
+# A process under a file-size limit writes no bytecode: CPython's cache write (_write_atomic) keeps
+# the first `size` bytes of a longer .pyc and renames it into place, and every later subprocess
+# of the session sharing the cache (conftest's PYTHONPYCACHEPREFIX) died on "marshal data too
+# short" at start-up (76 failed where this test ran before the cache was full).
+_NO_BYTECODE = {"PYTHONDONTWRITEBYTECODE": "1"}
+
+
 @pytest.mark.cli
 @pytest.mark.parametrize(
     "output", [f"f/f_##{f.suffix}" if f.sequence else f"v{f.suffix}" for f in FORMATS.values()]
@@ -317,7 +324,7 @@ def test_a_file_size_limit_is_one_line_naming_the_output_and_keeps_the_earlier_o
     if "#" not in output:
         target.write_bytes(earlier)
     command = _command(["render", DEFAULT_SCENE, *SEGMENTS, "--frames", 9, "-o", target])
-    done = subprocess.run(command, capture_output=True, text=True, env=_env(),
+    done = subprocess.run(command, capture_output=True, text=True, env=_env(_NO_BYTECODE),
                           preexec_fn=_limit_file_size(2500), timeout=120)  # fmt: skip
     errors = [line for line in done.stderr.splitlines() if line.startswith("cappa:")]
     assert done.returncode == 1, done.stderr
@@ -426,7 +433,7 @@ def test_jobs_under_a_file_size_limit_say_what_they_could_not_make(tmp_path):
     is a file (multiprocessing's, in shared memory), which the limit forbids."""
     command = _command(["render", DEFAULT_SCENE, *SMALL, "--frames", 90, "--jobs", 2,
                         "-o", tmp_path / "v.mp4"])  # fmt: skip
-    done = subprocess.run(command, capture_output=True, text=True, env=_env(),
+    done = subprocess.run(command, capture_output=True, text=True, env=_env(_NO_BYTECODE),
                           preexec_fn=_limit_file_size(2000), timeout=120)  # fmt: skip
     errors = [line for line in done.stderr.splitlines() if line.startswith("cappa:")]
     assert done.returncode == 1 and len(errors) == 1 and "Traceback" not in done.stderr
