@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import moderngl
 import numpy as np
 import pytest
 
@@ -153,3 +154,26 @@ def test_a_layer_and_its_kept_light_take_what_the_gbuffer_may(ctx):
     assert bytes_per_pixel(target, kept_light=True) == 104
     assert fits(2560 * 1440, 104) and not fits(3840 * 2160, 104)
     assert bytes_per_pixel(Renderer(ctx, tiny(), "albedo").canvas.surfaces[0], False) == 12
+
+
+def test_what_a_still_view_keeps_is_drawn_whatever_culling_the_draws_before_left(ctx):
+    # The kept light and the kept sky are full-screen triangles drawn when a view is kept; a
+    # renderer sharing the context (or a draw of its own) may have left faces culled.
+    scene = tiny()
+    states = [frame_state(scene, t, i) for i, t in enumerate(TIMES)]
+    kept = Renderer(ctx, scene)
+    for state in states[:2]:
+        kept.render(state)
+    assert kept.lighting is not None
+    kept.lighting.still_key = kept.sky.key = None  # the next frame keeps them again
+    original = kept.shadow_map.draw
+
+    def culling_left(*args):
+        uniforms = original(*args)
+        ctx.enable(moderngl.CULL_FACE)
+        ctx.cull_face = "front_and_back"  # every triangle culled, whichever way it faces
+        return uniforms
+
+    kept.shadow_map.draw = culling_left
+    reused = kept.render(states[2])
+    assert np.array_equal(reused, Renderer(ctx, scene).render(states[2]))

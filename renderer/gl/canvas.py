@@ -15,6 +15,13 @@ _CLEAR = (0.0, 0.0, 0.0, 1.0)
 _GBUFFER_CLEAR = (0.0, 0.0, 0.0, 0.0)  # kind 0: nothing drawn
 
 
+def full_screen_state(ctx: moderngl.Context) -> None:
+    """A full-screen triangle's state: every pixel drawn, whatever the draws before it left (no
+    depth test, no face culled: a triangle culled as a back face would draw nothing)."""
+    ctx.disable(moderngl.DEPTH_TEST)
+    ctx.disable(moderngl.CULL_FACE)
+
+
 class Canvas:
     def __init__(
         self,
@@ -82,7 +89,7 @@ class Canvas:
             ctx.copy_framebuffer(self.resolved, self.target)
         if self.fxaa is not None:
             self.final.use()
-            ctx.disable(moderngl.DEPTH_TEST)
+            full_screen_state(ctx)
             self.image.use(location=self.image_unit)
             self.fxaa.render(moderngl.TRIANGLES, vertices=3)
 

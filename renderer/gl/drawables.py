@@ -20,7 +20,7 @@ from renderer.frame.patches import Patches, horizon_patches, in_view, runs, terr
 from renderer.frame.state import FrameState
 from renderer.frame.surfaces import SURFACE_LIST, Surface, surface_index
 from renderer.frame.terrain_data import HeightField, grid_quads
-from renderer.gl.canvas import GBuffer
+from renderer.gl.canvas import GBuffer, full_screen_state
 from renderer.gl.layouts import CHIMNEY, FLAME, INSTANCE, Layout, pack, row_bytes, vertex_format
 from renderer.gl.shaders import Defines, build_program, set_uniforms
 from renderer.gl.textures import TextureUnits
@@ -348,7 +348,7 @@ class Lighting:
             texture.use(location=unit)
         self.kept.target.use()
         ctx.clear(0.0, 0.0, 0.0, 0.0)
-        ctx.disable(moderngl.DEPTH_TEST)
+        full_screen_state(ctx)
         for keep in self.keep_passes:
             keep.render(moderngl.TRIANGLES, vertices=3)
         self.still_key = key
@@ -424,7 +424,7 @@ class Sky:
         if self.kept is None:
             raise ValueError("this Sky keeps none (keeps=False)")
         self.kept[1].use()
-        self.ctx.disable(moderngl.DEPTH_TEST)
+        full_screen_state(self.ctx)
         self.vao.render(moderngl.TRIANGLES, vertices=3)
         self.key = key
 
