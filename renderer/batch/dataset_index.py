@@ -12,10 +12,7 @@ from typing import Any
 from renderer.batch.jobs import Result
 from renderer.batch.variants import Variant
 from renderer.output import manifest
-from renderer.output.commit import (
-    commit,
-    temporary_holding,
-)
+from renderer.output.commit import commit, temporary_holding
 from renderer.output.formats import manifest_path, resolve_output
 
 

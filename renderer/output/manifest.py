@@ -27,10 +27,7 @@ from typing import Any, TypeGuard
 
 from renderer import __version__
 from renderer.errors import SceneError
-from renderer.output.commit import (
-    commit,
-    temporary_holding,
-)
+from renderer.output.commit import commit, temporary_holding
 from renderer.resources import read_bounded
 from renderer.scene.assets import asset_values, map_assets
 from renderer.scene.model import Scene

@@ -20,12 +20,7 @@ from renderer.frame.passes import picture_pass
 from renderer.frame.state import frame_state
 from renderer.output import manifest
 from renderer.output.coco import coco
-from renderer.output.commit import (
-    commit,
-    discard,
-    temporary_holding,
-    writing,
-)
+from renderer.output.commit import commit, discard, temporary_holding, writing
 from renderer.output.manifest import FRAME_DIGEST, Record
 from renderer.output.manifest import frame_digest as file_digest
 from renderer.output.png16 import encode_png16

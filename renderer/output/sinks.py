@@ -32,12 +32,7 @@ from PIL import Image
 
 from renderer.errors import EncoderError, SceneError
 from renderer.output import ffmpeg
-from renderer.output.commit import (
-    commit,
-    temporary_beside,
-    temporary_holding,
-    writing,
-)
+from renderer.output.commit import commit, temporary_beside, temporary_holding, writing
 from renderer.output.verify import check_video, mp4_video
 from renderer.scene.model import MIN_SEGMENT_FRAMES
 
